@@ -1,0 +1,221 @@
+cmake_minimum_required(VERSION 3.24)
+
+project(vhx
+  VERSION 0.1.0
+  DESCRIPTION "Expansion of sparse stereo hints (WACV 2023), CPU and CUDA"
+  LANGUAGES CXX)
+
+include(CheckLanguage)
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+
+set(VHX_WITH_CUDA "AUTO" CACHE STRING "Build the CUDA backend: AUTO (when a CUDA compiler is found), ON or OFF")
+set_property(CACHE VHX_WITH_CUDA PROPERTY STRINGS AUTO ON OFF)
+set(VHX_WITH_OPENCV "AUTO" CACHE STRING "PNG/JPEG I/O, evaluation and the vhx tool through OpenCV: AUTO, ON or OFF")
+set_property(CACHE VHX_WITH_OPENCV PROPERTY STRINGS AUTO ON OFF)
+option(VHX_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(VHX_BUILD_BENCH "Build the Google Benchmark programs (when Google Benchmark is found)" ON)
+option(VHX_BUILD_APPS "Build the vhx command-line tool (needs OpenCV)" ON)
+option(BUILD_SHARED_LIBS "Build shared libraries" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+# ---- CUDA ---------------------------------------------------------------------
+set(VHX_CUDA_ENABLED 0)
+if(NOT VHX_WITH_CUDA STREQUAL "OFF")
+  if(DEFINED CMAKE_CUDA_ARCHITECTURES OR DEFINED ENV{CUDAARCHS})
+    set(_vhx_user_archs TRUE)
+  endif()
+  if(NOT CMAKE_CUDA_COMPILER AND EXISTS "/usr/local/cuda/bin/nvcc")
+    set(CMAKE_CUDA_COMPILER "/usr/local/cuda/bin/nvcc" CACHE FILEPATH "CUDA compiler")
+  endif()
+  check_language(CUDA)
+  if(CMAKE_CUDA_COMPILER)
+    enable_language(CUDA)
+    set(VHX_CUDA_ENABLED 1)
+  elseif(VHX_WITH_CUDA STREQUAL "ON")
+    message(FATAL_ERROR "VHX_WITH_CUDA=ON but no CUDA compiler was found (set CMAKE_CUDA_COMPILER)")
+  else()
+    message(STATUS "vhx: no CUDA compiler found; building the CPU backend only")
+  endif()
+endif()
+
+if(VHX_CUDA_ENABLED)
+  include(VhxCudaArchitectures)
+  vhx_default_cuda_architectures(_vhx_user_archs)
+  find_package(CUDAToolkit REQUIRED)
+  set(CMAKE_CUDA_STANDARD 17)
+  set(CMAKE_CUDA_STANDARD_REQUIRED ON)
+  message(STATUS "vhx: CUDA ${CMAKE_CUDA_COMPILER_VERSION}, architectures ${CMAKE_CUDA_ARCHITECTURES}")
+endif()
+
+# ---- dependencies ---------------------------------------------------------------
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nanoflann REQUIRED)
+
+set(VHX_OPENCV_ENABLED 0)
+if(NOT VHX_WITH_OPENCV STREQUAL "OFF")
+  find_package(VhxOpenCV)
+  if(VhxOpenCV_FOUND)
+    set(VHX_OPENCV_ENABLED 1)
+  elseif(VHX_WITH_OPENCV STREQUAL "ON")
+    message(FATAL_ERROR "VHX_WITH_OPENCV=ON but OpenCV (core, imgproc, imgcodecs) was not found")
+  else()
+    message(STATUS "vhx: OpenCV not found; PNG/JPEG I/O, evaluation and the vhx tool are left out")
+  endif()
+endif()
+
+configure_file(cmake/config.h.in "${CMAKE_CURRENT_BINARY_DIR}/generated/vhx/config.h" @ONLY)
+
+# Every target of ours: warnings, and no contraction of a + b*c into a fused
+# multiply-add on the host (the spec fixes the rounding of each operation).
+function(vhx_set_compile_flags target)
+  target_compile_options(${target} PRIVATE
+    $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -ffp-contract=off>
+    $<$<COMPILE_LANGUAGE:CUDA>:--fmad=false -Xcompiler=-ffp-contract=off,-Wall>)
+endfunction()
+
+# ---- the core library: expansions and guidance operators, CPU and CUDA ---------
+add_library(vhx
+  core/status.cpp
+  core/validate.cpp
+  core/dispatch.cpp
+  cpu/graph_expand.cpp
+  cpu/linear_expand.cpp)
+add_library(vhx::vhx ALIAS vhx)
+target_include_directories(vhx
+  PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR}
+    ${CMAKE_CURRENT_SOURCE_DIR}/core)
+# Header-only, used only inside vhx's own sources: not part of its interface.
+target_link_libraries(vhx PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen> $<BUILD_INTERFACE:nanoflann::nanoflann>)
+target_compile_definitions(vhx PRIVATE VHX_WITH_CUDA=${VHX_CUDA_ENABLED})
+if(VHX_CUDA_ENABLED)
+  target_sources(vhx PRIVATE
+    kernels/device.cu
+    kernels/workspace.cu
+    kernels/graph_expand.cu
+    kernels/linear_expand.cu
+    kernels/guidance.cu
+    kernels/host_api.cu)
+  if(BUILD_SHARED_LIBS)
+    target_link_libraries(vhx PUBLIC CUDA::cudart)
+  else()
+    target_link_libraries(vhx PUBLIC CUDA::cudart_static)
+  endif()
+  set_target_properties(vhx PROPERTIES CUDA_RUNTIME_LIBRARY None)
+endif()
+set_target_properties(vhx PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+vhx_set_compile_flags(vhx)
+
+# ---- I/O layer: file formats (PFM, NPY, CSV, PNM built in; PNG/JPEG via OpenCV),
+#      colourised pictures, cv::Mat conveniences ----------------------------------
+add_library(vhx_io
+  io/formats.cpp
+  io/files.cpp
+  io/image_io.cpp
+  io/colorize.cpp)
+add_library(vhx::io ALIAS vhx_io)
+set_target_properties(vhx_io PROPERTIES EXPORT_NAME io VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_link_libraries(vhx_io PUBLIC vhx)
+target_include_directories(vhx_io PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(vhx_io PRIVATE VHX_IO_WITH_OPENCV=${VHX_OPENCV_ENABLED})
+if(VHX_OPENCV_ENABLED)
+  target_link_libraries(vhx_io PUBLIC VhxOpenCV::core VhxOpenCV::imgproc VhxOpenCV::imgcodecs)
+endif()
+vhx_set_compile_flags(vhx_io)
+
+set(VHX_EXPORTED_TARGETS vhx vhx_io)
+
+# ---- evaluation layer: scenes, hint simulation, metrics, synthetic scenes ---------
+if(VHX_OPENCV_ENABLED)
+  add_library(vhx_eval
+    eval/metrics.cpp
+    eval/scenes.cpp
+    eval/hints.cpp
+    eval/synthetic.cpp
+    eval/evaluate.cpp
+    eval/figure.cpp)
+  add_library(vhx::eval ALIAS vhx_eval)
+  set_target_properties(vhx_eval PROPERTIES EXPORT_NAME eval VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+  target_link_libraries(vhx_eval PUBLIC vhx_io)
+  target_include_directories(vhx_eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  vhx_set_compile_flags(vhx_eval)
+  list(APPEND VHX_EXPORTED_TARGETS vhx_eval)
+
+  if(VHX_BUILD_APPS)
+    add_executable(vhx_cli
+      apps/vhx/main.cpp
+      apps/vhx/args.cpp
+      apps/vhx/cmd_expand.cpp
+      apps/vhx/cmd_demo.cpp
+      apps/vhx/cmd_metrics.cpp
+      apps/vhx/cmd_eval.cpp
+      apps/vhx/cmd_hints.cpp
+      apps/vhx/cmd_info.cpp)
+    set_target_properties(vhx_cli PROPERTIES OUTPUT_NAME vhx)
+    target_link_libraries(vhx_cli PRIVATE vhx_eval)
+    target_include_directories(vhx_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    vhx_set_compile_flags(vhx_cli)
+    install(TARGETS vhx_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
+endif()
+
+# ---- install and export ----------------------------------------------------------
+install(TARGETS ${VHX_EXPORTED_TARGETS} EXPORT vhxTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/vhx DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  FILES_MATCHING PATTERN "*.h"
+  PATTERN "cuda.h" EXCLUDE
+  PATTERN "eval.h" EXCLUDE
+  PATTERN "opencv.h" EXCLUDE)
+if(VHX_CUDA_ENABLED)
+  install(FILES include/vhx/cuda.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vhx)
+endif()
+if(VHX_OPENCV_ENABLED)
+  install(FILES include/vhx/eval.h include/vhx/opencv.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vhx)
+endif()
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/generated/vhx/config.h" DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vhx)
+
+set(VHX_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/vhx)
+install(EXPORT vhxTargets NAMESPACE vhx:: DESTINATION ${VHX_INSTALL_CMAKEDIR})
+configure_package_config_file(cmake/vhxConfig.cmake.in
+  "${CMAKE_CURRENT_BINARY_DIR}/vhxConfig.cmake"
+  INSTALL_DESTINATION ${VHX_INSTALL_CMAKEDIR})
+write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/vhxConfigVersion.cmake"
+  COMPATIBILITY SameMinorVersion)
+install(FILES
+  "${CMAKE_CURRENT_BINARY_DIR}/vhxConfig.cmake"
+  "${CMAKE_CURRENT_BINARY_DIR}/vhxConfigVersion.cmake"
+  cmake/FindVhxOpenCV.cmake
+  DESTINATION ${VHX_INSTALL_CMAKEDIR})
+
+# ---- tests and benchmarks ----------------------------------------------------------
+if(VHX_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(VHX_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  else()
+    message(STATUS "vhx: Google Benchmark not found; benchmarks are left out")
+  endif()
+endif()

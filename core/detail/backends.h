@@ -1,0 +1,29 @@
+// vhx internal: the backend entry points behind the public dispatchers. The
+// dispatcher has already validated every argument.
+#pragma once
+
+#include <string>
+
+#include "vhx/graph.h"
+#include "vhx/linear.h"
+
+namespace vhx {
+namespace detail {
+
+Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
+                        const GraphOptions& options, ExpandStats* stats);
+Status cpu_linear_expand(ConstHintMapView hints, HintMapView out, const LinearOptions& options,
+                         ExpandStats* stats);
+
+#if VHX_WITH_CUDA
+// Host-pointer conveniences over the CUDA backend (kernels/host_api.cu).
+Status cuda_graph_expand_host(ConstHintMapView hints, const ImageView* image, HintMapView out,
+                              const GraphOptions& options, ExpandStats* stats);
+Status cuda_linear_expand_host(ConstHintMapView hints, HintMapView out,
+                               const LinearOptions& options, ExpandStats* stats);
+Status cuda_runtime_status();
+std::string cuda_runtime_description();
+#endif
+
+}  // namespace detail
+}  // namespace vhx

@@ -1,0 +1,99 @@
+// The public entry points: validate once, then hand over to a backend.
+#include <new>
+
+#include "detail/backends.h"
+#include "detail/validate.h"
+#include "vhx/config.h"
+#include "vhx/graph.h"
+#include "vhx/linear.h"
+
+namespace vhx {
+
+namespace {
+
+Status not_built() {
+  return Status(Code::kNotBuilt,
+                "the CUDA backend is not in this build of vhx (configure with "
+                "-DVHX_WITH_CUDA=ON on a machine with the CUDA toolkit)");
+}
+
+}  // namespace
+
+const char* backend_name(Backend backend) {
+  switch (backend) {
+    case Backend::kCpu: return "cpu";
+    case Backend::kCuda: return "cuda";
+  }
+  return "unknown";
+}
+
+bool cuda_built() { return VHX_WITH_CUDA != 0; }
+
+Status cuda_status() {
+#if VHX_WITH_CUDA
+  return detail::cuda_runtime_status();
+#else
+  return not_built();
+#endif
+}
+
+std::string cuda_device_description() {
+#if VHX_WITH_CUDA
+  return detail::cuda_runtime_description();
+#else
+  return not_built().message();
+#endif
+}
+
+std::vector<Backend> available_backends() {
+  std::vector<Backend> b{Backend::kCpu};
+  if (cuda_status().ok()) b.push_back(Backend::kCuda);
+  return b;
+}
+
+Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
+                    const GraphOptions& options, ExpandStats* stats, Backend backend) {
+  Status s = detail::check_hints("hints", hints);
+  if (s.ok()) s = detail::check_output(hints, out);
+  if (s.ok()) s = detail::check_image(image, hints);
+  if (s.ok()) s = detail::check_graph_options(options);
+  if (!s.ok()) return s;
+  try {
+    switch (backend) {
+      case Backend::kCpu: return detail::cpu_graph_expand(hints, image, out, options, stats);
+      case Backend::kCuda:
+#if VHX_WITH_CUDA
+        return detail::cuda_graph_expand_host(hints, image, out, options, stats);
+#else
+        return not_built();
+#endif
+    }
+  } catch (const std::bad_alloc&) {
+    return Status(Code::kOutOfMemory, "graph_expand: out of host memory");
+  }
+  return detail::invalid("unknown backend");
+}
+
+Status linear_expand(ConstHintMapView hints, HintMapView out, const LinearOptions& options,
+                     ExpandStats* stats, Backend backend) {
+  Status s = detail::check_hints("hints", hints);
+  if (s.ok()) s = detail::check_output(hints, out);
+  if (s.ok()) s = detail::check_linear_options(options);
+  if (!s.ok()) return s;
+  try {
+    switch (backend) {
+      case Backend::kCpu: return detail::cpu_linear_expand(hints, out, options, stats);
+      case Backend::kCuda:
+#if VHX_WITH_CUDA
+        return detail::cuda_linear_expand_host(hints, out, options, stats);
+#else
+        return not_built();
+#endif
+    }
+  } catch (const std::bad_alloc&) {
+    return Status(Code::kOutOfMemory, "linear_expand: out of host memory");
+  }
+  return detail::invalid("unknown backend");
+}
+
+}  // namespace vhx

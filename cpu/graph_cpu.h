@@ -1,0 +1,42 @@
+// vhx internal: the pieces of the CPU graph expansion, exposed to the tests.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "detail/expansion_math.h"
+#include "vhx/views.h"
+
+namespace vhx {
+namespace detail {
+
+// The hint pixels of frame `frame`, in row-major order (their node numbers).
+std::vector<NodeRef> extract_nodes(ConstHintMapView hints, const ImageView* image, int frame);
+
+// Edges in (i, j) order: endpoints and rank key (see edge_key).
+struct EdgeList {
+  std::vector<std::uint32_t> i;
+  std::vector<std::uint32_t> j;
+  std::vector<std::uint64_t> key;
+  void clear() {
+    i.clear();
+    j.clear();
+    key.clear();
+  }
+};
+
+// Appends to `out` every edge among `nodes` that passes the spec's test, found
+// with a nanoflann k-d tree over the (row, col, disparity) points, numbered
+// from `first_position` on in (i, j) order. Stops storing (but keeps counting)
+// once `out` holds `budget` edges. Returns the number of edges found.
+std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgeParams& params,
+                                std::uint64_t first_position, std::uint64_t budget,
+                                EdgeList* out);
+
+// Draws the edges of `list` (any order) into `out` (frame 0), shortest rank
+// first, into pixels that are still 0; returns the pixels written.
+std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, const EdgeList& list,
+                              std::uint64_t first_position, HintMapView out);
+
+}  // namespace detail
+}  // namespace vhx

@@ -1,0 +1,243 @@
+// CPU reference of graph expansion (spec section 1): a nanoflann k-d tree over
+// the 3D nodes proposes candidate pairs, the spec's exact test decides, edges
+// are sorted by their total rank key and drawn first-writer-wins.
+#include <Eigen/Core>
+#include <algorithm>
+#include <cstdlib>
+#include <new>
+#include <nanoflann.hpp>
+
+#include "cpu/graph_cpu.h"
+#include "detail/validate.h"
+#include "vhx/graph.h"
+
+namespace vhx {
+namespace detail {
+
+namespace {
+
+using PointMatrix = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+
+// nanoflann dataset adaptor over an Eigen N x 3 matrix. (The library's own
+// KDTreeEigenMatrixAdaptor renamed its members between releases; this small
+// adaptor works with every nanoflann from 1.3 on.)
+struct EigenCloud {
+  const PointMatrix& m;
+  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(m.rows()); }
+  double kdtree_get_pt(std::size_t idx, std::size_t dim) const {
+    return m(static_cast<Eigen::Index>(idx), static_cast<Eigen::Index>(dim));
+  }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
+};
+
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, EigenCloud>,
+                                                   EigenCloud, 3, std::uint32_t>;
+
+#if NANOFLANN_VERSION >= 0x150
+using SearchParams = nanoflann::SearchParameters;
+#else
+using SearchParams = nanoflann::SearchParams;
+#endif
+
+// Collects every point with squared distance <= radius2 (the tree only
+// proposes: the exact test decides later).
+class CollectWithin {
+ public:
+  CollectWithin(double radius2, std::vector<std::uint32_t>* out) : radius2_(radius2), out_(out) {}
+  void init() { clear(); }
+  void clear() { out_->clear(); }
+  std::size_t size() const { return out_->size(); }
+  bool empty() const { return out_->empty(); }
+  bool full() const { return true; }
+  bool addPoint(double dist, std::uint32_t index) {
+    if (dist <= radius2_) out_->push_back(index);
+    return true;
+  }
+  double worstDist() const { return radius2_; }
+
+ private:
+  double radius2_;
+  std::vector<std::uint32_t>* out_;
+};
+
+}  // namespace
+
+std::vector<NodeRef> extract_nodes(ConstHintMapView hints, const ImageView* image, int frame) {
+  std::vector<NodeRef> nodes;
+  for (int r = 0; r < hints.rows; ++r) {
+    const float* row = hints.row(frame, r);
+    for (int c = 0; c < hints.cols; ++c) {
+      if (!is_hint(row[c])) continue;
+      NodeRef n;
+      n.r = r;
+      n.c = c;
+      n.d = row[c];
+      n.rgb = image != nullptr ? pack_colour(*image, frame, r, c) : 0u;
+      nodes.push_back(n);
+    }
+  }
+  return nodes;
+}
+
+std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgeParams& params,
+                                std::uint64_t first_position, std::uint64_t budget,
+                                EdgeList* out) {
+  const std::size_t n = nodes.size();
+  if (n < 2) return 0;
+  PointMatrix points(static_cast<Eigen::Index>(n), 3);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto row = static_cast<Eigen::Index>(k);
+    points(row, 0) = nodes[k].r;
+    points(row, 1) = nodes[k].c;
+    points(row, 2) = nodes[k].d;
+  }
+  EigenCloud cloud{points};
+  KdTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+#if NANOFLANN_VERSION < 0x150
+  tree.buildIndex();
+#endif
+  // The tree computes distances in double; the margin makes it propose every
+  // pair the float32 test can accept (their real distances differ by a few
+  // float ulps at most).
+  const double search_r2 = static_cast<double>(params.r2) * (1.0 + 1e-6) + 1e-6;
+  SearchParams sp;
+  sp.sorted = false;
+  std::vector<std::uint32_t> found;
+  std::uint64_t count = 0;
+  for (std::size_t a = 0; a < n; ++a) {
+    CollectWithin result(search_r2, &found);
+    const double query[3] = {points(static_cast<Eigen::Index>(a), 0),
+                             points(static_cast<Eigen::Index>(a), 1),
+                             points(static_cast<Eigen::Index>(a), 2)};
+    found.clear();
+    tree.findNeighbors(result, query, sp);
+    // Keep j > i, in increasing j: edge positions then follow (i, j) order.
+    found.erase(std::remove_if(found.begin(), found.end(),
+                               [a](std::uint32_t j) { return j <= a; }),
+                found.end());
+    std::sort(found.begin(), found.end());
+    for (std::uint32_t b : found) {
+      const EdgeTest t = test_edge(nodes[a], nodes[b], params);
+      if (!t.pass) continue;
+      if (count < budget) {
+        out->i.push_back(static_cast<std::uint32_t>(a));
+        out->j.push_back(b);
+        out->key.push_back(edge_key(t, static_cast<std::uint32_t>(first_position + count),
+                                    params.length2d));
+      }
+      ++count;
+    }
+  }
+  return count;
+}
+
+std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, const EdgeList& list,
+                              std::uint64_t first_position, HintMapView out) {
+  // Process edges in rank order; the position in the low bits finds the edge.
+  std::vector<std::uint64_t> order(list.key);
+  std::sort(order.begin(), order.end());
+  std::uint64_t filled = 0;
+  for (std::uint64_t key : order) {
+    const std::size_t e = static_cast<std::size_t>((key & 0xffffffffull) - first_position);
+    const NodeRef& a = nodes[list.i[e]];
+    const NodeRef& b = nodes[list.j[e]];
+    const int dr = b.r - a.r;
+    const int dc = b.c - a.c;
+    const int n = std::max(std::abs(dr), std::abs(dc));
+    const float dd = fsub(b.d, a.d);
+    for (int m = 1; m < n; ++m) {
+      const int r = a.r + line_offset(dr, n, m);
+      const int c = a.c + line_offset(dc, n, m);
+      float* px = out.row(r) + c;
+      if (*px != 0.f) continue;  // an input hint, or written by a shorter edge
+      *px = line_value(a.d, dd, m, n);
+      ++filled;
+    }
+  }
+  return filled;
+}
+
+Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
+                        const GraphOptions& options, ExpandStats* stats) {
+  const EdgeParams params = edge_params(options, image);
+  const ImageView* gate_image = params.gate ? image : nullptr;
+  // Find every frame's edges before writing anything: a call that exceeds the
+  // edge budget must leave `out` untouched.
+  std::vector<std::vector<NodeRef>> nodes(static_cast<std::size_t>(hints.frames));
+  std::vector<EdgeList> edges(static_cast<std::size_t>(hints.frames));
+  std::vector<std::uint64_t> first(static_cast<std::size_t>(hints.frames), 0);
+  std::uint64_t total = 0;
+  for (int f = 0; f < hints.frames; ++f) {
+    nodes[f] = extract_nodes(hints, gate_image, f);
+    first[f] = total;
+    const std::uint64_t budget = total < options.max_edges ? options.max_edges - total : 0;
+    total += find_edges_kdtree(nodes[f], params, total, budget, &edges[f]);
+  }
+  if (total > options.max_edges) {
+    return Status(Code::kCapacityExceeded,
+                  "graph expansion needs " + std::to_string(total) +
+                      " edges but the edge budget (max_edges) is " +
+                      std::to_string(options.max_edges),
+                  total);
+  }
+  ExpandStats sum;
+  for (int f = 0; f < hints.frames; ++f) {
+    HintMapView o = out.frame(f);
+    ConstHintMapView in = hints.frame(f);
+    for (int r = 0; r < hints.rows; ++r) {
+      const float* src = in.row(r);
+      float* dst = o.row(r);
+      for (int c = 0; c < hints.cols; ++c) dst[c] = sanitize(src[c]);
+    }
+    sum.nodes += nodes[f].size();
+    sum.edges += edges[f].key.size();
+    sum.filled += rasterise_edges(nodes[f], edges[f], first[f], o);
+  }
+  if (stats != nullptr) *stats = sum;
+  return Status::Ok();
+}
+
+}  // namespace detail
+
+Status graph_edges(ConstHintMapView hints, const ImageView* image, const GraphOptions& options,
+                   std::vector<GraphEdge>* edges) {
+  Status s = detail::check_hints("hints", hints);
+  if (s.ok()) s = detail::check_image(image, hints);
+  if (s.ok()) s = detail::check_graph_options(options);
+  if (!s.ok()) return s;
+  if (edges == nullptr) return detail::invalid("edges: null output pointer");
+  try {
+    const detail::EdgeParams params = detail::edge_params(options, image);
+    const std::vector<detail::NodeRef> nodes =
+        detail::extract_nodes(hints, params.gate ? image : nullptr, 0);
+    detail::EdgeList list;
+    const std::uint64_t total =
+        detail::find_edges_kdtree(nodes, params, 0, options.max_edges, &list);
+    if (total > options.max_edges) {
+      return Status(Code::kCapacityExceeded,
+                    "the graph has " + std::to_string(total) +
+                        " edges but the edge budget (max_edges) is " +
+                        std::to_string(options.max_edges),
+                    total);
+    }
+    std::vector<std::uint64_t> order(list.key);
+    std::sort(order.begin(), order.end());
+    edges->clear();
+    edges->reserve(order.size());
+    for (std::uint64_t key : order) {
+      const std::size_t e = static_cast<std::size_t>(key & 0xffffffffull);
+      const detail::NodeRef& a = nodes[list.i[e]];
+      const detail::NodeRef& b = nodes[list.j[e]];
+      const detail::EdgeTest t = detail::test_edge(a, b, params);
+      edges->push_back(GraphEdge{list.i[e], list.j[e], t.q, t.s});
+    }
+  } catch (const std::bad_alloc&) {
+    return Status(Code::kOutOfMemory, "graph_edges: out of host memory");
+  }
+  return Status::Ok();
+}
+
+}  // namespace vhx

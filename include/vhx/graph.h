@@ -1,0 +1,59 @@
+// vhx: graph expansion ("3D G exp") of sparse disparity hints.
+//
+// Semantics: ../shared/spec/EXPANSION.md section 1 (docs/EXPANSION.md in this
+// repository summarises it). Nodes are the hint pixels in row-major order; an
+// edge joins two non-adjacent nodes within `radius` in (row, col, disparity)
+// space whose colours pass the cosine gate; edges are drawn as digital lines,
+// shortest first, into pixels that are still empty.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "vhx/backend.h"
+#include "vhx/stats.h"
+#include "vhx/status.h"
+#include "vhx/views.h"
+
+namespace vhx {
+
+enum class EdgeOrder {
+  kLength3d,  // rank by (s, i, j): s = dr^2 + dc^2 + dd^2 (the paper's text; default)
+  kLength2d,  // rank by (q, i, j): q = dr^2 + dc^2 (the paper's listed code)
+};
+
+struct GraphOptions {
+  float radius = 8.f;  // R: finite, > 0 and <= 65535
+  float tau = 0.9f;    // colour gate cos(a, b) >= tau; <= 0 disables it; > 1 is an error
+  EdgeOrder order = EdgeOrder::kLength3d;
+  // The most edges a call may hold. A frame that needs more fails with
+  // kCapacityExceeded and Status::needed() = the number it needs; nothing is
+  // truncated. At most 2^32 - 1.
+  std::uint64_t max_edges = std::uint64_t{1} << 26;
+};
+
+// Expands `hints` into `out` (same rows, cols and frames). `image` is the left
+// image for the colour gate, or nullptr for none. `out` may be the same
+// buffer as `hints` (in place) but must not partly overlap it. On error
+// nothing is written. `stats`, when given, receives totals over all frames.
+//
+// Backend::kCuda takes host pointers here and copies them to the GPU and back;
+// vhx/cuda.h has the device-pointer, stream-ordered API.
+Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
+                    const GraphOptions& options, ExpandStats* stats = nullptr,
+                    Backend backend = Backend::kCpu);
+
+// One edge of the radius graph.
+struct GraphEdge {
+  std::uint32_t i = 0;  // first node (row-major number), i < j
+  std::uint32_t j = 0;
+  std::uint32_t q = 0;  // dr*dr + dc*dc
+  float s = 0.f;        // float(q) + dd*dd, rounded as the spec says
+};
+
+// The edges of frame 0 of `hints`, in rank order (the order in which
+// graph_expand draws them). CPU only; for inspection, tests and tools.
+Status graph_edges(ConstHintMapView hints, const ImageView* image, const GraphOptions& options,
+                   std::vector<GraphEdge>* edges);
+
+}  // namespace vhx

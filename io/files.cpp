@@ -1,0 +1,129 @@
+// Files: whole reads, atomic writes, and sets of outputs that land together.
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "vhx/io.h"
+
+namespace vhx {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string errno_text() { return std::strerror(errno); }
+
+std::string temp_name_for(const std::string& path) {
+  static std::atomic<unsigned> counter{0};
+  std::ostringstream os;
+  const fs::path p(path);
+  os << (p.has_parent_path() ? p.parent_path().string() + "/" : std::string()) << "."
+     << p.filename().string() << ".vhx-tmp-" << ::getpid() << "-" << counter++;
+  return os.str();
+}
+
+Status write_whole(const std::string& path, const std::string& bytes) {
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (f == nullptr) return Status(Code::kIoError, path + ": cannot create: " + errno_text());
+  const std::size_t n = bytes.empty() ? 0 : std::fwrite(bytes.data(), 1, bytes.size(), f);
+  const bool write_ok = n == bytes.size();
+  const int saved = errno;
+  const bool flush_ok = std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+  const bool close_ok = std::fclose(f) == 0;
+  if (!write_ok || !flush_ok || !close_ok) {
+    errno = saved;
+    std::remove(path.c_str());
+    return Status(Code::kIoError, path + ": write failed: " + errno_text());
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status read_file(const std::string& path, std::string* bytes) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) return Status(Code::kIoError, path + ": is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status(Code::kIoError, path + ": cannot open: " + errno_text());
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return Status(Code::kIoError, path + ": read failed");
+  *bytes = ss.str();
+  return Status::Ok();
+}
+
+Status write_file_atomic(const std::string& path, const std::string& bytes) {
+  OutputSet set;
+  set.stage(path, bytes);
+  return set.commit();
+}
+
+void OutputSet::stage(const std::string& path, std::string bytes) {
+  files_.emplace_back(path, std::move(bytes));
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+  std::error_code ec1, ec2;
+  if (fs::exists(a, ec1) && fs::exists(b, ec2)) {
+    std::error_code ec;
+    const bool eq = fs::equivalent(a, b, ec);
+    if (!ec) return eq;
+  }
+  const fs::path ca = fs::weakly_canonical(fs::absolute(a, ec1), ec1);
+  const fs::path cb = fs::weakly_canonical(fs::absolute(b, ec2), ec2);
+  return ca == cb;
+}
+
+Status OutputSet::check_against(const std::vector<std::string>& inputs) const {
+  for (std::size_t k = 0; k < files_.size(); ++k) {
+    for (const std::string& in : inputs) {
+      if (!in.empty() && same_file(files_[k].first, in)) {
+        return Status(Code::kInvalidArgument, "refusing to write " + files_[k].first +
+                                                  ": it is an input (" + in + ")");
+      }
+    }
+    for (std::size_t m = 0; m < k; ++m) {
+      if (same_file(files_[k].first, files_[m].first)) {
+        return Status(Code::kInvalidArgument,
+                      "two outputs go to the same file: " + files_[k].first);
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+Status OutputSet::commit() {
+  std::vector<std::string> temps;
+  for (const auto& [path, bytes] : files_) {
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) {
+      for (const std::string& t : temps) std::remove(t.c_str());
+      return Status(Code::kIoError, path + ": is a directory");
+    }
+    const std::string tmp = temp_name_for(path);
+    Status s = write_whole(tmp, bytes);
+    if (!s.ok()) {
+      for (const std::string& t : temps) std::remove(t.c_str());
+      return Status(Code::kIoError, path + ": " + s.message());
+    }
+    temps.push_back(tmp);
+  }
+  for (std::size_t k = 0; k < files_.size(); ++k) {
+    if (std::rename(temps[k].c_str(), files_[k].first.c_str()) != 0) {
+      const std::string why = errno_text();
+      for (std::size_t m = k; m < temps.size(); ++m) std::remove(temps[m].c_str());
+      return Status(Code::kIoError, files_[k].first + ": cannot move the new file into place: " +
+                                        why + (k > 0 ? " (earlier outputs were written)" : ""));
+    }
+  }
+  files_.clear();
+  return Status::Ok();
+}
+
+}  // namespace vhx

@@ -1,0 +1,217 @@
+// Images in files: OpenCV (PNG, JPEG, PPM/PGM) when built with it, and a
+// small binary PNM codec that needs nothing.
+#include <cctype>
+#include <cstring>
+
+#include "io/image_codec.h"
+#include "vhx/io.h"
+
+#if VHX_IO_WITH_OPENCV
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#endif
+
+namespace vhx {
+namespace detail {
+
+namespace {
+
+Status format_error(const std::string& name, const std::string& what) {
+  return Status(Code::kFormatError, name + ": " + what);
+}
+
+bool pnm_token(const std::string& b, std::size_t* pos, long long* value) {
+  std::size_t p = *pos;
+  for (;;) {
+    while (p < b.size() && std::isspace(static_cast<unsigned char>(b[p]))) ++p;
+    if (p < b.size() && b[p] == '#') {
+      while (p < b.size() && b[p] != '\n') ++p;
+      continue;
+    }
+    break;
+  }
+  if (p >= b.size() || !std::isdigit(static_cast<unsigned char>(b[p]))) return false;
+  long long v = 0;
+  while (p < b.size() && std::isdigit(static_cast<unsigned char>(b[p]))) {
+    v = v * 10 + (b[p] - '0');
+    if (v > (1 << 24)) return false;
+    ++p;
+  }
+  *value = v;
+  *pos = p;
+  return true;
+}
+
+std::string lower_ext(const std::string& e) {
+  std::string s = e;
+  for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return s;
+}
+
+}  // namespace
+
+Status decode_pnm(const std::string& b, const std::string& name, RawImage* out) {
+  if (b.size() < 2 || b[0] != 'P' || (b[1] != '5' && b[1] != '6')) {
+    return format_error(name, "not a binary PGM/PPM file (expected P5 or P6)");
+  }
+  const int channels = b[1] == '5' ? 1 : 3;
+  std::size_t p = 2;
+  long long w, h, maxval;
+  if (!pnm_token(b, &p, &w) || !pnm_token(b, &p, &h) || !pnm_token(b, &p, &maxval) ||
+      maxval < 1 || maxval > 65535) {
+    return format_error(name, "bad PGM/PPM header");
+  }
+  if (p >= b.size()) return format_error(name, "truncated PGM/PPM header");
+  ++p;  // one whitespace character
+  RawImage img;
+  img.rows = static_cast<int>(h);
+  img.cols = static_cast<int>(w);
+  img.channels = channels;
+  img.depth = maxval > 255 ? 2 : 1;
+  const std::size_t need = static_cast<std::size_t>(w) * h * channels * img.depth;
+  if (b.size() - p < need) {
+    return format_error(name, "truncated: the pixels need " + std::to_string(need) +
+                                  " bytes, the file has " + std::to_string(b.size() - p));
+  }
+  img.data.resize(need);
+  const auto* src = reinterpret_cast<const unsigned char*>(b.data()) + p;
+  for (long long r = 0; r < h; ++r) {
+    for (long long c = 0; c < w; ++c) {
+      for (int ch = 0; ch < channels; ++ch) {
+        const std::size_t i = (static_cast<std::size_t>(r) * w + c) * channels + ch;
+        const unsigned v = img.depth == 1 ? src[i] : (src[2 * i] << 8) | src[2 * i + 1];
+        // The file holds RGB; keep OpenCV's BGR order.
+        const int dst_ch = channels == 3 ? 2 - ch : ch;
+        img.set(static_cast<int>(r), static_cast<int>(c), dst_ch, v);
+      }
+    }
+  }
+  *out = std::move(img);
+  return Status::Ok();
+}
+
+Status encode_pnm(const RawImage& img, std::string* bytes) {
+  if (img.channels != 1 && img.channels != 3) {
+    return Status(Code::kInvalidArgument, "PGM/PPM holds 1 or 3 channels");
+  }
+  std::string s = std::string(img.channels == 1 ? "P5\n" : "P6\n") + std::to_string(img.cols) +
+                  " " + std::to_string(img.rows) + "\n" + (img.depth == 1 ? "255" : "65535") + "\n";
+  for (int r = 0; r < img.rows; ++r) {
+    for (int c = 0; c < img.cols; ++c) {
+      for (int ch = 0; ch < img.channels; ++ch) {
+        const unsigned v = img.at(r, c, img.channels == 3 ? 2 - ch : ch);
+        if (img.depth == 2) s.push_back(static_cast<char>(v >> 8));
+        s.push_back(static_cast<char>(v & 0xff));
+      }
+    }
+  }
+  *bytes = std::move(s);
+  return Status::Ok();
+}
+
+Status decode_raw_image(const std::string& bytes, const std::string& name, RawImage* out) {
+#if VHX_IO_WITH_OPENCV
+  if (bytes.empty()) return format_error(name, "empty file");
+  cv::Mat m;
+  try {
+    const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8UC1,
+                      const_cast<char*>(bytes.data()));
+    m = cv::imdecode(buf, cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    return format_error(name, std::string("cannot decode: ") + e.what());
+  }
+  if (m.empty()) return format_error(name, "not an image OpenCV can read (PNG, JPEG, PPM/PGM)");
+  if (m.depth() != CV_8U && m.depth() != CV_16U) {
+    return format_error(name, "unsupported pixel type (8- or 16-bit integer images only)");
+  }
+  RawImage img;
+  img.rows = m.rows;
+  img.cols = m.cols;
+  img.channels = m.channels();
+  img.depth = m.depth() == CV_8U ? 1 : 2;
+  const std::size_t row_bytes = static_cast<std::size_t>(m.cols) * img.channels * img.depth;
+  img.data.resize(row_bytes * m.rows);
+  for (int r = 0; r < m.rows; ++r) std::memcpy(&img.data[row_bytes * r], m.ptr(r), row_bytes);
+  *out = std::move(img);
+  return Status::Ok();
+#else
+  if (bytes.size() >= 2 && bytes[0] == 'P' && (bytes[1] == '5' || bytes[1] == '6')) {
+    return decode_pnm(bytes, name, out);
+  }
+  return Status(Code::kNotBuilt, name +
+                                     ": this build of vhx has no OpenCV, so it reads only binary "
+                                     "PGM/PPM images (rebuild with OpenCV for PNG and JPEG)");
+#endif
+}
+
+Status encode_raw_image(const RawImage& img, const std::string& extension, std::string* bytes) {
+  const std::string ext = lower_ext(extension);
+#if VHX_IO_WITH_OPENCV
+  const int type = CV_MAKETYPE(img.depth == 1 ? CV_8U : CV_16U, img.channels);
+  const cv::Mat m(img.rows, img.cols, type, const_cast<std::uint8_t*>(img.data.data()));
+  std::vector<std::uint8_t> buf;
+  try {
+    if (!cv::imencode(ext, m, buf)) {
+      return Status(Code::kIoError, "OpenCV cannot encode a " + ext + " image");
+    }
+  } catch (const cv::Exception& e) {
+    return Status(Code::kIoError, std::string("cannot encode ") + ext + ": " + e.what());
+  }
+  bytes->assign(buf.begin(), buf.end());
+  return Status::Ok();
+#else
+  if (ext == ".ppm" || ext == ".pgm" || ext == ".pnm") return encode_pnm(img, bytes);
+  return Status(Code::kNotBuilt, "this build of vhx has no OpenCV, so it cannot write " + ext +
+                                     " (use .ppm/.pgm, or rebuild with OpenCV)");
+#endif
+}
+
+}  // namespace detail
+
+bool io_has_opencv() { return VHX_IO_WITH_OPENCV != 0; }
+
+Status read_image(const std::string& path, Image* out) {
+  std::string bytes;
+  Status s = read_file(path, &bytes);
+  if (!s.ok()) return s;
+  detail::RawImage raw;
+  s = detail::decode_raw_image(bytes, path, &raw);
+  if (!s.ok()) return s;
+  if (raw.depth != 1) {
+    return Status(Code::kFormatError, path + ": a 16-bit image is not a colour image (8-bit "
+                                             "grey, BGR or BGRA expected)");
+  }
+  const int channels = raw.channels == 2 ? 1 : raw.channels;  // grey+alpha: keep grey
+  Image img(raw.rows, raw.cols, channels);
+  for (int r = 0; r < raw.rows; ++r) {
+    for (int c = 0; c < raw.cols; ++c) {
+      for (int ch = 0; ch < channels; ++ch) img.px(r, c)[ch] = static_cast<std::uint8_t>(raw.at(r, c, ch));
+    }
+  }
+  *out = std::move(img);
+  return Status::Ok();
+}
+
+Status encode_image(const Image& image, const std::string& extension, std::string* bytes) {
+  detail::RawImage raw;
+  raw.rows = image.rows();
+  raw.cols = image.cols();
+  raw.channels = image.channels();
+  raw.depth = 1;
+  raw.data.assign(image.data(), image.data() + static_cast<std::size_t>(image.rows()) *
+                                                   image.cols() * image.channels());
+  return detail::encode_raw_image(raw, extension, bytes);
+}
+
+Status write_image(const std::string& path, const Image& image) {
+  const std::size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos) {
+    return Status(Code::kInvalidArgument, path + ": no extension (use .png, .ppm or .pgm)");
+  }
+  std::string bytes;
+  Status s = encode_image(image, path.substr(dot), &bytes);
+  if (!s.ok()) return Status(s.code(), path + ": " + s.message());
+  return write_file_atomic(path, bytes);
+}
+
+}  // namespace vhx
