@@ -1,0 +1,153 @@
+// Property tests on seeded random inputs: the nanoflann candidate search finds
+// exactly the edges of a brute-force O(N^2) search, and the expansion equals
+// an independent per-pixel minimum-key oracle.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "oracle.h"
+#include "test_util.h"
+#include "vhx/graph.h"
+
+using vhx::GraphOptions;
+using vhx::HintMap;
+
+namespace {
+
+struct Case {
+  int rows, cols;
+  double density;
+  float radius;
+  bool gate;
+  vhx::EdgeOrder order;
+};
+
+std::vector<Case> random_cases(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::vector<Case> cases;
+  const float radii[] = {1.f, 1.5f, 2.f, 3.f, 4.5f, 8.f, 12.5f, 20.f};
+  for (int k = 0; k < n; ++k) {
+    Case c;
+    c.rows = 1 + static_cast<int>(rng() % 60);
+    c.cols = 1 + static_cast<int>(rng() % 80);
+    c.density = std::array<double, 5>{0.01, 0.05, 0.15, 0.4, 0.9}[rng() % 5];
+    c.radius = radii[rng() % 8];
+    c.gate = rng() % 2 == 0;
+    c.order = rng() % 2 ? vhx::EdgeOrder::kLength3d : vhx::EdgeOrder::kLength2d;
+    cases.push_back(c);
+  }
+  return cases;
+}
+
+TEST(GraphProperties, KdTreeFindsExactlyTheBruteForceEdges) {
+  std::mt19937 rng(1234);
+  for (const Case& c : random_cases(300, 99)) {
+    HintMap h = vhx_test::random_hints(rng, c.rows, c.cols, c.density);
+    vhx::Image img = vhx_test::random_image(rng, c.rows, c.cols, 3);
+    GraphOptions o;
+    o.radius = c.radius;
+    o.order = c.order;
+    vhx::ImageView iv = img.view();
+    const auto p = vhx::detail::edge_params(o, c.gate ? &iv : nullptr);
+    const auto nodes = vhx::detail::extract_nodes(h.view(), c.gate ? &iv : nullptr, 0);
+    vhx::detail::EdgeList brute, tree;
+    vhx_test::brute_force_edges(nodes, p, &brute);
+    const std::uint64_t n = vhx::detail::find_edges_kdtree(nodes, p, 0, ~0ull, &tree);
+    ASSERT_EQ(n, brute.key.size());
+    ASSERT_EQ(tree.i, brute.i) << c.rows << "x" << c.cols << " R=" << c.radius;
+    ASSERT_EQ(tree.j, brute.j);
+    ASSERT_EQ(tree.key, brute.key);
+  }
+}
+
+TEST(GraphProperties, NearTheRadiusBoundaryTheFloatTestDecides) {
+  // Pairs whose s lies within a few ulps of R*R: the candidate search must
+  // hand every one of them to the exact test.
+  std::mt19937 rng(77);
+  for (float radius : {3.f, 8.f, 8.5f, 20.f}) {
+    HintMap h(24, 40);
+    const float r2 = radius * radius;
+    for (int k = 0; k < 120; ++k) {
+      const int r = static_cast<int>(rng() % 20), c = static_cast<int>(rng() % 30);
+      const int dr = static_cast<int>(rng() % 4), dc = 3 + static_cast<int>(rng() % 7);
+      const float base = 5.f + static_cast<float>(rng() % 50);
+      const float q = static_cast<float>(dr * dr + dc * dc);
+      if (q >= r2) continue;
+      float d = base + std::sqrt(r2 - q);
+      for (int u = static_cast<int>(rng() % 5) - 2; u != 0; u += (u > 0 ? -1 : 1)) {
+        d = std::nextafter(d, u > 0 ? 1e9f : 0.f);
+      }
+      h.at(r, c) = base;
+      if (r + dr < 24 && c + dc < 40) h.at(r + dr, c + dc) = d;
+    }
+    GraphOptions o;
+    o.radius = radius;
+    const auto p = vhx::detail::edge_params(o, nullptr);
+    const auto nodes = vhx::detail::extract_nodes(h.view(), nullptr, 0);
+    vhx::detail::EdgeList brute, tree;
+    vhx_test::brute_force_edges(nodes, p, &brute);
+    vhx::detail::find_edges_kdtree(nodes, p, 0, ~0ull, &tree);
+    EXPECT_EQ(tree.key, brute.key) << "R=" << radius;
+  }
+}
+
+TEST(GraphProperties, HugeDisparities) {
+  HintMap h(3, 12);
+  h.at(0, 0) = 3e38f;
+  h.at(0, 4) = 3e38f;           // dd = 0: an edge
+  h.at(2, 0) = 1e-30f;          // tiny but a hint
+  h.at(2, 5) = 2e-30f;
+  h.at(1, 8) = 1e30f;
+  h.at(1, 11) = 1.f;            // dd^2 overflows to inf: no edge
+  vhx::ExpandStats got, want;
+  HintMap oracle = vhx_test::oracle_expand(h, nullptr, GraphOptions{}, &want);
+  HintMap out(3, 12);
+  ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, out.view(), GraphOptions{}, &got).ok());
+  EXPECT_TRUE(vhx_test::SameBits(out.view(), oracle.view()));
+  EXPECT_EQ(got, want);
+  // (0,0)-(0,4) with dd = 0; (2,0)-(2,5); and (1,11)-(2,5): q = 37, dd ~ -1.
+  // (1,8)-(1,11) is not one: dd^2 = 1e60 overflows float32 to inf > R*R.
+  EXPECT_EQ(got.edges, 3u);
+  EXPECT_EQ(out.at(0, 2), 3e38f);
+  for (float v : out.values()) EXPECT_TRUE(v == 0.f || (v > 0.f && std::isfinite(v)));
+}
+
+TEST(GraphProperties, ExpansionEqualsTheMinimumKeyOracle) {
+  std::mt19937 rng(4321);
+  for (const Case& c : random_cases(250, 7)) {
+    HintMap h = vhx_test::random_hints(rng, c.rows, c.cols, c.density);
+    vhx::Image img = vhx_test::random_image(rng, c.rows, c.cols, 3);
+    GraphOptions o;
+    o.radius = c.radius;
+    o.order = c.order;
+    vhx::ExpandStats want, got;
+    HintMap oracle = vhx_test::oracle_expand(h, c.gate ? &img : nullptr, o, &want);
+    HintMap out(c.rows, c.cols);
+    vhx::ImageView iv = img.view();
+    ASSERT_TRUE(vhx::graph_expand(h.view(), c.gate ? &iv : nullptr, out.view(), o, &got).ok());
+    ASSERT_TRUE(vhx_test::SameBits(out.view(), oracle.view()))
+        << c.rows << "x" << c.cols << " density " << c.density << " R=" << c.radius;
+    ASSERT_EQ(got, want);
+    for (float v : out.values()) ASSERT_TRUE(v == 0.f || (v > 0.f && std::isfinite(v)));
+  }
+}
+
+TEST(GraphProperties, GraphEdgesAreInRankOrder) {
+  std::mt19937 rng(5);
+  HintMap h = vhx_test::random_hints(rng, 30, 40, 0.2);
+  std::vector<vhx::GraphEdge> edges;
+  ASSERT_TRUE(vhx::graph_edges(h.view(), nullptr, GraphOptions{}, &edges).ok());
+  ASSERT_GT(edges.size(), 20u);
+  for (std::size_t k = 1; k < edges.size(); ++k) {
+    const auto& a = edges[k - 1];
+    const auto& b = edges[k];
+    const bool ordered = a.s < b.s || (a.s == b.s && (a.i < b.i || (a.i == b.i && a.j < b.j)));
+    ASSERT_TRUE(ordered) << k;
+    ASSERT_LT(b.i, b.j);
+    ASSERT_LE(b.s, 64.f);
+    ASSERT_GT(b.q, 2u);
+  }
+}
+
+}  // namespace

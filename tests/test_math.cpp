@@ -1,0 +1,99 @@
+// The shared arithmetic (core/detail/expansion_math.h) against its definitions.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+
+#include "detail/expansion_math.h"
+
+using namespace vhx::detail;
+
+TEST(Math, IncrementalDigitalLineEqualsTheSpecFormula) {
+  // The CUDA rasteriser walks lines incrementally; the CPU evaluates the
+  // spec's floor((2*m*d + n) / (2*n)). They must agree for every line.
+  for (int n = 1; n <= 300; ++n) {
+    for (int d = -n; d <= n; ++d) {
+      MinorAxisWalker w(d, n);
+      for (int m = 1; m < n; ++m) {
+        const int got = w.next();
+        ASSERT_EQ(got, line_offset(d, n, m)) << "n=" << n << " d=" << d << " m=" << m;
+      }
+    }
+  }
+}
+
+TEST(Math, DigitalLineStaysOnItsSegment) {
+  for (int n = 2; n <= 60; ++n) {
+    for (int d = -n; d <= n; ++d) {
+      for (int m = 1; m < n; ++m) {
+        const int o = line_offset(d, n, m);
+        const double exact = static_cast<double>(m) * d / n;
+        ASSERT_LE(std::fabs(o - exact), 0.5 + 1e-12);
+        ASSERT_LE(std::abs(o), std::abs(d));
+      }
+      EXPECT_EQ(line_offset(n, n, 3 % n), 3 % n);  // the major axis moves by one per step
+    }
+  }
+}
+
+TEST(Math, FloorDivision) {
+  EXPECT_EQ(floor_div(7, 2), 3);
+  EXPECT_EQ(floor_div(-7, 2), -4);
+  EXPECT_EQ(floor_div(-8, 2), -4);
+  EXPECT_EQ(floor_div(0, 5), 0);
+  EXPECT_EQ(floor_div(-1, 10), -1);
+}
+
+TEST(Math, IsHint) {
+  EXPECT_TRUE(is_hint(1e-38f));
+  EXPECT_TRUE(is_hint(3.4e38f));
+  EXPECT_FALSE(is_hint(0.f));
+  EXPECT_FALSE(is_hint(-0.f));
+  EXPECT_FALSE(is_hint(-1.f));
+  EXPECT_FALSE(is_hint(NAN));
+  EXPECT_FALSE(is_hint(INFINITY));
+  EXPECT_FALSE(is_hint(-INFINITY));
+}
+
+TEST(Math, MaxOffsetWithin) {
+  EXPECT_EQ(max_offset_within(64.f), 8);
+  EXPECT_EQ(max_offset_within(63.99f), 7);
+  EXPECT_EQ(max_offset_within(2.25f), 1);
+  EXPECT_EQ(max_offset_within(0.5f), 0);
+  EXPECT_EQ(max_offset_within(65535.f * 65535.f), 65534);  // R*R rounds down in float32
+  for (int k = 1; k < 3000; ++k) {
+    const float r2 = static_cast<float>(k) * static_cast<float>(k);
+    EXPECT_EQ(max_offset_within(r2), k);
+    EXPECT_EQ(max_offset_within(std::nextafter(r2, 0.f)), k - 1);
+  }
+}
+
+TEST(Math, ColourGateMatchesTheCosineWhereItIsClearCut) {
+  std::srand(3);
+  for (int k = 0; k < 20000; ++k) {
+    const std::uint32_t a = static_cast<std::uint32_t>(std::rand()) & 0xffffffu;
+    const std::uint32_t b = static_cast<std::uint32_t>(std::rand()) & 0xffffffu;
+    const float tau = static_cast<float>(std::rand() % 1000) / 1000.f;
+    double dot = 0, na = 0, nb = 0;
+    for (int ch = 0; ch < 3; ++ch) {
+      const double x = (a >> (8 * ch)) & 0xff, y = (b >> (8 * ch)) & 0xff;
+      dot += x * y;
+      na += x * x;
+      nb += y * y;
+    }
+    if (na == 0 || nb == 0) continue;
+    const double cosv = dot / std::sqrt(na * nb);
+    if (std::fabs(cosv - tau) < 1e-9) continue;
+    ASSERT_EQ(colour_gate(a, b, 3, static_cast<double>(tau) * tau), dot > 0 && cosv >= tau);
+  }
+}
+
+TEST(Math, EdgeKeyOrdersLikeTheTotalKey) {
+  EdgeTest a{true, 16, 16.5f}, b{true, 16, 17.f};
+  EXPECT_LT(edge_key(a, 9, false), edge_key(b, 1, false));  // s first
+  EXPECT_LT(edge_key(a, 1, false), edge_key(a, 2, false));  // then (i, j) position
+  EdgeTest c{true, 25, 25.f};
+  EXPECT_LT(edge_key(b, 5, true), edge_key(c, 0, true));    // 2D: q first
+  EXPECT_LT(edge_key(b, 5, false), edge_key(c, 0, false));  // 3D: s = 17 < 25
+  EXPECT_GT(edge_key(a, 9, true), edge_key(b, 1, true));    // 2D: equal q, position decides
+}

@@ -1,0 +1,126 @@
+// Bad arguments fail with a clear error that names the problem, and nothing
+// is written.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "test_util.h"
+#include "vhx/graph.h"
+#include "vhx/linear.h"
+
+using vhx::Code;
+using vhx::GraphOptions;
+using vhx::HintMap;
+using vhx::LinearOptions;
+
+namespace {
+
+class Validation : public vhx_test::BackendTest {
+ protected:
+  void SetUp() override {
+    BackendTest::SetUp();
+    in = HintMap(6, 8);
+    in.at(1, 1) = 5.f;
+    in.at(1, 5) = 5.f;
+    out = HintMap(6, 8, -1.f);
+  }
+  void expect_graph_error(vhx::ConstHintMapView i, const vhx::ImageView* img, vhx::HintMapView o,
+                          const GraphOptions& opt, const std::string& needle) {
+    const vhx::Status s = vhx::graph_expand(i, img, o, opt, nullptr, backend());
+    EXPECT_EQ(s.code(), Code::kInvalidArgument) << s.to_string();
+    EXPECT_NE(s.message().find(needle), std::string::npos) << s.message();
+    for (float v : out.values()) ASSERT_EQ(v, -1.f) << "the output was written";
+  }
+  HintMap in, out;
+};
+
+TEST_P(Validation, Radius) {
+  for (float r : {0.f, -1.f, NAN, INFINITY, 70000.f}) {
+    GraphOptions o;
+    o.radius = r;
+    expect_graph_error(in.view(), nullptr, out.view(), o, "radius");
+  }
+}
+
+TEST_P(Validation, Tau) {
+  GraphOptions o;
+  o.tau = 1.5f;
+  expect_graph_error(in.view(), nullptr, out.view(), o, "tau must be <= 1 (got 1.5)");
+  o.tau = NAN;
+  expect_graph_error(in.view(), nullptr, out.view(), o, "tau");
+}
+
+TEST_P(Validation, SizesAndPitches) {
+  HintMap small(5, 8);
+  expect_graph_error(in.view(), nullptr, small.view(), GraphOptions{}, "out is 5x8");
+  vhx::HintMapView o = out.view();
+  vhx::ConstHintMapView bad = in.view();
+  bad.pitch = 7 * sizeof(float);
+  expect_graph_error(bad, nullptr, o, GraphOptions{}, "pitch 28 bytes is smaller than a row");
+  bad = in.view();
+  bad.pitch = 8 * sizeof(float) + 2;
+  expect_graph_error(bad, nullptr, o, GraphOptions{}, "not a multiple of 4");
+  bad = in.view();
+  bad.data = nullptr;
+  expect_graph_error(bad, nullptr, o, GraphOptions{}, "null pointer");
+  bad = in.view();
+  bad.rows = -1;
+  expect_graph_error(bad, nullptr, o, GraphOptions{}, "rows and cols must be >= 0");
+  bad = in.view();
+  bad.frames = 0;
+  expect_graph_error(bad, nullptr, o, GraphOptions{}, "frames must be >= 1");
+}
+
+TEST_P(Validation, Image) {
+  vhx::Image img(6, 7, 3);
+  vhx::ImageView iv = img.view();
+  expect_graph_error(in.view(), &iv, out.view(), GraphOptions{}, "image is 7x6");
+  vhx::Image two(6, 8, 2);
+  iv = two.view();
+  expect_graph_error(in.view(), &iv, out.view(), GraphOptions{}, "channels must be 1, 3 or 4");
+  vhx::Image ok(6, 8, 3);
+  iv = ok.view();
+  iv.pitch = 20;
+  expect_graph_error(in.view(), &iv, out.view(), GraphOptions{}, "image: pitch 20");
+}
+
+TEST_P(Validation, PartialOverlapIsRefusedInPlaceIsNot) {
+  std::vector<float> buf(6 * 8 + 8, 0.f);
+  vhx::HintMapView a{buf.data(), 6, 8, 8 * sizeof(float)};
+  vhx::HintMapView b{buf.data() + 8, 6, 8, 8 * sizeof(float)};  // one row down
+  const vhx::Status s = vhx::graph_expand(a, nullptr, b, GraphOptions{}, nullptr, backend());
+  EXPECT_EQ(s.code(), Code::kInvalidArgument);
+  EXPECT_NE(s.message().find("overlaps"), std::string::npos) << s.message();
+  EXPECT_TRUE(vhx::graph_expand(a, nullptr, a, GraphOptions{}, nullptr, backend()).ok());
+}
+
+TEST_P(Validation, EdgeBudgetLimit) {
+  GraphOptions o;
+  o.max_edges = std::uint64_t{1} << 32;
+  expect_graph_error(in.view(), nullptr, out.view(), o, "max_edges");
+}
+
+TEST_P(Validation, TileSizes) {
+  LinearOptions o;
+  o.tiles = {8, 0};
+  const vhx::Status s = vhx::linear_expand(in.view(), out.view(), o, nullptr, backend());
+  EXPECT_EQ(s.code(), Code::kInvalidArgument);
+  EXPECT_NE(s.message().find("tile size 2 of 2 must be >= 1 (got 0)"), std::string::npos)
+      << s.message();
+  for (float v : out.values()) ASSERT_EQ(v, -1.f);
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, Validation, testing::ValuesIn(vhx_test::built_backends()),
+                         vhx_test::backend_param_name);
+
+TEST(Backends, CudaWithoutCudaSaysSo) {
+  if (vhx::cuda_status().ok()) GTEST_SKIP() << "a GPU is present here";
+  HintMap h(2, 2), o(2, 2);
+  const vhx::Status s = vhx::graph_expand(h.view(), nullptr, o.view(), GraphOptions{}, nullptr,
+                                          vhx::Backend::kCuda);
+  EXPECT_TRUE(s.code() == Code::kNotBuilt || s.code() == Code::kNoDevice) << s.to_string();
+  EXPECT_FALSE(s.message().empty());
+  EXPECT_EQ(vhx::available_backends().size(), 1u);
+}
+
+}  // namespace
