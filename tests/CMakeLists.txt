@@ -1,13 +1,37 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_executable(vhx_tests
+# Where the real-data tests look for ../shared/data (VHX_DATA overrides it at
+# run time). Tests that need it skip, with a message, when it is absent.
+get_filename_component(VHX_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+function(vhx_add_test_binary name)
+  add_executable(${name} ${ARGN})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/core
+                                             ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE VHX_TEST_DATA_DIR="${VHX_TEST_DATA_DIR}"
+                                             VHX_WITH_CUDA=${VHX_CUDA_ENABLED})
+  vhx_set_compile_flags(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120)
+endfunction()
+
+# The core: expansions on every backend, no OpenCV needed (runs on the GPU machine too).
+vhx_add_test_binary(vhx_tests
   test_graph_rules.cpp
   test_graph_properties.cpp
   test_linear_rules.cpp
   test_validation.cpp
   test_math.cpp)
 target_link_libraries(vhx_tests PRIVATE vhx GTest::gtest GTest::gtest_main Eigen3::Eigen nanoflann::nanoflann)
-target_include_directories(vhx_tests PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/core)
-vhx_set_compile_flags(vhx_tests)
-gtest_discover_tests(vhx_tests DISCOVERY_TIMEOUT 60)
+
+# The I/O layer (PNG/JPEG cases skip without OpenCV).
+vhx_add_test_binary(vhx_io_tests test_io.cpp)
+target_link_libraries(vhx_io_tests PRIVATE vhx_io GTest::gtest GTest::gtest_main)
+
+# The command-line tool, run as a user runs it.
+if(TARGET vhx_cli)
+  vhx_add_test_binary(vhx_cli_tests test_cli.cpp)
+  target_link_libraries(vhx_cli_tests PRIVATE vhx_io GTest::gtest GTest::gtest_main)
+  target_compile_definitions(vhx_cli_tests PRIVATE VHX_CLI_PATH="$<TARGET_FILE:vhx_cli>")
+  add_dependencies(vhx_cli_tests vhx_cli)
+endif()

@@ -1,0 +1,43 @@
+// The vhx tool's commands. Each parses its arguments, loads files, calls the
+// library and writes files; none holds an algorithm of its own.
+#pragma once
+
+#include "apps/vhx/args.h"
+#include "vhx/graph.h"
+#include "vhx/linear.h"
+
+namespace vhx_cli {
+
+int cmd_expand(int argc, char** argv);
+int cmd_colorize(int argc, char** argv);
+int cmd_demo(int argc, char** argv);
+int cmd_metrics(int argc, char** argv);
+int cmd_eval(int argc, char** argv);
+int cmd_hints(int argc, char** argv);
+int cmd_info(int argc, char** argv);
+
+// Declares and reads the expansion options shared by expand and eval:
+// --radius --tau --order --max-edges --tiles --no-extrapolate --border-tiles.
+void declare_expansion_options(Args& a);
+vhx::Status read_expansion_options(const Args& a, vhx::GraphOptions* g, vhx::LinearOptions* l);
+
+}  // namespace vhx_cli
+
+#include <memory>
+#include <vector>
+
+#include "vhx/eval.h"
+
+namespace vhx_cli {
+
+// --scenes LIST | --kitti DIR | --middlebury DIR
+void declare_scene_options(Args& a);
+vhx::Status read_scenes(const Args& a, std::vector<vhx::eval::Scene>* scenes);
+// --hints keypoints|lidar|file --count --density --noise --outliers --hints-dir
+void declare_hint_options(Args& a, bool allow_file);
+vhx::Status make_hint_source(const Args& a, std::unique_ptr<vhx::eval::HintSource>* source,
+                             std::string* description);
+// A scene name as one file name: "middlebury2003/teddy" -> "middlebury2003_teddy".
+std::string flat_name(const std::string& scene);
+
+}  // namespace vhx_cli

@@ -1,0 +1,51 @@
+// vhx: expand sparse stereo hints into denser ones.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "apps/vhx/commands.h"
+#include "vhx/config.h"
+
+namespace {
+
+void usage(std::FILE* f) {
+  std::fprintf(f,
+               "vhx %s: expansion of sparse stereo hints (WACV 2023)\n\n"
+               "usage: vhx <command> [options]   (vhx <command> --help for its options)\n\n"
+               "commands:\n"
+               "  expand     expand one hint map (graph or linear), optionally with the left image\n"
+               "  demo       a synthetic scene with exact ground truth, expanded both ways\n"
+               "  eval       hints, density and error before and after expansion on stereo data\n"
+               "  metrics    MAE and bad-t rates of a disparity map against ground truth\n"
+               "  hints      simulate hints (corners or LiDAR-like) for scenes, write them as files\n"
+               "  colorize   a picture of disparity or hint maps, one colour scale\n"
+               "  info       what this build contains, and the GPU it would use\n",
+               VHX_VERSION_STRING);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(stderr);
+    return vhx_cli::kExitUsage;
+  }
+  const std::string cmd = argv[1];
+  if (cmd == "-h" || cmd == "--help" || cmd == "help") {
+    usage(stdout);
+    return 0;
+  }
+  if (cmd == "--version" || cmd == "version") {
+    std::printf("vhx %s\n", VHX_VERSION_STRING);
+    return 0;
+  }
+  if (cmd == "expand") return vhx_cli::cmd_expand(argc, argv);
+  if (cmd == "demo") return vhx_cli::cmd_demo(argc, argv);
+  if (cmd == "eval") return vhx_cli::cmd_eval(argc, argv);
+  if (cmd == "metrics") return vhx_cli::cmd_metrics(argc, argv);
+  if (cmd == "hints") return vhx_cli::cmd_hints(argc, argv);
+  if (cmd == "colorize") return vhx_cli::cmd_colorize(argc, argv);
+  if (cmd == "info") return vhx_cli::cmd_info(argc, argv);
+  std::fprintf(stderr, "vhx: error: unknown command '%s' (see vhx --help)\n", cmd.c_str());
+  return vhx_cli::kExitUsage;
+}

@@ -1,0 +1,235 @@
+// The vhx tool, run as a user runs it: errors are one line that names the
+// problem, outputs are written whole or not at all, inputs are never
+// overwritten.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "vhx/graph.h"
+#include "vhx/io.h"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+class Cli : public testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("vhx-cli-test-" + std::to_string(::getpid()) + "-" +
+                                        testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    // A small hint map and a matching image.
+    vhx::HintMap h(20, 30);
+    h.at(5, 5) = 10.f;
+    h.at(5, 11) = 12.f;
+    h.at(12, 20) = 7.f;
+    h.at(15, 22) = 7.5f;
+    ASSERT_TRUE(vhx::write_hints(file("hints.pfm"), h.view()).ok());
+    vhx::Image img(20, 30, 3, 90);
+    ASSERT_TRUE(vhx::write_image(file("left.png"), img).ok());
+    vhx::Image small(19, 30, 3, 90);
+    ASSERT_TRUE(vhx::write_image(file("small.png"), small).ok());
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string file(const std::string& name) const { return (dir_ / name).string(); }
+
+  Result vhx(const std::string& args) const {
+    const std::string out = file("stdout.txt"), err = file("stderr.txt");
+    const std::string cmd = "cd '" + dir_.string() + "' && '" VHX_CLI_PATH "' " + args + " >'" + out +
+                            "' 2>'" + err + "'";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    fs::remove(out);
+    fs::remove(err);
+    return r;
+  }
+  std::vector<std::string> listing() const {
+    std::vector<std::string> v;
+    for (const auto& e : fs::directory_iterator(dir_)) v.push_back(e.path().filename().string());
+    std::sort(v.begin(), v.end());
+    return v;
+  }
+  static int lines(const std::string& s) {
+    return static_cast<int>(std::count(s.begin(), s.end(), '\n'));
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(Cli, ExpandWritesTheLibrarysResultAndStats) {
+  Result r = vhx("expand --hints hints.pfm --image left.png --out out.npy --stats st.json --viz v.png");
+  ASSERT_EQ(r.code, 0) << r.err;
+  vhx::HintMap in, got;
+  ASSERT_TRUE(vhx::read_hints(file("hints.pfm"), &in).ok());
+  ASSERT_TRUE(vhx::read_hints(file("out.npy"), &got).ok());
+  vhx::HintMap want(in.rows(), in.cols());
+  vhx::Image img;
+  ASSERT_TRUE(vhx::read_image(file("left.png"), &img).ok());
+  const vhx::ImageView iv = img.view();
+  vhx::ExpandStats st;
+  ASSERT_TRUE(vhx::graph_expand(in.view(), &iv, want.view(), vhx::GraphOptions{}, &st).ok());
+  EXPECT_EQ(got.values(), want.values());
+  const std::string json = slurp(file("st.json"));
+  for (const char* key : {"\"nodes\": 4", "\"edges\": 2", "\"filled\": ", "\"method\": \"graph\"",
+                          "\"backend\": \"cpu\"", "\"expand_ms\": "}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key << " in " << json;
+  }
+  EXPECT_NE(json.find("\"filled\": " + std::to_string(st.filled)), std::string::npos) << json;
+  EXPECT_TRUE(fs::file_size(file("v.png")) > 100);
+}
+
+TEST_F(Cli, LinearWithOptions) {
+  Result r = vhx("expand --hints hints.pfm --out out.pfm --method linear --tiles 4,8 --no-extrapolate "
+              "--border-tiles --stats st.json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string json = slurp(file("st.json"));
+  EXPECT_NE(json.find("\"tiles\": [4, 8]"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"extrapolate\": false"), std::string::npos) << json;
+}
+
+TEST_F(Cli, UsageErrorsNameTheOption) {
+  struct Case {
+    const char* args;
+    const char* needle;
+  };
+  const Case cases[] = {
+      {"expand --out o.pfm", "--hints IN is required"},
+      {"expand --hints hints.pfm", "--out OUT is required"},
+      {"expand --hints hints.pfm --out o.pfm --radius abc", "--radius: 'abc' is not a number"},
+      {"expand --hints hints.pfm --out o.pfm --bogus 1", "unknown option --bogus"},
+      {"expand --hints hints.pfm --out o.pfm --method cubic", "--method: 'cubic'"},
+      {"expand --hints hints.pfm --out o.pfm --order 4d", "--order: '4d'"},
+      {"expand --hints hints.pfm --out o.pfm --tiles 8,x", "--tiles"},
+      {"expand --hints hints.pfm --out o.tiff", "unknown extension"},
+      {"expand --hints hints.pfm --out o.pfm --backend tpu", "--backend: 'tpu'"},
+      {"expand --hints hints.pfm --out o.pfm --radius", "--radius needs a value"},
+      {"frobnicate", "unknown command 'frobnicate'"},
+  };
+  for (const Case& c : cases) {
+    Result r = vhx(c.args);
+    EXPECT_EQ(r.code, 2) << c.args;
+    EXPECT_NE(r.err.find(c.needle), std::string::npos) << c.args << " -> " << r.err;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+  }
+}
+
+TEST_F(Cli, BadInputsAreOneLineErrorsNamingTheFile) {
+  Result r = vhx("expand --hints missing.pfm --out o.pfm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("missing.pfm"), std::string::npos) << r.err;
+  EXPECT_EQ(lines(r.err), 1);
+
+  std::ofstream(file("trunc.pfm")) << "Pf\n30 20\n-1\nabc";
+  r = vhx("expand --hints trunc.pfm --out o.pfm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("trunc.pfm: truncated"), std::string::npos) << r.err;
+
+  r = vhx("expand --hints hints.pfm --image small.png --out o.pfm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("size mismatch: the hints hints.pfm are 30x20 but the image small.png is 30x19"),
+            std::string::npos) << r.err;
+
+  r = vhx("expand --hints hints.pfm --out o.pfm --radius -3");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("radius must be finite and > 0 (got -3)"), std::string::npos) << r.err;
+
+  std::ofstream(file("h.csv")) << "1,2,3\n";
+  r = vhx("expand --hints h.csv --out o.pfm");
+  EXPECT_NE(r.err.find("--size"), std::string::npos) << r.err;
+  r = vhx("expand --hints h.csv --size 30x20 --out o.pfm");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_FALSE(fs::exists(file("o.pfm.tmp")));
+}
+
+TEST_F(Cli, NeverOverwritesAnInput) {
+  const std::string before = slurp(file("hints.pfm"));
+  Result r = vhx("expand --hints hints.pfm --out hints.pfm");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("it is an input"), std::string::npos) << r.err;
+  r = vhx("expand --hints hints.pfm --out ./sub/../hints.pfm");
+  EXPECT_NE(r.code, 0);
+  r = vhx("expand --hints hints.pfm --image left.png --out o.pfm --viz left.png");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(slurp(file("hints.pfm")), before);
+}
+
+TEST_F(Cli, OutputsAreWrittenWholeOrNotAtAll) {
+  const auto before = listing();
+  // The stats cannot be written (no such folder): the map is not written either.
+  Result r = vhx("expand --hints hints.pfm --out out.pfm --stats nodir/st.json");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("nodir/st.json"), std::string::npos) << r.err;
+  EXPECT_EQ(listing(), before);  // no out.pfm, no temporary file
+  // An existing output is replaced only by a complete new one.
+  ASSERT_EQ(vhx("expand --hints hints.pfm --out out.pfm").code, 0);
+  const std::string first = slurp(file("out.pfm"));
+  r = vhx("expand --hints hints.pfm --out out.pfm --radius 1.2 --stats nodir/x.json");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(slurp(file("out.pfm")), first);
+}
+
+TEST_F(Cli, CudaBackendWhereThereIsNoneSaysSo) {
+  if (vhx::cuda_status().ok()) GTEST_SKIP() << "a GPU is present; covered by the CUDA tests";
+  Result r = vhx("expand --hints hints.pfm --out o.pfm --backend cuda");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_TRUE(r.err.find("not in this build") != std::string::npos ||
+              r.err.find("GPU") != std::string::npos) << r.err;
+  EXPECT_EQ(lines(r.err), 1);
+  EXPECT_FALSE(fs::exists(file("o.pfm")));
+}
+
+TEST_F(Cli, DemoRunsWithoutFiles) {
+  Result r = vhx("demo --out d");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* m : {"sparse", "graph", "linear", "MAE"}) EXPECT_NE(r.out.find(m), std::string::npos);
+  for (const char* f : {"demo.png", "left.png", "right.png", "hints.pfm", "graph.pfm", "linear.pfm", "gt.pfm"}) {
+    EXPECT_TRUE(fs::exists(file(std::string("d/") + f))) << f;
+  }
+  // The demo's maps are real: the graph expansion of its hints is its graph map.
+  r = vhx("expand --hints d/hints.pfm --image d/left.png --out g.pfm");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(slurp(file("g.pfm")), slurp(file("d/graph.pfm")));
+}
+
+TEST_F(Cli, MetricsJson) {
+  vhx::HintMap gt(4, 4, 10.f), pred(4, 4);
+  pred.at(0, 0) = 10.5f;  // error 0.5
+  pred.at(1, 1) = 13.f;   // error 3: bad-2 and bad-3? > 3 is false
+  pred.at(2, 2) = 16.f;   // error 6
+  gt.at(3, 3) = 0.f;
+  pred.at(3, 3) = 5.f;    // not evaluated: no ground truth
+  ASSERT_TRUE(vhx::write_hints(file("gt.pfm"), gt.view()).ok());
+  ASSERT_TRUE(vhx::write_hints(file("pred.pfm"), pred.view()).ok());
+  Result r = vhx("metrics --pred pred.pfm --gt gt.pfm --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* key : {"\"valid\": 3", "\"mae\": 3.16667", "\"bad2\": 66.6667", "\"bad3\": 33.3333",
+                          "\"bad4\": 33.3333", "\"bad5\": 33.3333", "\"coverage\": 20", "\"density\": 25"}) {
+    EXPECT_NE(r.out.find(key), std::string::npos) << key << " in " << r.out;
+  }
+}
+
+}  // namespace
