@@ -33,6 +33,9 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
                                 std::uint64_t first_position, std::uint64_t budget,
                                 EdgeList* out);
 
+// Sorts rank keys ascending (an LSD radix sort).
+void sort_keys(std::vector<std::uint64_t>* keys);
+
 // Draws the edges of `list` (any order) into `out` (frame 0), shortest rank
 // first, into pixels that are still 0; returns the pixels written.
 std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, const EdgeList& list,

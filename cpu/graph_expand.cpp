@@ -106,7 +106,12 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   SearchParams sp;
   sp.sorted = false;
   std::vector<std::uint32_t> found;
+  found.reserve(256);
   std::uint64_t count = 0;
+  const std::size_t guess = std::min<std::uint64_t>(budget, 4 * n);
+  out->i.reserve(out->i.size() + guess);
+  out->j.reserve(out->j.size() + guess);
+  out->key.reserve(out->key.size() + guess);
   for (std::size_t a = 0; a < n; ++a) {
     CollectWithin result(search_r2, &found);
     const double query[3] = {points(static_cast<Eigen::Index>(a), 0),
@@ -134,11 +139,36 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   return count;
 }
 
+void sort_keys(std::vector<std::uint64_t>* keys) {
+  // LSD radix sort, 16 bits a pass; a pass whose digit is the same for every
+  // key is skipped (the position bits above log2(edges) are all zero).
+  std::vector<std::uint64_t>& a = *keys;
+  if (a.size() < 2048) {
+    std::sort(a.begin(), a.end());
+    return;
+  }
+  std::vector<std::uint64_t> b(a.size());
+  std::vector<std::uint32_t> count(1u << 16);
+  for (int shift = 0; shift < 64; shift += 16) {
+    std::fill(count.begin(), count.end(), 0u);
+    for (std::uint64_t k : a) ++count[(k >> shift) & 0xffffu];
+    if (count[(a[0] >> shift) & 0xffffu] == a.size()) continue;
+    std::uint32_t sum = 0;
+    for (std::uint32_t& c : count) {
+      const std::uint32_t n = c;
+      c = sum;
+      sum += n;
+    }
+    for (std::uint64_t k : a) b[count[(k >> shift) & 0xffffu]++] = k;
+    a.swap(b);
+  }
+}
+
 std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, const EdgeList& list,
                               std::uint64_t first_position, HintMapView out) {
   // Process edges in rank order; the position in the low bits finds the edge.
   std::vector<std::uint64_t> order(list.key);
-  std::sort(order.begin(), order.end());
+  sort_keys(&order);
   std::uint64_t filled = 0;
   for (std::uint64_t key : order) {
     const std::size_t e = static_cast<std::size_t>((key & 0xffffffffull) - first_position);
@@ -148,9 +178,14 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, const EdgeList&
     const int dc = b.c - a.c;
     const int n = std::max(std::abs(dr), std::abs(dc));
     const float dd = fsub(b.d, a.d);
+    // The digital line of the spec, floor((2*m*d + n) / (2*n)), walked
+    // without a division per step (MinorAxisWalker; tests/test_math.cpp
+    // checks it against the formula for every line up to n = 300, and the
+    // oracle tests evaluate the formula itself).
+    MinorAxisWalker wr(dr, n), wc(dc, n);
     for (int m = 1; m < n; ++m) {
-      const int r = a.r + line_offset(dr, n, m);
-      const int c = a.c + line_offset(dc, n, m);
+      const int r = a.r + wr.next();
+      const int c = a.c + wc.next();
       float* px = out.row(r) + c;
       if (*px != 0.f) continue;  // an input hint, or written by a shorter edge
       *px = line_value(a.d, dd, m, n);
@@ -224,7 +259,7 @@ Status graph_edges(ConstHintMapView hints, const ImageView* image, const GraphOp
                     total);
     }
     std::vector<std::uint64_t> order(list.key);
-    std::sort(order.begin(), order.end());
+    detail::sort_keys(&order);
     edges->clear();
     edges->reserve(order.size());
     for (std::uint64_t key : order) {

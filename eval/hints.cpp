@@ -49,20 +49,26 @@ class KeypointSource : public HintSource {
   Status make(const LoadedScene& s, std::uint64_t seed, HintMap* hints) const override {
     if (s.left.empty()) return Status(Code::kInvalidArgument, s.scene.name + ": no left image");
     if (o_.count < 1) return Status(Code::kInvalidArgument, "keypoint count must be >= 1");
+    // Every corner, strongest first (maxCorners = 0: no limit); the first
+    // `count` that land on valid ground truth become hints, so sparse ground
+    // truth (KITTI's LiDAR) still gives `count` hints where it can.
     std::vector<cv::Point2f> corners;
     try {
-      cv::goodFeaturesToTrack(grey_of(s.left), corners, o_.count, o_.quality, o_.min_distance);
+      cv::goodFeaturesToTrack(grey_of(s.left), corners, 0, o_.quality, o_.min_distance);
     } catch (const cv::Exception& e) {
       return Status(Code::kInternal, std::string("corner detection failed: ") + e.what());
     }
     HintMap h(s.gt.rows(), s.gt.cols());
     Rng rng(seed);
+    int taken = 0;
     for (const cv::Point2f& p : corners) {
+      if (taken == o_.count) break;
       const int r = std::clamp(static_cast<int>(std::lround(p.y)), 0, h.rows() - 1);
       const int c = std::clamp(static_cast<int>(std::lround(p.x)), 0, h.cols() - 1);
       const float g = s.gt.at(r, c);
       if (!valid(g) || h.at(r, c) > 0.f) continue;
       h.at(r, c) = noisy(g, o_.noise, rng);
+      ++taken;
     }
     *hints = std::move(h);
     return Status::Ok();

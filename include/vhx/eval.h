@@ -92,8 +92,9 @@ struct KeypointOptions {
   double min_distance = 3.0;    // pixels between corners (real detectors cluster on texture)
   NoiseModel noise;
 };
-// Shi-Tomasi corners (cv::goodFeaturesToTrack) on the left image, the ground
-// truth read there (corners on invalid ground truth are dropped), plus noise.
+// Shi-Tomasi corners (cv::goodFeaturesToTrack) on the left image, strongest
+// first; the first `count` on valid ground truth become hints (the ground
+// truth read there, plus noise).
 std::unique_ptr<HintSource> keypoint_hints(const KeypointOptions& options);
 
 struct LidarOptions {
