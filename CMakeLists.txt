@@ -109,7 +109,6 @@ if(VHX_CUDA_ENABLED)
     kernels/workspace.cu
     kernels/graph_expand.cu
     kernels/linear_expand.cu
-    kernels/guidance.cu
     kernels/host_api.cu)
   if(BUILD_SHARED_LIBS)
     target_link_libraries(vhx PUBLIC CUDA::cudart)

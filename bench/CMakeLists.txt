@@ -1,5 +1,8 @@
 # Benchmarks: Google Benchmark, inputs from scripts/prepare-bench-inputs.sh.
 add_executable(vhx_bench bench_expand.cpp)
+if(VHX_CUDA_ENABLED)
+  target_sources(vhx_bench PRIVATE bench_cuda.cpp)
+endif()
 target_link_libraries(vhx_bench PRIVATE vhx_io benchmark::benchmark)
 target_include_directories(vhx_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(vhx_bench PRIVATE

@@ -11,7 +11,7 @@ namespace vhx {
 
 namespace {
 
-Status not_built() {
+[[maybe_unused]] Status not_built() {
   return Status(Code::kNotBuilt,
                 "the CUDA backend is not in this build of vhx (configure with "
                 "-DVHX_WITH_CUDA=ON on a machine with the CUDA toolkit)");

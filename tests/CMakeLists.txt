@@ -35,3 +35,9 @@ if(TARGET vhx_cli)
   target_compile_definitions(vhx_cli_tests PRIVATE VHX_CLI_PATH="$<TARGET_FILE:vhx_cli>")
   add_dependencies(vhx_cli_tests vhx_cli)
 endif()
+
+# The CUDA backend's device-pointer API (skips without a GPU).
+if(VHX_CUDA_ENABLED)
+  vhx_add_test_binary(vhx_cuda_tests test_cuda.cpp)
+  target_link_libraries(vhx_cuda_tests PRIVATE vhx GTest::gtest GTest::gtest_main Eigen3::Eigen nanoflann::nanoflann)
+endif()

@@ -497,7 +497,9 @@ TEST(Files, OutputsMayNotBeInputsOrEachOther) {
   EXPECT_NE(s.message().find("same file"), std::string::npos) << s.message();
   std::error_code ec;
   fs::create_symlink(dir.file("in.pfm"), dir.file("link.pfm"), ec);
-  if (!ec) EXPECT_TRUE(vhx::same_file(dir.file("link.pfm"), dir.file("in.pfm")));
+  if (!ec) {
+    EXPECT_TRUE(vhx::same_file(dir.file("link.pfm"), dir.file("in.pfm")));
+  }
 }
 
 // ---- pictures ----------------------------------------------------------------------------

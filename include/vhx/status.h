@@ -23,7 +23,15 @@ enum class Code : int {
 
 const char* code_name(Code code);
 
-class [[nodiscard]] Status {
+// nvcc's front end warns about assignments of [[nodiscard]] class values, so
+// the attribute is kept for host compilers only.
+#if defined(__CUDACC__)
+#define VHX_NODISCARD
+#else
+#define VHX_NODISCARD [[nodiscard]]
+#endif
+
+class VHX_NODISCARD Status {
  public:
   Status() = default;  // success
   Status(Code code, std::string message, std::uint64_t needed = 0)

@@ -40,8 +40,10 @@ struct PlaneView {
     v.frame_stride = 0;
     return v;
   }
-  operator PlaneView<const T>() const {  // NOLINT: a mutable view is also a const one
-    return PlaneView<const T>{data, rows, cols, pitch, frames, frame_stride};
+  // A mutable view is also a const one.
+  template <class U = T, class = typename std::enable_if<!std::is_const<U>::value>::type>
+  operator PlaneView<const U>() const {  // NOLINT(google-explicit-constructor)
+    return PlaneView<const U>{data, rows, cols, pitch, frames, frame_stride};
   }
 };
 
