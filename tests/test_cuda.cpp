@@ -270,7 +270,8 @@ TEST_F(CudaTest, EmptyAndHintFreeFrames) {
   ASSERT_TRUE(vhx::cuda::linear_expand(ws, d.view(), o.view(), LinearOptions{}, stream_).ok());
   CUDA_OK(cudaStreamSynchronize(stream_));
   EXPECT_EQ(ws.stats(), (ExpandStats{0, 0, 0}));
-  for (float v : o.download(1).values()) EXPECT_EQ(v, 0.f);
+  const HintMap frame1 = o.download(1);
+  for (float v : frame1.values()) EXPECT_EQ(v, 0.f);
   vhx::HintMapView zero{nullptr, 0, 0, 0};
   ASSERT_TRUE(vhx::cuda::graph_expand(ws, zero, nullptr, zero, GraphOptions{}, stream_).ok());
   CUDA_OK(cudaStreamSynchronize(stream_));
