@@ -90,7 +90,9 @@ add_library(vhx
   core/validate.cpp
   core/dispatch.cpp
   cpu/graph_expand.cpp
-  cpu/linear_expand.cpp)
+  core/guidance_checks.cpp
+  cpu/linear_expand.cpp
+  cpu/guidance.cpp)
 add_library(vhx::vhx ALIAS vhx)
 target_include_directories(vhx
   PUBLIC
@@ -109,6 +111,7 @@ if(VHX_CUDA_ENABLED)
     kernels/workspace.cu
     kernels/graph_expand.cu
     kernels/linear_expand.cu
+    kernels/guidance.cu
     kernels/host_api.cu)
   if(BUILD_SHARED_LIBS)
     target_link_libraries(vhx PUBLIC CUDA::cudart)
@@ -182,10 +185,11 @@ install(TARGETS ${VHX_EXPORTED_TARGETS} EXPORT vhxTargets
 install(DIRECTORY include/vhx DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
   FILES_MATCHING PATTERN "*.h"
   PATTERN "cuda.h" EXCLUDE
+  PATTERN "cuda_guidance.h" EXCLUDE
   PATTERN "eval.h" EXCLUDE
   PATTERN "opencv.h" EXCLUDE)
 if(VHX_CUDA_ENABLED)
-  install(FILES include/vhx/cuda.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vhx)
+  install(FILES include/vhx/cuda.h include/vhx/cuda_guidance.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vhx)
 endif()
 if(VHX_OPENCV_ENABLED)
   install(FILES include/vhx/eval.h include/vhx/opencv.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vhx)

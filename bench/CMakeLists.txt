@@ -1,5 +1,5 @@
 # Benchmarks: Google Benchmark, inputs from scripts/prepare-bench-inputs.sh.
-add_executable(vhx_bench bench_expand.cpp)
+add_executable(vhx_bench bench_expand.cpp bench_guidance.cpp)
 if(VHX_CUDA_ENABLED)
   target_sources(vhx_bench PRIVATE bench_cuda.cpp)
 endif()

@@ -114,9 +114,9 @@ void register_cpu_benchmarks() {
   }
 }
 
+void register_guidance_benchmarks();
 #if VHX_WITH_CUDA
 void register_cuda_benchmarks();
-std::string cuda_context();
 #endif
 
 int main(int argc, char** argv) {
@@ -124,6 +124,7 @@ int main(int argc, char** argv) {
   benchmark::AddCustomContext("inputs", vhx_bench::inputs_dir());
   benchmark::AddCustomContext("gpu", vhx::cuda_device_description());
   register_cpu_benchmarks();
+  register_guidance_benchmarks();
 #if VHX_WITH_CUDA
   register_cuda_benchmarks();
 #endif

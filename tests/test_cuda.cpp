@@ -180,7 +180,7 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream, vhx
 TEST_F(CudaTest, GraphEqualsCpuOnRandomInputs) {
   std::mt19937 rng(2024);
   vhx::cuda::Workspace ws;  // one workspace for all: it grows as frames get bigger
-  for (const Case& c : random_cases(400, 1)) {
+  for (const Case& c : random_cases(vhx_test::cases(400), 1)) {
     check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
     if (HasFatalFailure()) return;
   }
@@ -189,7 +189,7 @@ TEST_F(CudaTest, GraphEqualsCpuOnRandomInputs) {
 TEST_F(CudaTest, ThrustSortedRanksGiveTheSameOutput) {
   std::mt19937 rng(99);
   vhx::cuda::Workspace ws;
-  for (const Case& c : random_cases(120, 2)) {
+  for (const Case& c : random_cases(vhx_test::cases(120), 2)) {
     check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kSort);
     if (HasFatalFailure()) return;
   }
@@ -284,7 +284,7 @@ TEST_F(CudaTest, LinearEqualsCpuOnRandomInputs) {
   std::mt19937 rng(31);
   vhx::cuda::Workspace ws;
   const std::vector<std::vector<int>> tilings = {{8, 16}, {3}, {5, 7, 11}, {1, 2}, {64}, {}, {300}};
-  for (int k = 0; k < 300; ++k) {
+  for (int k = 0; k < vhx_test::cases(300); ++k) {
     const int rows = 1 + static_cast<int>(rng() % 100), cols = 1 + static_cast<int>(rng() % 140);
     const int frames = 1 + static_cast<int>(rng() % 3);
     LinearOptions o;

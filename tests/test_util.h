@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <random>
 #include <string>
@@ -16,6 +17,13 @@
 #include "vhx/views.h"
 
 namespace vhx_test {
+
+// The number of random cases to run: n, or n / 10 (at least 1) when
+// VHX_TEST_QUICK is set (for runs under compute-sanitizer, which is slow).
+inline int cases(int n) {
+  const char* q = std::getenv("VHX_TEST_QUICK");
+  return (q != nullptr && *q != '\0' && *q != '0') ? std::max(1, n / 10) : n;
+}
 
 // Every backend this build has: CPU, and CUDA when it was compiled in. A test
 // on a backend that cannot run here skips with the reason.

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Runs on the GPU machine: the GPU tests, compute-sanitizer (memcheck and
+# racecheck) and the benchmarks, from a build made elsewhere (carried in
+# .devcarry/). Logs go to $OUT.
+set -u
+OUT=${OUT:-/tmp/vhx-out}
+mkdir -p "$OUT"
+B=.devcarry/build
+export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-}
+export VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
+step() { echo "=== $* ($(date +%T))"; }
+{
+  step machine
+  nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm --format=csv
+  nvcc --version | tail -2
+  compute-sanitizer --version | head -1
+} 2>&1 | tee "$OUT/machine.txt"
+step tests
+timeout 300 $B/tests/vhx_tests --gtest_brief=1 > "$OUT/tests-core.log" 2>&1; echo "vhx_tests rc=$?"
+tail -3 "$OUT/tests-core.log"
+timeout 300 $B/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/tests-cuda.log" 2>&1; echo "vhx_cuda_tests rc=$?"
+tail -3 "$OUT/tests-cuda.log"
+grep -E "FAILED|Failure" -A5 "$OUT/tests-core.log" "$OUT/tests-cuda.log" | head -40
+if [ "${SKIP_SANITIZER:-0}" = 0 ]; then
+  step memcheck
+  VHX_TEST_QUICK=1 timeout 400 compute-sanitizer --tool memcheck --leak-check full --error-exitcode 9 \
+    $B/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/memcheck-cuda.log" 2>&1; echo "memcheck cuda rc=$?"
+  tail -4 "$OUT/memcheck-cuda.log"
+  VHX_TEST_QUICK=1 timeout 300 compute-sanitizer --tool memcheck --error-exitcode 9 \
+    $B/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:GuidanceCuda*' > "$OUT/memcheck-core.log" 2>&1; echo "memcheck core rc=$?"
+  tail -4 "$OUT/memcheck-core.log"
+  step racecheck
+  VHX_TEST_QUICK=1 timeout 400 compute-sanitizer --tool racecheck --error-exitcode 9 \
+    $B/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/racecheck-cuda.log" 2>&1; echo "racecheck rc=$?"
+  tail -4 "$OUT/racecheck-cuda.log"
+fi
+if [ "${SKIP_BENCH:-0}" = 0 ]; then
+  step bench
+  timeout 400 $B/bench/vhx_bench --benchmark_filter="${BENCH_FILTER:-.}" --benchmark_min_time=${BENCH_MIN_TIME:-0.3} \
+    --benchmark_out="$OUT/bench.json" --benchmark_out_format=json > "$OUT/bench.txt" 2>&1; echo "bench rc=$?"
+  grep -E "cuda|gpu:" "$OUT/bench.txt" | cut -c1-150
+fi
+step done
