@@ -17,13 +17,13 @@ using vhx_bench::Input;
 const char* kTeddy = "middlebury2003/teddy";
 const char* kKitti = "kitti2015/000046_10";
 
-#define BENCH_CUDA(call)                                        \
-  do {                                                          \
-    const cudaError_t e_ = (call);                              \
-    if (e_ != cudaSuccess) {                                    \
-      st.SkipWithError(cudaGetErrorString(e_));                 \
-      return;                                                   \
-    }                                                           \
+#define BENCH_CUDA(call)                        \
+  do {                                          \
+    const cudaError_t e_ = (call);              \
+    if (e_ != cudaSuccess) {                    \
+      st.SkipWithError(cudaGetErrorString(e_)); \
+      return;                                   \
+    }                                           \
   } while (0)
 
 // A frame (or `frames` copies of it) on the GPU.
@@ -47,7 +47,8 @@ struct DeviceFrames {
     if (e == cudaSuccess) e = cudaMalloc(reinterpret_cast<void**>(&image), img_n * frames);
     for (int f = 0; f < frames && e == cudaSuccess; ++f) {
       e = cudaMemcpy(hints + n * f, src.hints.data(), n * 4, cudaMemcpyHostToDevice);
-      if (e == cudaSuccess) e = cudaMemcpy(image + img_n * f, src.image.data(), img_n, cudaMemcpyHostToDevice);
+      if (e == cudaSuccess)
+        e = cudaMemcpy(image + img_n * f, src.image.data(), img_n, cudaMemcpyHostToDevice);
     }
     in = vhx::ConstHintMapView{hints, rows, cols, static_cast<std::size_t>(cols) * 4, frames};
     o = vhx::HintMapView{out, rows, cols, static_cast<std::size_t>(cols) * 4, frames};
@@ -72,8 +73,10 @@ void set_counters(benchmark::State& st, const Input& in, const vhx::ExpandStats&
   st.counters["hints"] = static_cast<double>(s.nodes) / frames;
   st.counters["edges"] = static_cast<double>(s.edges) / frames;
   st.counters["filled"] = static_cast<double>(s.filled) / frames;
-  st.counters["frames/s"] = benchmark::Counter(frames, benchmark::Counter::kIsIterationInvariantRate);
-  st.SetItemsProcessed(st.iterations() * frames * static_cast<std::int64_t>(in.hints.rows()) * in.hints.cols());
+  st.counters["frames/s"] =
+      benchmark::Counter(frames, benchmark::Counter::kIsIterationInvariantRate);
+  st.SetItemsProcessed(st.iterations() * frames * static_cast<std::int64_t>(in.hints.rows()) *
+                       in.hints.cols());
 }
 
 void graph_cuda(benchmark::State& st, std::string set, std::string scene, float radius, int frames,
@@ -231,16 +234,18 @@ void register_cuda_benchmarks() {
     if (g.frames > 1) name += "/batch" + std::to_string(g.frames);
     if (g.mode == RankMode::kSort) name += "/thrust-sort";
     if (g.graph) name += "/cuda-graph";
-    benchmark::RegisterBenchmark(name.c_str(), graph_cuda, std::string(g.set), std::string(g.scene), g.radius,
-                                 g.frames, g.mode, g.graph)
+    benchmark::RegisterBenchmark(name.c_str(), graph_cuda, std::string(g.set), std::string(g.scene),
+                                 g.radius, g.frames, g.mode, g.graph)
         ->UseManualTime()
         ->Unit(benchmark::kMicrosecond);
   }
   for (const char* set : {"kp600", "lidar5"}) {
     for (int frames : {1, 64}) {
-      std::string name = std::string("linear/cuda/") + short_scene(kKitti) + "/" + set + "/tiles8,16";
+      std::string name =
+          std::string("linear/cuda/") + short_scene(kKitti) + "/" + set + "/tiles8,16";
       if (frames > 1) name += "/batch" + std::to_string(frames);
-      benchmark::RegisterBenchmark(name.c_str(), linear_cuda, std::string(set), std::string(kKitti), frames)
+      benchmark::RegisterBenchmark(name.c_str(), linear_cuda, std::string(set), std::string(kKitti),
+                                   frames)
           ->UseManualTime()
           ->Unit(benchmark::kMicrosecond);
     }

@@ -22,7 +22,8 @@ void set_counters(benchmark::State& st, const Input& in, const vhx::ExpandStats&
   st.counters["edges"] = static_cast<double>(s.edges);
   st.counters["filled"] = static_cast<double>(s.filled);
   st.counters["frames/s"] = benchmark::Counter(1, benchmark::Counter::kIsIterationInvariantRate);
-  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(in.hints.rows()) * in.hints.cols());
+  st.SetItemsProcessed(st.iterations() * static_cast<std::int64_t>(in.hints.rows()) *
+                       in.hints.cols());
 }
 
 void graph_cpu(benchmark::State& st, std::string set, std::string scene, float radius) {
@@ -58,7 +59,8 @@ void linear_cpu(benchmark::State& st, std::string set, std::string scene) {
   vhx::HintMap out(in->hints.rows(), in->hints.cols());
   vhx::ExpandStats s;
   for (auto _ : st) {
-    const vhx::Status status = vhx::linear_expand(in->hints.view(), out.view(), vhx::LinearOptions{}, &s);
+    const vhx::Status status =
+        vhx::linear_expand(in->hints.view(), out.view(), vhx::LinearOptions{}, &s);
     if (!status.ok()) {
       st.SkipWithError(status.to_string().c_str());
       return;
@@ -104,11 +106,13 @@ void register_cpu_benchmarks() {
   for (const G& g : graph) {
     const std::string name = std::string("graph/cpu/") + short_scene(g.scene) + "/" + g.set + "/R" +
                              std::to_string(static_cast<int>(g.radius));
-    benchmark::RegisterBenchmark(name.c_str(), graph_cpu, std::string(g.set), std::string(g.scene), g.radius)
+    benchmark::RegisterBenchmark(name.c_str(), graph_cpu, std::string(g.set), std::string(g.scene),
+                                 g.radius)
         ->Unit(benchmark::kMillisecond);
   }
   for (const char* set : {"kp600", "lidar5"}) {
-    const std::string name = std::string("linear/cpu/") + short_scene(kKitti) + "/" + set + "/tiles8,16";
+    const std::string name =
+        std::string("linear/cpu/") + short_scene(kKitti) + "/" + set + "/tiles8,16";
     benchmark::RegisterBenchmark(name.c_str(), linear_cpu, std::string(set), std::string(kKitti))
         ->Unit(benchmark::kMillisecond);
   }

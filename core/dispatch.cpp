@@ -21,8 +21,10 @@ namespace {
 
 const char* backend_name(Backend backend) {
   switch (backend) {
-    case Backend::kCpu: return "cpu";
-    case Backend::kCuda: return "cuda";
+    case Backend::kCpu:
+      return "cpu";
+    case Backend::kCuda:
+      return "cuda";
   }
   return "unknown";
 }
@@ -60,7 +62,8 @@ Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView 
   if (!s.ok()) return s;
   try {
     switch (backend) {
-      case Backend::kCpu: return detail::cpu_graph_expand(hints, image, out, options, stats);
+      case Backend::kCpu:
+        return detail::cpu_graph_expand(hints, image, out, options, stats);
       case Backend::kCuda:
 #if VHX_WITH_CUDA
         return detail::cuda_graph_expand_host(hints, image, out, options, stats);
@@ -82,7 +85,8 @@ Status linear_expand(ConstHintMapView hints, HintMapView out, const LinearOption
   if (!s.ok()) return s;
   try {
     switch (backend) {
-      case Backend::kCpu: return detail::cpu_linear_expand(hints, out, options, stats);
+      case Backend::kCpu:
+        return detail::cpu_linear_expand(hints, out, options, stats);
       case Backend::kCuda:
 #if VHX_WITH_CUDA
         return detail::cuda_linear_expand_host(hints, out, options, stats);

@@ -46,8 +46,8 @@ Status check_plane(const char* name, const void* data, int rows, int cols, std::
   if (frames < 1) return invalid(n + ": frames must be >= 1 (got " + std::to_string(frames) + ")");
   if (rows == 0 || cols == 0) return Status::Ok();
   if (data == nullptr) {
-    return invalid(n + ": null pointer for a " + std::to_string(rows) + "x" +
-                   std::to_string(cols) + " map");
+    return invalid(n + ": null pointer for a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                   " map");
   }
   const std::size_t row_bytes = static_cast<std::size_t>(cols) * elem_bytes;
   if (pitch < row_bytes) {
@@ -59,7 +59,8 @@ Status check_plane(const char* name, const void* data, int rows, int cols, std::
     return invalid(n + ": pitch " + std::to_string(pitch) + " bytes is not a multiple of " +
                    std::to_string(elem_bytes));
   }
-  const std::size_t stride = frame_stride != 0 ? frame_stride : static_cast<std::size_t>(rows) * pitch;
+  const std::size_t stride =
+      frame_stride != 0 ? frame_stride : static_cast<std::size_t>(rows) * pitch;
   if (frames > 1 && stride < static_cast<std::size_t>(rows) * pitch) {
     return invalid(n + ": frame_stride " + std::to_string(stride) +
                    " bytes is smaller than a frame (" + std::to_string(rows) + " rows x " +
@@ -92,11 +93,13 @@ Status check_output(ConstHintMapView in, HintMapView out) {
                    std::to_string(in.frames));
   }
   const ByteRange a = range_of(in.data, in.rows, in.cols, in.pitch, in.frames, in.stride(), 4);
-  const ByteRange b = range_of(out.data, out.rows, out.cols, out.pitch, out.frames, out.stride(), 4);
+  const ByteRange b =
+      range_of(out.data, out.rows, out.cols, out.pitch, out.frames, out.stride(), 4);
   const bool same = in.data == out.data && in.pitch == out.pitch && in.stride() == out.stride();
   if (!same && a.begin < b.end && b.begin < a.end) {
-    return invalid("out overlaps the hints without being the same buffer (in place needs the same "
-                   "data pointer, pitch and frame stride)");
+    return invalid(
+        "out overlaps the hints without being the same buffer (in place needs the same "
+        "data pointer, pitch and frame stride)");
   }
   return Status::Ok();
 }
@@ -107,16 +110,15 @@ Status check_image(const ImageView* image, ConstHintMapView hints) {
     return invalid("image: channels must be 1, 3 or 4 (got " + std::to_string(image->channels) +
                    ")");
   }
-  Status s = check_plane("image", image->data, image->rows, image->cols, image->pitch,
-                         static_cast<std::size_t>(image->channels), image->frames,
-                         image->frame_stride);
+  Status s =
+      check_plane("image", image->data, image->rows, image->cols, image->pitch,
+                  static_cast<std::size_t>(image->channels), image->frames, image->frame_stride);
   if (!s.ok()) return s;
   if (image->rows != hints.rows || image->cols != hints.cols || image->frames != hints.frames) {
     return invalid("image is " + std::to_string(image->cols) + "x" + std::to_string(image->rows) +
                    " (cols x rows), " + std::to_string(image->frames) +
                    " frame(s), but the hint map is " + std::to_string(hints.cols) + "x" +
-                   std::to_string(hints.rows) + ", " + std::to_string(hints.frames) +
-                   " frame(s)");
+                   std::to_string(hints.rows) + ", " + std::to_string(hints.frames) + " frame(s)");
   }
   return Status::Ok();
 }

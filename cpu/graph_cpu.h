@@ -30,8 +30,7 @@ struct EdgeList {
 // from `first_position` on in (i, j) order. Stops storing (but keeps counting)
 // once `out` holds `budget` edges. Returns the number of edges found.
 std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgeParams& params,
-                                std::uint64_t first_position, std::uint64_t budget,
-                                EdgeList* out);
+                                std::uint64_t first_position, std::uint64_t budget, EdgeList* out);
 
 // Sorts rank keys ascending (an LSD radix sort).
 void sort_keys(std::vector<std::uint64_t>* keys);

@@ -4,8 +4,8 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstdlib>
-#include <new>
 #include <nanoflann.hpp>
+#include <new>
 
 #include "cpu/graph_cpu.h"
 #include "detail/validate.h"
@@ -83,8 +83,7 @@ std::vector<NodeRef> extract_nodes(ConstHintMapView hints, const ImageView* imag
 }
 
 std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgeParams& params,
-                                std::uint64_t first_position, std::uint64_t budget,
-                                EdgeList* out) {
+                                std::uint64_t first_position, std::uint64_t budget, EdgeList* out) {
   const std::size_t n = nodes.size();
   if (n < 2) return 0;
   PointMatrix points(static_cast<Eigen::Index>(n), 3);
@@ -120,8 +119,7 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
     found.clear();
     tree.findNeighbors(result, query, sp);
     // Keep j > i, in increasing j: edge positions then follow (i, j) order.
-    found.erase(std::remove_if(found.begin(), found.end(),
-                               [a](std::uint32_t j) { return j <= a; }),
+    found.erase(std::remove_if(found.begin(), found.end(), [a](std::uint32_t j) { return j <= a; }),
                 found.end());
     std::sort(found.begin(), found.end());
     for (std::uint32_t b : found) {
@@ -130,8 +128,8 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
       if (count < budget) {
         out->i.push_back(static_cast<std::uint32_t>(a));
         out->j.push_back(b);
-        out->key.push_back(edge_key(t, static_cast<std::uint32_t>(first_position + count),
-                                    params.length2d));
+        out->key.push_back(
+            edge_key(t, static_cast<std::uint32_t>(first_position + count), params.length2d));
       }
       ++count;
     }

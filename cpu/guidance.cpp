@@ -65,7 +65,8 @@ Status gsm_modulate(const float* in, float* out, const VolumeShape& sh, ConstHin
           }
         }
         for (int c = 0; c < sh.channels; ++c) {
-          const std::size_t at = ((static_cast<std::size_t>(n) * sh.channels + c) * sh.disparities + d) * plane;
+          const std::size_t at =
+              ((static_cast<std::size_t>(n) * sh.channels + c) * sh.disparities + d) * plane;
           for (std::size_t p = 0; p < plane; ++p) out[at + p] = fmul(factor[p], in[at + p]);
         }
       }
@@ -107,8 +108,9 @@ Status hint_search_range(ConstHintMapView hints, float* out, const SearchRangeOp
   return Status::Ok();
 }
 
-Status confidence_filter(const float* fl, const float* fr, const FeatureShape& sh, ConstHintMapView hints,
-                         HintMapView filtered, HintMapView confidence, const ConfidenceOptions& o) {
+Status confidence_filter(const float* fl, const float* fr, const FeatureShape& sh,
+                         ConstHintMapView hints, HintMapView filtered, HintMapView confidence,
+                         const ConfidenceOptions& o) {
   Status s = detail::check_confidence(fl, fr, sh, hints, filtered, confidence, o);
   if (!s.ok()) return s;
   const std::size_t plane = static_cast<std::size_t>(sh.height) * sh.width;
@@ -124,7 +126,8 @@ Status confidence_filter(const float* fl, const float* fr, const FeatureShape& s
         if (is_hint(hv) && detail::sample_at(static_cast<float>(x), hv, sh.width, &smp)) {
           float sum = 0.f;
           for (int c = 0; c < sh.channels; ++c) {
-            const std::size_t row = ((static_cast<std::size_t>(n) * sh.channels + c) * sh.height + y) * sh.width;
+            const std::size_t row =
+                ((static_cast<std::size_t>(n) * sh.channels + c) * sh.height + y) * sh.width;
             const float r = detail::lerp2(fr[row + smp.x0], fr[row + smp.x1], smp.a);
             const float e = fsub(fl[row + x], r);
             sum = fadd(sum, fmul(e, e));

@@ -26,9 +26,12 @@ std::uint64_t fnv1a(const std::string& s) {
 
 const char* method_name(Method m) {
   switch (m) {
-    case Method::kSparse: return "sparse";
-    case Method::kGraph: return "graph";
-    case Method::kLinear: return "linear";
+    case Method::kSparse:
+      return "sparse";
+    case Method::kGraph:
+      return "graph";
+    case Method::kLinear:
+      return "linear";
   }
   return "unknown";
 }
@@ -45,8 +48,9 @@ Status parse_methods(const std::string& text, std::vector<Method>* out) {
     } else if (item == "linear") {
       ms.push_back(Method::kLinear);
     } else {
-      return Status(Code::kInvalidArgument,
-                    "unknown method '" + item + "' (use sparse, graph and linear, comma-separated)");
+      return Status(
+          Code::kInvalidArgument,
+          "unknown method '" + item + "' (use sparse, graph and linear, comma-separated)");
     }
   }
   if (ms.empty()) return Status(Code::kInvalidArgument, "no methods given");
@@ -84,7 +88,9 @@ Status evaluate_scene(const LoadedScene& scene, const HintSource& source,
       }
       mr.expand_ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      if (!s.ok()) return Status(s.code(), std::string(method_name(m)) + " expansion: " + s.message(), s.needed());
+      if (!s.ok())
+        return Status(s.code(), std::string(method_name(m)) + " expansion: " + s.message(),
+                      s.needed());
     }
     s = compute_metrics(mr.map.view(), scene.gt.view(), mask, &mr.metrics);
     if (!s.ok()) return s;
@@ -124,7 +130,8 @@ std::vector<MethodSummary> summarize(const std::vector<SceneResult>& results,
       int with_error = 0;
       for (const SceneResult& r : results) {
         if (!r.ok) continue;
-        for (const MethodResult& mr : r.methods) with_error += mr.method == m && mr.metrics.valid > 0;
+        for (const MethodResult& mr : r.methods)
+          with_error += mr.method == m && mr.metrics.valid > 0;
       }
       const double n = s.scenes, ne = std::max(1, with_error);
       s.hints /= n;
@@ -187,12 +194,14 @@ std::string results_json(const std::vector<SceneResult>& results,
     means += (k ? ", " : "") + json::quote(method_name(s.method)) + ": " + o.str();
   }
   means += "}";
-  return "{\"settings\": " + settings + ",\n \"scenes\": " + scenes + ",\n \"mean\": " + means + "}\n";
+  return "{\"settings\": " + settings + ",\n \"scenes\": " + scenes + ",\n \"mean\": " + means +
+         "}\n";
 }
 
 std::string results_csv(const std::vector<SceneResult>& results) {
   std::ostringstream os;
-  os << "scene,method,hints,density,mae,bad2,bad3,bad4,bad5,coverage,valid,nodes,edges,filled,expand_ms,error\n";
+  os << "scene,method,hints,density,mae,bad2,bad3,bad4,bad5,coverage,valid,nodes,edges,filled,"
+        "expand_ms,error\n";
   char buf[512];
   for (const SceneResult& r : results) {
     if (!r.ok) {
@@ -203,7 +212,8 @@ std::string results_csv(const std::vector<SceneResult>& results) {
     }
     for (const MethodResult& mr : r.methods) {
       const Metrics& m = mr.metrics;
-      std::snprintf(buf, sizeof buf, "%s,%s,%llu,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%llu,%llu,%llu,%llu,%.4g,\n",
+      std::snprintf(buf, sizeof buf,
+                    "%s,%s,%llu,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%llu,%llu,%llu,%llu,%.4g,\n",
                     r.scene.c_str(), method_name(mr.method),
                     static_cast<unsigned long long>(m.pred_valid), m.density, m.mae, m.bad2, m.bad3,
                     m.bad4, m.bad5, m.coverage, static_cast<unsigned long long>(m.valid),

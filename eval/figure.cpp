@@ -17,8 +17,8 @@ void label(Image* img, const std::string& text) {
   const int thick = std::max(1, static_cast<int>(scale * 1.5));
   int base = 0;
   const cv::Size sz = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, thick, &base);
-  cv::rectangle(m, cv::Point(0, 0), cv::Point(sz.width + 10, sz.height + base + 8), cv::Scalar(0, 0, 0),
-                cv::FILLED);
+  cv::rectangle(m, cv::Point(0, 0), cv::Point(sz.width + 10, sz.height + base + 8),
+                cv::Scalar(0, 0, 0), cv::FILLED);
   cv::putText(m, text, cv::Point(5, sz.height + 4), cv::FONT_HERSHEY_SIMPLEX, scale,
               cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
 }
@@ -50,7 +50,8 @@ Image scene_figure(const LoadedScene& scene, const SceneResult& result) {
   Image gt = colorize(scene.gt.view(), scale, ColorizeOptions{0});
   label(&gt, "ground truth");
   panels.push_back(std::move(gt));
-  const MethodResult* err_of = graph != nullptr ? graph : (result.methods.empty() ? nullptr : &result.methods[0]);
+  const MethodResult* err_of =
+      graph != nullptr ? graph : (result.methods.empty() ? nullptr : &result.methods[0]);
   if (err_of != nullptr) {
     Image err = colorize_error(err_of->map.view(), scene.gt.view(), 5.f);
     label(&err, std::string("|error| of ") + method_name(err_of->method) + ", 0-5 px");

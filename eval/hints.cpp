@@ -90,7 +90,8 @@ class LidarSource : public HintSource {
     std::vector<std::uint32_t> valid_px;
     for (int r = 0; r < s.gt.rows(); ++r) {
       for (int c = 0; c < s.gt.cols(); ++c) {
-        if (valid(s.gt.at(r, c))) valid_px.push_back(static_cast<std::uint32_t>(r * s.gt.cols() + c));
+        if (valid(s.gt.at(r, c)))
+          valid_px.push_back(static_cast<std::uint32_t>(r * s.gt.cols() + c));
       }
     }
     const std::size_t want = static_cast<std::size_t>(
@@ -104,9 +105,11 @@ class LidarSource : public HintSource {
     HintMap h(s.gt.rows(), s.gt.cols());
     std::sort(valid_px.begin(), valid_px.begin() + static_cast<std::ptrdiff_t>(n));
     for (std::size_t k = 0; k < n; ++k) {
-      const int r = static_cast<int>(valid_px[k] / s.gt.cols()), c = static_cast<int>(valid_px[k] % s.gt.cols());
-      h.at(r, c) = o_.noise.sigma > 0.f || o_.noise.outliers > 0.f ? noisy(s.gt.at(r, c), o_.noise, rng)
-                                                                   : s.gt.at(r, c);
+      const int r = static_cast<int>(valid_px[k] / s.gt.cols()),
+                c = static_cast<int>(valid_px[k] % s.gt.cols());
+      h.at(r, c) = o_.noise.sigma > 0.f || o_.noise.outliers > 0.f
+                       ? noisy(s.gt.at(r, c), o_.noise, rng)
+                       : s.gt.at(r, c);
     }
     *hints = std::move(h);
     return Status::Ok();
@@ -167,7 +170,8 @@ std::unique_ptr<HintSource> file_hints(const std::string& dir) {
   return std::make_unique<FileSource>(dir);
 }
 
-std::string hint_file_for(const std::string& dir, const std::string& scene, const std::string& ext) {
+std::string hint_file_for(const std::string& dir, const std::string& scene,
+                          const std::string& ext) {
   return dir + "/" + scene + ext;
 }
 

@@ -15,16 +15,17 @@ Status compute_metrics(ConstHintMapView pred, ConstHintMapView gt, const Image* 
                        Metrics* out) {
   if (pred.rows != gt.rows || pred.cols != gt.cols) {
     return Status(Code::kInvalidArgument,
-                  "the prediction is " + std::to_string(pred.cols) + "x" + std::to_string(pred.rows) +
-                      " but the ground truth is " + std::to_string(gt.cols) + "x" +
-                      std::to_string(gt.rows));
+                  "the prediction is " + std::to_string(pred.cols) + "x" +
+                      std::to_string(pred.rows) + " but the ground truth is " +
+                      std::to_string(gt.cols) + "x" + std::to_string(gt.rows));
   }
   if (mask != nullptr && !mask->empty() &&
       (mask->rows() != gt.rows || mask->cols() != gt.cols || mask->channels() != 1)) {
     return Status(Code::kInvalidArgument,
-                  "the mask is " + std::to_string(mask->cols()) + "x" + std::to_string(mask->rows()) +
-                      "x" + std::to_string(mask->channels()) + " but the ground truth is " +
-                      std::to_string(gt.cols) + "x" + std::to_string(gt.rows) + "x1");
+                  "the mask is " + std::to_string(mask->cols()) + "x" +
+                      std::to_string(mask->rows()) + "x" + std::to_string(mask->channels()) +
+                      " but the ground truth is " + std::to_string(gt.cols) + "x" +
+                      std::to_string(gt.rows) + "x1");
   }
   const bool use_mask = mask != nullptr && !mask->empty();
   Metrics m;
@@ -54,7 +55,8 @@ Status compute_metrics(ConstHintMapView pred, ConstHintMapView gt, const Image* 
   m.bad4 = m.valid ? 100.0 * bad[2] / n : NAN;
   m.bad5 = m.valid ? 100.0 * bad[3] / n : NAN;
   m.coverage = m.gt_valid ? 100.0 * n / static_cast<double>(m.gt_valid) : 0.0;
-  m.density = m.pixels ? 100.0 * static_cast<double>(m.pred_valid) / static_cast<double>(m.pixels) : 0.0;
+  m.density =
+      m.pixels ? 100.0 * static_cast<double>(m.pred_valid) / static_cast<double>(m.pixels) : 0.0;
   *out = m;
   return Status::Ok();
 }

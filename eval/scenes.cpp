@@ -40,8 +40,9 @@ Status read_scene_list(const std::string& path, std::vector<Scene>* scenes) {
     while (std::getline(ss, item, '\t')) f.push_back(item);
     if (f.size() < 5 || f.size() > 6) {
       return Status(Code::kFormatError,
-                    path + " line " + std::to_string(line_no) + ": expected 5 or 6 tab-separated "
-                    "fields (scene, left, right, gt, gt_encoding[, nonocc_mask]), got " +
+                    path + " line " + std::to_string(line_no) +
+                        ": expected 5 or 6 tab-separated "
+                        "fields (scene, left, right, gt, gt_encoding[, nonocc_mask]), got " +
                         std::to_string(f.size()));
     }
     Scene sc;
@@ -50,7 +51,9 @@ Status read_scene_list(const std::string& path, std::vector<Scene>* scenes) {
     sc.right = join(dir, f[2]);
     sc.gt = join(dir, f[3]);
     s = parse_encoding(f[4], &sc.gt_encoding);
-    if (!s.ok()) return Status(Code::kFormatError, path + " line " + std::to_string(line_no) + ": " + s.message());
+    if (!s.ok())
+      return Status(Code::kFormatError,
+                    path + " line " + std::to_string(line_no) + ": " + s.message());
     if (f.size() == 6 && f[5] != "-" && !f[5].empty()) sc.mask = join(dir, f[5]);
     out.push_back(sc);
   }
@@ -119,10 +122,10 @@ Status load_scene(const Scene& scene, LoadedScene* out) {
   s = read_disparity(scene.gt, scene.gt_encoding, &ls.gt);
   if (!s.ok()) return s;
   if (ls.gt.rows() != ls.left.rows() || ls.gt.cols() != ls.left.cols()) {
-    return Status(Code::kFormatError,
-                  scene.gt + " is " + std::to_string(ls.gt.cols()) + "x" + std::to_string(ls.gt.rows()) +
-                      " but the left image " + scene.left + " is " + std::to_string(ls.left.cols()) +
-                      "x" + std::to_string(ls.left.rows()));
+    return Status(Code::kFormatError, scene.gt + " is " + std::to_string(ls.gt.cols()) + "x" +
+                                          std::to_string(ls.gt.rows()) + " but the left image " +
+                                          scene.left + " is " + std::to_string(ls.left.cols()) +
+                                          "x" + std::to_string(ls.left.rows()));
   }
   if (!scene.mask.empty()) {
     Image m;

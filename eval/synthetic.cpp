@@ -30,9 +30,12 @@ struct Patch {
 
   bool contains(double r, double c) const {
     switch (shape) {
-      case Shape::kAll: return true;
-      case Shape::kRect: return r >= y0 && r < y1 && c >= x0 && c < x1;
-      case Shape::kDisc: return (r - y0) * (r - y0) + (c - x0) * (c - x0) <= y1 * y1;
+      case Shape::kAll:
+        return true;
+      case Shape::kRect:
+        return r >= y0 && r < y1 && c >= x0 && c < x1;
+      case Shape::kDisc:
+        return (r - y0) * (r - y0) + (c - x0) * (c - x0) <= y1 * y1;
       case Shape::kTriangle: {
         auto side = [](double ay, double ax, double by, double bx, double py, double px) {
           return (bx - ax) * (py - ay) - (by - ay) * (px - ax);
@@ -47,7 +50,8 @@ struct Patch {
 };
 
 std::uint32_t hash3(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
-  std::uint32_t h = a * 0x9E3779B1u ^ (b + 0x7F4A7C15u) * 0x85EBCA77u ^ (c + 0x165667B1u) * 0xC2B2AE3Du;
+  std::uint32_t h =
+      a * 0x9E3779B1u ^ (b + 0x7F4A7C15u) * 0x85EBCA77u ^ (c + 0x165667B1u) * 0xC2B2AE3Du;
   h ^= h >> 15;
   h *= 0x2C1B3C6Du;
   h ^= h >> 12;
@@ -63,16 +67,26 @@ void texture(const Patch& p, int index, double r, double c, std::uint8_t* bgr) {
   const int ic = static_cast<int>(std::floor(c / p.cell));
   bool second;
   switch (p.pattern) {
-    case 0: second = ((ir + ic) & 1) != 0; break;
-    case 1: second = (static_cast<int>(std::floor((r + c) / p.cell)) & 1) != 0; break;
-    default: second = (hash3(static_cast<std::uint32_t>(ir), static_cast<std::uint32_t>(ic),
-                             static_cast<std::uint32_t>(index)) & 3u) == 0; break;
+    case 0:
+      second = ((ir + ic) & 1) != 0;
+      break;
+    case 1:
+      second = (static_cast<int>(std::floor((r + c) / p.cell)) & 1) != 0;
+      break;
+    default:
+      second = (hash3(static_cast<std::uint32_t>(ir), static_cast<std::uint32_t>(ic),
+                      static_cast<std::uint32_t>(index)) &
+                3u) == 0;
+      break;
   }
   const std::uint8_t* base = second ? p.c1 : p.c0;
   const int grain = static_cast<int>(hash3(static_cast<std::uint32_t>(std::lround(r * 4)),
                                            static_cast<std::uint32_t>(std::lround(c * 4)),
-                                           static_cast<std::uint32_t>(index) + 99u) % 13u) - 6;
-  for (int ch = 0; ch < 3; ++ch) bgr[ch] = static_cast<std::uint8_t>(std::clamp(base[ch] + grain, 0, 255));
+                                           static_cast<std::uint32_t>(index) + 99u) %
+                                     13u) -
+                    6;
+  for (int ch = 0; ch < 3; ++ch)
+    bgr[ch] = static_cast<std::uint8_t>(std::clamp(base[ch] + grain, 0, 255));
 }
 
 std::vector<Patch> make_patches(int rows, int cols, std::uint32_t seed) {
@@ -81,22 +95,94 @@ std::vector<Patch> make_patches(int rows, int cols, std::uint32_t seed) {
   const double R = rows, C = cols;
   std::vector<Patch> p;
   // Background: a slanted plane, far away at the top and nearer at the bottom.
-  p.push_back(Patch{Shape::kAll, 0, 0, 0, 0, 0, 0, 6.0 + jitter(1), 3.0 / C, 9.0 / R, 9,
-                    {70, 110, 150}, {150, 185, 210}, 2});
+  p.push_back(Patch{Shape::kAll,
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                    6.0 + jitter(1),
+                    3.0 / C,
+                    9.0 / R,
+                    9,
+                    {70, 110, 150},
+                    {150, 185, 210},
+                    2});
   // A slanted board.
-  p.push_back(Patch{Shape::kRect, R * 0.18, C * 0.08, R * 0.62, C * 0.52, 0, 0,
-                    18.0 + jitter(2), 0.035, -0.012, 7, {40, 40, 170}, {210, 210, 240}, 0});
+  p.push_back(Patch{Shape::kRect,
+                    R * 0.18,
+                    C * 0.08,
+                    R * 0.62,
+                    C * 0.52,
+                    0,
+                    0,
+                    18.0 + jitter(2),
+                    0.035,
+                    -0.012,
+                    7,
+                    {40, 40, 170},
+                    {210, 210, 240},
+                    0});
   // A tilted floor tile near the bottom right.
-  p.push_back(Patch{Shape::kRect, R * 0.66, C * 0.55, R * 0.95, C * 0.95, 0, 0,
-                    10.0 + jitter(2), 0.02, 0.03, 6, {30, 140, 60}, {170, 230, 180}, 0});
+  p.push_back(Patch{Shape::kRect,
+                    R * 0.66,
+                    C * 0.55,
+                    R * 0.95,
+                    C * 0.95,
+                    0,
+                    0,
+                    10.0 + jitter(2),
+                    0.02,
+                    0.03,
+                    6,
+                    {30, 140, 60},
+                    {170, 230, 180},
+                    0});
   // Occluding discs.
-  p.push_back(Patch{Shape::kDisc, R * 0.45, C * 0.40, R * 0.16, 0, 0, 0, 34.0 + jitter(2), 0.0,
-                    0.0, 6, {160, 40, 120}, {240, 200, 230}, 1});
-  p.push_back(Patch{Shape::kDisc, R * 0.28, C * 0.76, R * 0.13, 0, 0, 0, 26.0 + jitter(2), 0.015,
-                    0.0, 5, {20, 150, 200}, {200, 240, 250}, 0});
+  p.push_back(Patch{Shape::kDisc,
+                    R * 0.45,
+                    C * 0.40,
+                    R * 0.16,
+                    0,
+                    0,
+                    0,
+                    34.0 + jitter(2),
+                    0.0,
+                    0.0,
+                    6,
+                    {160, 40, 120},
+                    {240, 200, 230},
+                    1});
+  p.push_back(Patch{Shape::kDisc,
+                    R * 0.28,
+                    C * 0.76,
+                    R * 0.13,
+                    0,
+                    0,
+                    0,
+                    26.0 + jitter(2),
+                    0.015,
+                    0.0,
+                    5,
+                    {20, 150, 200},
+                    {200, 240, 250},
+                    0});
   // A triangle in front of the background, behind the discs.
-  p.push_back(Patch{Shape::kTriangle, R * 0.62, C * 0.12, R * 0.92, C * 0.42, R * 0.95, C * 0.08,
-                    15.0 + jitter(1), 0.0, 0.01, 6, {120, 90, 30}, {220, 200, 120}, 0});
+  p.push_back(Patch{Shape::kTriangle,
+                    R * 0.62,
+                    C * 0.12,
+                    R * 0.92,
+                    C * 0.42,
+                    R * 0.95,
+                    C * 0.08,
+                    15.0 + jitter(1),
+                    0.0,
+                    0.01,
+                    6,
+                    {120, 90, 30},
+                    {220, 200, 120},
+                    0});
   return p;
 }
 

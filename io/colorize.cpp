@@ -14,9 +14,8 @@ bool valid(float v) { return v > 0.f && std::isfinite(v); }
 // from the black of "no value". Control points in BGR.
 void scale_colour(float t, std::uint8_t* bgr) {
   static const float kStops[][4] = {
-      {0.00f, 140, 30, 40},   {0.15f, 230, 90, 40},   {0.32f, 230, 180, 20},
-      {0.50f, 120, 225, 60},  {0.66f, 30, 235, 190},  {0.82f, 20, 150, 250},
-      {1.00f, 40, 30, 200},
+      {0.00f, 140, 30, 40},  {0.15f, 230, 90, 40},  {0.32f, 230, 180, 20}, {0.50f, 120, 225, 60},
+      {0.66f, 30, 235, 190}, {0.82f, 20, 150, 250}, {1.00f, 40, 30, 200},
   };
   t = std::min(1.f, std::max(0.f, t));
   int k = 0;
@@ -56,9 +55,9 @@ Image colorize(ConstHintMapView map, const ColorScale& scale, const ColorizeOpti
   }
   int radius = options.point_radius;
   if (radius < 0) {
-    const double density = map.rows * map.cols > 0
-                               ? static_cast<double>(n_valid) / (static_cast<double>(map.rows) * map.cols)
-                               : 1.0;
+    const double density = map.rows * map.cols > 0 ? static_cast<double>(n_valid) /
+                                                         (static_cast<double>(map.rows) * map.cols)
+                                                   : 1.0;
     radius = density >= 0.01 ? 0 : std::max(1, std::min(map.rows, map.cols) / 200);
   }
   const float span = scale.vmax - scale.vmin;

@@ -84,8 +84,8 @@ Status OutputSet::check_against(const std::vector<std::string>& inputs) const {
   for (std::size_t k = 0; k < files_.size(); ++k) {
     for (const std::string& in : inputs) {
       if (!in.empty() && same_file(files_[k].first, in)) {
-        return Status(Code::kInvalidArgument, "refusing to write " + files_[k].first +
-                                                  ": it is an input (" + in + ")");
+        return Status(Code::kInvalidArgument,
+                      "refusing to write " + files_[k].first + ": it is an input (" + in + ")");
       }
     }
     for (std::size_t m = 0; m < k; ++m) {

@@ -76,7 +76,8 @@ bool header_token(const std::string& bytes, std::size_t* pos, std::string* token
   std::size_t p = *pos;
   while (p < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[p]))) ++p;
   const std::size_t start = p;
-  while (p < bytes.size() && !std::isspace(static_cast<unsigned char>(bytes[p])) && p - start < 64) {
+  while (p < bytes.size() && !std::isspace(static_cast<unsigned char>(bytes[p])) &&
+         p - start < 64) {
     ++p;
   }
   if (p == start) return false;
@@ -122,8 +123,8 @@ Status decode_pfm(const std::string& bytes, const std::string& name, HintMap* ou
   float scale = 0.f;
   if (!header_token(bytes, &pos, &ss) || !parse_float(ss, &scale) || scale == 0.f ||
       !std::isfinite(scale)) {
-    return format_error(name, "bad PFM header: the scale must be a non-zero number (got '" + ss +
-                                  "')");
+    return format_error(name,
+                        "bad PFM header: the scale must be a non-zero number (got '" + ss + "')");
   }
   // Exactly one whitespace character ends the header.
   if (pos >= bytes.size() || !std::isspace(static_cast<unsigned char>(bytes[pos]))) {
@@ -160,7 +161,8 @@ void encode_pfm(ConstHintMapView map, std::string* bytes) {
   auto* p = reinterpret_cast<unsigned char*>(&s[at]);
   for (int r = 0; r < map.rows; ++r) {
     const float* row = map.row(map.rows - 1 - r);
-    for (int c = 0; c < map.cols; ++c) store_float_le(row[c], p + (static_cast<std::size_t>(r) * map.cols + c) * 4);
+    for (int c = 0; c < map.cols; ++c)
+      store_float_le(row[c], p + (static_cast<std::size_t>(r) * map.cols + c) * 4);
   }
   *bytes = std::move(s);
 }
@@ -250,11 +252,13 @@ Status decode_npy(const std::string& bytes, const std::string& name, HintMap* ou
   if (dims.size() != 2) {
     return format_error(name, "shape " + shape + " is not a 2-D map (rows, cols)");
   }
-  const std::size_t need = static_cast<std::size_t>(dims[0]) * static_cast<std::size_t>(dims[1]) * 4;
+  const std::size_t need =
+      static_cast<std::size_t>(dims[0]) * static_cast<std::size_t>(dims[1]) * 4;
   const std::size_t at = header_at + header_len;
   if (bytes.size() - at < need) {
     return format_error(name, "truncated: shape " + shape + " needs " + std::to_string(need) +
-                                  " bytes of data, the file has " + std::to_string(bytes.size() - at));
+                                  " bytes of data, the file has " +
+                                  std::to_string(bytes.size() - at));
   }
   HintMap m(static_cast<int>(dims[0]), static_cast<int>(dims[1]));
   const auto* p = reinterpret_cast<const unsigned char*>(bytes.data()) + at;
@@ -279,7 +283,8 @@ void encode_npy(ConstHintMapView map, std::string* bytes) {
   auto* p = reinterpret_cast<unsigned char*>(&s[at]);
   for (int r = 0; r < map.rows; ++r) {
     const float* row = map.row(r);
-    for (int c = 0; c < map.cols; ++c) store_float_le(row[c], p + (static_cast<std::size_t>(r) * map.cols + c) * 4);
+    for (int c = 0; c < map.cols; ++c)
+      store_float_le(row[c], p + (static_cast<std::size_t>(r) * map.cols + c) * 4);
   }
   *bytes = std::move(s);
 }
@@ -312,7 +317,8 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
         std::string rt = line.substr(rp + 5, line.find_first_of(" \t", rp) - rp - 5);
         std::string ct = line.substr(cp + 5, line.find_first_of(" \t", cp) - cp - 5);
         if (!parse_int(rt, 0, 1 << 20, &rv) || !parse_int(ct, 0, 1 << 20, &cv)) {
-          return format_error(name, "line " + std::to_string(line_no) + ": bad size line '" + line + "'");
+          return format_error(name,
+                              "line " + std::to_string(line_no) + ": bad size line '" + line + "'");
         }
         rows = static_cast<int>(rv);
         cols = static_cast<int>(cv);
@@ -328,7 +334,8 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
         fields.push_back(a == std::string::npos ? std::string() : f.substr(a, b - a + 1));
       }
     }
-    if (!seen_data && fields.size() == 3 && lower(fields[0]) == "row" && lower(fields[1]) == "col") {
+    if (!seen_data && fields.size() == 3 && lower(fields[0]) == "row" &&
+        lower(fields[1]) == "col") {
       seen_data = true;  // the header line
       continue;
     }
@@ -339,7 +346,8 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
         !parse_int(fields[1], 0, 1 << 20, &c) || !parse_float(fields[2], &d)) {
       return format_error(name, "line " + std::to_string(line_no) +
                                     ": expected 'row,col,disparity' with a non-negative integer "
-                                    "row and column, got '" + line + "'");
+                                    "row and column, got '" +
+                                    line + "'");
     }
     if (!(d > 0.f) || !std::isfinite(d)) {
       return format_error(name, "line " + std::to_string(line_no) + ": disparity " + fields[2] +
@@ -348,9 +356,10 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
     entries.push_back(Entry{r, c, d, line_no});
   }
   if (rows <= 0 || cols <= 0) {
-    return format_error(name, "a CSV hint list does not give the map's size; add a line "
-                              "'# vhx hints rows=R cols=C' or pass the size (--size COLSxROWS, "
-                              "or --image)");
+    return format_error(name,
+                        "a CSV hint list does not give the map's size; add a line "
+                        "'# vhx hints rows=R cols=C' or pass the size (--size COLSxROWS, "
+                        "or --image)");
   }
   HintMap m(rows, cols);
   std::unordered_map<long long, int> seen;
@@ -403,8 +412,9 @@ Status decode_png_scaled(const std::string& bytes, const std::string& name, floa
                                   std::to_string(img.channels) + ")");
   }
   if (need16 && img.depth != 2) {
-    return format_error(name, "an 8-bit image is not a KITTI 16-bit disparity PNG; give its "
-                              "scale as an encoding (png:S, e.g. png:4)");
+    return format_error(name,
+                        "an 8-bit image is not a KITTI 16-bit disparity PNG; give its "
+                        "scale as an encoding (png:S, e.g. png:4)");
   }
   HintMap m(img.rows, img.cols);
   for (int r = 0; r < img.rows; ++r) {
@@ -447,11 +457,16 @@ Status encode_png16(ConstHintMapView map, std::string* bytes) {
 
 const char* format_name(HintFormat f) {
   switch (f) {
-    case HintFormat::kAuto: return "auto";
-    case HintFormat::kPfm: return "pfm";
-    case HintFormat::kPng16: return "png16";
-    case HintFormat::kNpy: return "npy";
-    case HintFormat::kCsv: return "csv";
+    case HintFormat::kAuto:
+      return "auto";
+    case HintFormat::kPfm:
+      return "pfm";
+    case HintFormat::kPng16:
+      return "png16";
+    case HintFormat::kNpy:
+      return "npy";
+    case HintFormat::kCsv:
+      return "csv";
   }
   return "unknown";
 }
@@ -468,11 +483,19 @@ HintFormat format_from_path(const std::string& path) {
 Status encode_hints(ConstHintMapView map, HintFormat format, std::string* bytes) {
   if (map.frames != 1) return Status(Code::kInvalidArgument, "a hint file holds one frame");
   switch (format) {
-    case HintFormat::kPfm: encode_pfm(map, bytes); return Status::Ok();
-    case HintFormat::kNpy: encode_npy(map, bytes); return Status::Ok();
-    case HintFormat::kCsv: encode_csv(map, bytes); return Status::Ok();
-    case HintFormat::kPng16: return encode_png16(map, bytes);
-    case HintFormat::kAuto: break;
+    case HintFormat::kPfm:
+      encode_pfm(map, bytes);
+      return Status::Ok();
+    case HintFormat::kNpy:
+      encode_npy(map, bytes);
+      return Status::Ok();
+    case HintFormat::kCsv:
+      encode_csv(map, bytes);
+      return Status::Ok();
+    case HintFormat::kPng16:
+      return encode_png16(map, bytes);
+    case HintFormat::kAuto:
+      break;
   }
   return Status(Code::kInvalidArgument, "no hint format given");
 }
@@ -480,11 +503,16 @@ Status encode_hints(ConstHintMapView map, HintFormat format, std::string* bytes)
 Status decode_hints(const std::string& bytes, HintFormat format, const std::string& name,
                     HintMap* out, const HintReadOptions& options) {
   switch (format) {
-    case HintFormat::kPfm: return decode_pfm(bytes, name, out);
-    case HintFormat::kNpy: return decode_npy(bytes, name, out);
-    case HintFormat::kCsv: return decode_csv(bytes, name, out, options);
-    case HintFormat::kPng16: return decode_png_scaled(bytes, name, 256.f, true, out);
-    case HintFormat::kAuto: break;
+    case HintFormat::kPfm:
+      return decode_pfm(bytes, name, out);
+    case HintFormat::kNpy:
+      return decode_npy(bytes, name, out);
+    case HintFormat::kCsv:
+      return decode_csv(bytes, name, out, options);
+    case HintFormat::kPng16:
+      return decode_png_scaled(bytes, name, 256.f, true, out);
+    case HintFormat::kAuto:
+      break;
   }
   return Status(Code::kInvalidArgument,
                 name + ": unknown hint format (use .pfm, .png, .npy or .csv)");
@@ -543,10 +571,14 @@ Status parse_encoding(const std::string& text, DisparityEncoding* out) {
 
 std::string encoding_name(const DisparityEncoding& e) {
   switch (e.kind) {
-    case DisparityEncoding::kAuto: return "auto";
-    case DisparityEncoding::kPfm: return "pfm";
-    case DisparityEncoding::kNpy: return "npy";
-    case DisparityEncoding::kCsv: return "csv";
+    case DisparityEncoding::kAuto:
+      return "auto";
+    case DisparityEncoding::kPfm:
+      return "pfm";
+    case DisparityEncoding::kNpy:
+      return "npy";
+    case DisparityEncoding::kCsv:
+      return "csv";
     case DisparityEncoding::kPngScaled: {
       std::ostringstream os;
       os << "png:" << e.scale;
@@ -558,7 +590,8 @@ std::string encoding_name(const DisparityEncoding& e) {
 
 Status read_disparity(const std::string& path, const DisparityEncoding& encoding, HintMap* out) {
   switch (encoding.kind) {
-    case DisparityEncoding::kAuto: return read_hints(path, out);
+    case DisparityEncoding::kAuto:
+      return read_hints(path, out);
     case DisparityEncoding::kPngScaled: {
       std::string bytes;
       Status s = read_file(path, &bytes);

@@ -14,8 +14,8 @@ namespace detail {
 struct RawImage {
   int rows = 0;
   int cols = 0;
-  int channels = 0;  // 1, 2, 3 or 4, in the file's order (OpenCV's BGR for colour)
-  int depth = 1;     // bytes per sample: 1 or 2
+  int channels = 0;                // 1, 2, 3 or 4, in the file's order (OpenCV's BGR for colour)
+  int depth = 1;                   // bytes per sample: 1 or 2
   std::vector<std::uint8_t> data;  // rows * cols * channels * depth, native endian
 
   unsigned at(int r, int c, int ch) const {

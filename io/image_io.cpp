@@ -57,8 +57,8 @@ Status decode_pnm(const std::string& b, const std::string& name, RawImage* out) 
   const int channels = b[1] == '5' ? 1 : 3;
   std::size_t p = 2;
   long long w, h, maxval;
-  if (!pnm_token(b, &p, &w) || !pnm_token(b, &p, &h) || !pnm_token(b, &p, &maxval) ||
-      maxval < 1 || maxval > 65535) {
+  if (!pnm_token(b, &p, &w) || !pnm_token(b, &p, &h) || !pnm_token(b, &p, &maxval) || maxval < 1 ||
+      maxval > 65535) {
     return format_error(name, "bad PGM/PPM header");
   }
   if (p >= b.size()) return format_error(name, "truncated PGM/PPM header");
@@ -114,8 +114,7 @@ Status decode_raw_image(const std::string& bytes, const std::string& name, RawIm
   if (bytes.empty()) return format_error(name, "empty file");
   cv::Mat m;
   try {
-    const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8UC1,
-                      const_cast<char*>(bytes.data()));
+    const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
     m = cv::imdecode(buf, cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     return format_error(name, std::string("cannot decode: ") + e.what());
@@ -178,14 +177,16 @@ Status read_image(const std::string& path, Image* out) {
   s = detail::decode_raw_image(bytes, path, &raw);
   if (!s.ok()) return s;
   if (raw.depth != 1) {
-    return Status(Code::kFormatError, path + ": a 16-bit image is not a colour image (8-bit "
-                                             "grey, BGR or BGRA expected)");
+    return Status(Code::kFormatError, path +
+                                          ": a 16-bit image is not a colour image (8-bit "
+                                          "grey, BGR or BGRA expected)");
   }
   const int channels = raw.channels == 2 ? 1 : raw.channels;  // grey+alpha: keep grey
   Image img(raw.rows, raw.cols, channels);
   for (int r = 0; r < raw.rows; ++r) {
     for (int c = 0; c < raw.cols; ++c) {
-      for (int ch = 0; ch < channels; ++ch) img.px(r, c)[ch] = static_cast<std::uint8_t>(raw.at(r, c, ch));
+      for (int ch = 0; ch < channels; ++ch)
+        img.px(r, c)[ch] = static_cast<std::uint8_t>(raw.at(r, c, ch));
     }
   }
   *out = std::move(img);

@@ -13,11 +13,21 @@ inline std::string quote(const std::string& s) {
   std::string o = "\"";
   for (char ch : s) {
     switch (ch) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\t': o += "\\t"; break;
-      case '\r': o += "\\r"; break;
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      case '\t':
+        o += "\\t";
+        break;
+      case '\r':
+        o += "\\r";
+        break;
       default:
         if (static_cast<unsigned char>(ch) < 0x20) {
           char buf[8];
@@ -49,7 +59,9 @@ class Object {
     return *this;
   }
   Object& str(const std::string& key, const std::string& value) { return raw(key, quote(value)); }
-  Object& num(const std::string& key, double v, int digits = 6) { return raw(key, number(v, digits)); }
+  Object& num(const std::string& key, double v, int digits = 6) {
+    return raw(key, number(v, digits));
+  }
   Object& num(const std::string& key, std::uint64_t v) { return raw(key, number(v)); }
   Object& num(const std::string& key, int v) { return raw(key, number(v)); }
   Object& boolean(const std::string& key, bool v) { return raw(key, v ? "true" : "false"); }

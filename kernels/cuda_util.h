@@ -24,17 +24,17 @@ inline Status cuda_error(cudaError_t e, const char* what) {
 }
 
 // Returns from the enclosing function when a CUDA call fails.
-#define VHX_CUDA_TRY(call)                                          \
-  do {                                                              \
+#define VHX_CUDA_TRY(call)                                                 \
+  do {                                                                     \
     const ::vhx::Status vhx_s_ = ::vhx::detail::cuda_error((call), #call); \
-    if (!vhx_s_.ok()) return vhx_s_;                                \
+    if (!vhx_s_.ok()) return vhx_s_;                                       \
   } while (0)
 
 // After a kernel launch: the launch error, if any.
-#define VHX_CUDA_LAUNCHED(name)                                                  \
-  do {                                                                           \
+#define VHX_CUDA_LAUNCHED(name)                                                       \
+  do {                                                                                \
     const ::vhx::Status vhx_s_ = ::vhx::detail::cuda_error(cudaGetLastError(), name); \
-    if (!vhx_s_.ok()) return vhx_s_;                                             \
+    if (!vhx_s_.ok()) return vhx_s_;                                                  \
   } while (0)
 
 class DeviceBuffer {

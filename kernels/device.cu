@@ -31,8 +31,8 @@ std::string cuda_runtime_description() {
   cudaRuntimeGetVersion(&rt);
   cudaDriverGetVersion(&drv);
   char buf[160];
-  std::snprintf(buf, sizeof buf, ", sm_%d%d, %d SMs, %.1f GiB, CUDA runtime %d.%d, driver %d.%d", p.major,
-                p.minor, p.multiProcessorCount,
+  std::snprintf(buf, sizeof buf, ", sm_%d%d, %d SMs, %.1f GiB, CUDA runtime %d.%d, driver %d.%d",
+                p.major, p.minor, p.multiProcessorCount,
                 static_cast<double>(p.totalGlobalMem) / (1024.0 * 1024.0 * 1024.0), rt / 1000,
                 (rt % 1000) / 10, drv / 1000, (drv % 1000) / 10);
   return std::string(p.name) + buf;

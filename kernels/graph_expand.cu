@@ -16,12 +16,12 @@
 //     the Thrust-sorted keys (RankMode::kSort).
 //  5. per pixel: input hint, else the winning edge's value, else 0; the
 //     owner map is reset to all ones where it was used.
-#include <cub/device/device_radix_sort.cuh>
-#include <cub/device/device_scan.cuh>
 #include <thrust/execution_policy.h>
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/iterator/transform_iterator.h>
 #include <thrust/sort.h>
+#include <cub/device/device_radix_sort.cuh>
+#include <cub/device/device_scan.cuh>
 
 #include <algorithm>
 #include <new>
@@ -147,7 +147,8 @@ __device__ __forceinline__ void for_each_edge(const Geometry& g, const EdgeParam
                              static_cast<unsigned>(g.cols);
     const unsigned jb = pos[rowbase + c_lo], je = pos[rowbase + c_hi + 1];
     for (unsigned j = jb; j < je; ++j) {
-      NodeRef b{r2, static_cast<int>(node_pix[j] - rowbase), node_d[j], prm.gate ? node_rgb[j] : 0u};
+      NodeRef b{r2, static_cast<int>(node_pix[j] - rowbase), node_d[j],
+                prm.gate ? node_rgb[j] : 0u};
       const EdgeTest te = test_edge(a, b, prm);
       if (te.pass) emit(j, te);
     }
@@ -155,8 +156,8 @@ __device__ __forceinline__ void for_each_edge(const Geometry& g, const EdgeParam
 }
 
 __global__ void count_edges(Geometry g, EdgeParams prm, int kmax, const unsigned* pos,
-                            const unsigned* node_pix, const float* node_d,
-                            const unsigned* node_rgb, unsigned* cnt) {
+                            const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
+                            unsigned* cnt) {
   const unsigned n = pos[g.P];
   for (unsigned t = blockIdx.x * blockDim.x + threadIdx.x; t < n; t += gridDim.x * blockDim.x) {
     unsigned k = 0;
@@ -167,9 +168,9 @@ __global__ void count_edges(Geometry g, EdgeParams prm, int kmax, const unsigned
 }
 
 __global__ void write_edges(Geometry g, EdgeParams prm, int kmax, const unsigned* pos,
-                            const unsigned* node_pix, const float* node_d,
-                            const unsigned* node_rgb, const unsigned long long* eoff,
-                            unsigned long long cap, uint2* edges, unsigned long long* keys) {
+                            const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
+                            const unsigned long long* eoff, unsigned long long cap, uint2* edges,
+                            unsigned long long* keys) {
   if (eoff[g.P] > cap) return;  // too many edges: write nothing
   const unsigned n = pos[g.P];
   for (unsigned t = blockIdx.x * blockDim.x + threadIdx.x; t < n; t += gridDim.x * blockDim.x) {
@@ -177,7 +178,8 @@ __global__ void write_edges(Geometry g, EdgeParams prm, int kmax, const unsigned
     for_each_edge(g, prm, kmax, pos, node_pix, node_d, node_rgb, t,
                   [&](unsigned j, const EdgeTest& te) {
                     edges[e] = make_uint2(t, j);
-                    if (keys != nullptr) keys[e] = edge_key(te, static_cast<std::uint32_t>(e), prm.length2d);
+                    if (keys != nullptr)
+                      keys[e] = edge_key(te, static_cast<std::uint32_t>(e), prm.length2d);
                     ++e;
                   });
   }
@@ -305,7 +307,8 @@ struct ArenaAllocator {
 
 unsigned grid_for(unsigned long long items, int sms) {
   const unsigned long long want = (items + kBlock - 1) / kBlock;
-  return static_cast<unsigned>(std::max<unsigned long long>(1, std::min<unsigned long long>(want, 16ull * sms)));
+  return static_cast<unsigned>(
+      std::max<unsigned long long>(1, std::min<unsigned long long>(want, 16ull * sms)));
 }
 
 }  // namespace
@@ -316,7 +319,8 @@ Status graph_scan_temp_bytes(std::uint64_t pixels, std::size_t* bytes) {
   FlagIter fi(thrust::counting_iterator<unsigned>(0), HintFlag{});
   CountIter ci(thrust::counting_iterator<unsigned>(0), EdgeCount{});
   VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(nullptr, a, fi, static_cast<unsigned*>(nullptr), n));
-  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(nullptr, b, ci, static_cast<unsigned long long*>(nullptr), n));
+  VHX_CUDA_TRY(
+      cub::DeviceScan::ExclusiveSum(nullptr, b, ci, static_cast<unsigned long long*>(nullptr), n));
   *bytes = std::max(a, b);
   return Status::Ok();
 }
@@ -326,7 +330,8 @@ Status graph_sort_temp_bytes(std::uint64_t edges, std::size_t* bytes) {
   // buffer (rounded to 128 bytes) and CUB's temporary storage.
   cub::DoubleBuffer<unsigned long long> keys(nullptr, nullptr);
   std::size_t cub_bytes = 0;
-  VHX_CUDA_TRY(cub::DeviceRadixSort::SortKeys(nullptr, cub_bytes, keys, static_cast<int>(edges), 0, 64));
+  VHX_CUDA_TRY(
+      cub::DeviceRadixSort::SortKeys(nullptr, cub_bytes, keys, static_cast<int>(edges), 0, 64));
   *bytes = ((edges * 8 + 127) / 128) * 128 + cub_bytes + 4096;
   return Status::Ok();
 }
@@ -338,9 +343,8 @@ namespace cuda {
 using detail::DeviceFrameStats;
 using detail::DeviceStatsHeader;
 
-Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* image,
-                    HintMapView out, const GraphOptions& options, cudaStream_t stream,
-                    RankMode mode) {
+Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* image, HintMapView out,
+                    const GraphOptions& options, cudaStream_t stream, RankMode mode) {
   Status s = detail::check_hints("hints", hints);
   if (s.ok()) s = detail::check_output(hints, out);
   if (s.ok()) s = detail::check_image(image, hints);
@@ -383,7 +387,8 @@ Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* imag
   const detail::PlaneDev in{reinterpret_cast<const char*>(hints.data), hints.pitch, hints.stride()};
   detail::EdgeParams prm = detail::edge_params(options, image);
   detail::ImageDev img{nullptr, 0, 0, 3, false};
-  if (prm.gate) img = detail::ImageDev{image->data, image->pitch, image->stride(), image->channels, true};
+  if (prm.gate)
+    img = detail::ImageDev{image->data, image->pitch, image->stride(), image->channels, true};
   const int kmax = detail::max_offset_within(prm.r2);
   const unsigned long long cap = std::min<std::uint64_t>(w.edge_cap, options.max_edges);
 
@@ -400,20 +405,25 @@ Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* imag
 
   // 1. node numbers
   detail::FlagIter flags(thrust::counting_iterator<unsigned>(0), detail::HintFlag{g, in});
-  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp.as<void>(), temp, flags, pos, g.P + 1, stream));
+  VHX_CUDA_TRY(
+      cub::DeviceScan::ExclusiveSum(w.scan_temp.as<void>(), temp, flags, pos, g.P + 1, stream));
   // 2. nodes
   const unsigned pixel_blocks = (g.P + detail::kBlock - 1) / detail::kBlock;
-  detail::scatter_nodes<<<pixel_blocks, detail::kBlock, 0, stream>>>(g, in, img, pos, node_pix, node_d, node_rgb);
+  detail::scatter_nodes<<<pixel_blocks, detail::kBlock, 0, stream>>>(g, in, img, pos, node_pix,
+                                                                     node_d, node_rgb);
   VHX_CUDA_LAUNCHED("scatter_nodes");
   // 3. edges: count, scan, write
   const unsigned node_blocks = detail::grid_for(g.P, w.sms);
-  detail::count_edges<<<node_blocks, detail::kBlock, 0, stream>>>(g, prm, kmax, pos, node_pix, node_d, node_rgb, cnt);
+  detail::count_edges<<<node_blocks, detail::kBlock, 0, stream>>>(g, prm, kmax, pos, node_pix,
+                                                                  node_d, node_rgb, cnt);
   VHX_CUDA_LAUNCHED("count_edges");
-  detail::CountIter counts(thrust::counting_iterator<unsigned>(0), detail::EdgeCount{cnt, pos + g.P});
+  detail::CountIter counts(thrust::counting_iterator<unsigned>(0),
+                           detail::EdgeCount{cnt, pos + g.P});
   temp = w.scan_temp.bytes();
-  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp.as<void>(), temp, counts, eoff, g.P + 1, stream));
-  detail::write_edges<<<node_blocks, detail::kBlock, 0, stream>>>(g, prm, kmax, pos, node_pix, node_d, node_rgb,
-                                                                  eoff, cap, edges, keys);
+  VHX_CUDA_TRY(
+      cub::DeviceScan::ExclusiveSum(w.scan_temp.as<void>(), temp, counts, eoff, g.P + 1, stream));
+  detail::write_edges<<<node_blocks, detail::kBlock, 0, stream>>>(
+      g, prm, kmax, pos, node_pix, node_d, node_rgb, eoff, cap, edges, keys);
   VHX_CUDA_LAUNCHED("write_edges");
   detail::frame_stats<<<1, detail::kBlock, 0, stream>>>(g, pos, eoff, cap, hdr, fst);
   VHX_CUDA_LAUNCHED("frame_stats");
@@ -422,7 +432,8 @@ Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* imag
   const unsigned edge_blocks = detail::grid_for(std::max<unsigned long long>(cap, 1), w.sms);
   if (mode == RankMode::kSort) {
     auto* count = w.hcount.as<unsigned long long>();
-    VHX_CUDA_TRY(cudaMemcpyAsync(count, eoff + g.P, sizeof(unsigned long long), cudaMemcpyDeviceToHost, stream));
+    VHX_CUDA_TRY(cudaMemcpyAsync(count, eoff + g.P, sizeof(unsigned long long),
+                                 cudaMemcpyDeviceToHost, stream));
     VHX_CUDA_TRY(cudaStreamSynchronize(stream));  // the one synchronisation of this mode
     const unsigned long long total = *count;
     if (total <= cap && total > 1) {
@@ -430,20 +441,21 @@ Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* imag
       try {
         thrust::sort(thrust::cuda::par_nosync(arena).on(stream), keys, keys + total);
       } catch (const std::bad_alloc&) {
-        return Status(Code::kInternal, "thrust::sort asked for more temporary memory than reserved");
+        return Status(Code::kInternal,
+                      "thrust::sort asked for more temporary memory than reserved");
       } catch (const std::exception& e) {
         return Status(Code::kCudaError, std::string("thrust::sort: ") + e.what());
       }
       VHX_CUDA_LAUNCHED("thrust::sort");
     }
   }
-  detail::raster_min<<<edge_blocks, detail::kBlock, 0, stream>>>(g, prm.length2d, eoff, cap, edges, node_pix, node_d,
-                                                                 pos, keys, owner);
+  detail::raster_min<<<edge_blocks, detail::kBlock, 0, stream>>>(
+      g, prm.length2d, eoff, cap, edges, node_pix, node_d, pos, keys, owner);
   VHX_CUDA_LAUNCHED("raster_min");
   // 5. output
   detail::finalize<<<pixel_blocks, detail::kBlock, 0, stream>>>(
-      g, in, reinterpret_cast<char*>(out.data), out.pitch, out.stride(), eoff, cap, edges, node_pix, node_d, keys,
-      owner, fst);
+      g, in, reinterpret_cast<char*>(out.data), out.pitch, out.stride(), eoff, cap, edges, node_pix,
+      node_d, keys, owner, fst);
   VHX_CUDA_LAUNCHED("finalize");
   VHX_CUDA_TRY(cudaMemcpyAsync(w.hstats.as<void>(), hdr, sbytes, cudaMemcpyDeviceToHost, stream));
   // Every pixel an edge claimed was reset by finalize (or, on overflow, none

@@ -17,7 +17,9 @@ struct Plane {
   char* base;
   std::size_t pitch, stride;
   __device__ float* at(int f, int r, int c) const {
-    return reinterpret_cast<float*>(base + static_cast<std::size_t>(f) * stride + static_cast<std::size_t>(r) * pitch) + c;
+    return reinterpret_cast<float*>(base + static_cast<std::size_t>(f) * stride +
+                                    static_cast<std::size_t>(r) * pitch) +
+           c;
   }
 };
 
@@ -25,8 +27,8 @@ Plane plane_of(ConstHintMapView v) {
   return Plane{const_cast<char*>(reinterpret_cast<const char*>(v.data)), v.pitch, v.stride()};
 }
 
-__global__ void downsample_kernel(Plane in, int in_rows, int in_cols, Plane out, int rows, int cols, int frames,
-                                  int scale, bool mean) {
+__global__ void downsample_kernel(Plane in, int in_rows, int in_cols, Plane out, int rows, int cols,
+                                  int frames, int scale, bool mean) {
   const std::uint64_t idx = blockIdx.x * static_cast<std::uint64_t>(blockDim.x) + threadIdx.x;
   if (idx >= static_cast<std::uint64_t>(frames) * rows * cols) return;
   const int j = static_cast<int>(idx % cols);
@@ -53,8 +55,8 @@ __global__ void downsample_kernel(Plane in, int in_rows, int in_cols, Plane out,
   *out.at(f, i, j) = o;
 }
 
-__global__ void gsm_kernel(const float* in, float* out, guidance::VolumeShape sh, Plane hints, float k,
-                           float two_c2) {
+__global__ void gsm_kernel(const float* in, float* out, guidance::VolumeShape sh, Plane hints,
+                           float k, float two_c2) {
   // One thread per (n, d, y, x); the factor is computed once and applied to
   // every channel.
   const std::uint64_t plane = static_cast<std::uint64_t>(sh.height) * sh.width;
@@ -70,8 +72,8 @@ __global__ void gsm_kernel(const float* in, float* out, guidance::VolumeShape sh
   for (int c = 0; c < sh.channels; ++c, at += cstride) out[at] = fmul(factor, in[at]);
 }
 
-__global__ void range_kernel(Plane hints, int rows, int cols, int frames, float* out, int count, float below,
-                             float above, float dmin, float dmax) {
+__global__ void range_kernel(Plane hints, int rows, int cols, int frames, float* out, int count,
+                             float below, float above, float dmin, float dmax) {
   const std::uint64_t plane = static_cast<std::uint64_t>(rows) * cols;
   const std::uint64_t idx = blockIdx.x * static_cast<std::uint64_t>(blockDim.x) + threadIdx.x;
   if (idx >= plane * frames) return;
@@ -85,8 +87,8 @@ __global__ void range_kernel(Plane hints, int rows, int cols, int frames, float*
   for (int k = 0; k < count; ++k) o[k * plane] = range_candidate(lo, hi, k, count);
 }
 
-__global__ void confidence_kernel(const float* fl, const float* fr, guidance::FeatureShape sh, Plane hints,
-                                  Plane filtered, Plane confidence, float tau) {
+__global__ void confidence_kernel(const float* fl, const float* fr, guidance::FeatureShape sh,
+                                  Plane hints, Plane filtered, Plane confidence, float tau) {
   const std::uint64_t plane = static_cast<std::uint64_t>(sh.height) * sh.width;
   const std::uint64_t idx = blockIdx.x * static_cast<std::uint64_t>(blockDim.x) + threadIdx.x;
   if (idx >= plane * sh.batch) return;
@@ -109,7 +111,9 @@ __global__ void confidence_kernel(const float* fl, const float* fr, guidance::Fe
   *filtered.at(n, y, x) = conf > tau ? hv : 0.f;
 }
 
-unsigned blocks_for(std::uint64_t n) { return static_cast<unsigned>((n + kThreads - 1) / kThreads); }
+unsigned blocks_for(std::uint64_t n) {
+  return static_cast<unsigned>((n + kThreads - 1) / kThreads);
+}
 
 Status check_grid(std::uint64_t n, const char* what) {
   if ((n + kThreads - 1) / kThreads > 0x7fffffffull) {
@@ -132,23 +136,24 @@ Status downsample_hints(ConstHintMapView in, HintMapView out, int scale, guidanc
   s = detail::check_grid(n, "downsample_hints");
   if (!s.ok()) return s;
   detail::downsample_kernel<<<detail::blocks_for(n), detail::kThreads, 0, stream>>>(
-      detail::plane_of(in), in.rows, in.cols, detail::plane_of(out), out.rows, out.cols, out.frames, scale,
-      mode == guidance::Downsample::kValidMean);
+      detail::plane_of(in), in.rows, in.cols, detail::plane_of(out), out.rows, out.cols, out.frames,
+      scale, mode == guidance::Downsample::kValidMean);
   VHX_CUDA_LAUNCHED("downsample_hints");
   return Status::Ok();
 }
 
-Status gsm_modulate(const float* in, float* out, const guidance::VolumeShape& shape, ConstHintMapView hints,
-                    const guidance::GsmOptions& o, cudaStream_t stream) {
+Status gsm_modulate(const float* in, float* out, const guidance::VolumeShape& shape,
+                    ConstHintMapView hints, const guidance::GsmOptions& o, cudaStream_t stream) {
   Status s = detail::check_gsm(in, out, shape, hints, o);
   if (!s.ok()) return s;
-  const std::uint64_t n = static_cast<std::uint64_t>(shape.batch) * shape.disparities * shape.height * shape.width;
+  const std::uint64_t n =
+      static_cast<std::uint64_t>(shape.batch) * shape.disparities * shape.height * shape.width;
   if (shape.elements() == 0) return Status::Ok();
   s = detail::check_grid(n, "gsm_modulate");
   if (!s.ok()) return s;
   const float two_c2 = detail::fmul(2.f, detail::fmul(o.c, o.c));
-  detail::gsm_kernel<<<detail::blocks_for(n), detail::kThreads, 0, stream>>>(in, out, shape, detail::plane_of(hints),
-                                                                              o.k, two_c2);
+  detail::gsm_kernel<<<detail::blocks_for(n), detail::kThreads, 0, stream>>>(
+      in, out, shape, detail::plane_of(hints), o.k, two_c2);
   VHX_CUDA_LAUNCHED("gsm_modulate");
   return Status::Ok();
 }
@@ -162,8 +167,8 @@ Status hint_search_range(ConstHintMapView hints, float* out, const guidance::Sea
   s = detail::check_grid(n, "hint_search_range");
   if (!s.ok()) return s;
   detail::range_kernel<<<detail::blocks_for(n), detail::kThreads, 0, stream>>>(
-      detail::plane_of(hints), hints.rows, hints.cols, hints.frames, out, o.candidates, detail::fsub(1.f, o.alpha),
-      detail::fadd(1.f, o.alpha), o.dmin, o.dmax);
+      detail::plane_of(hints), hints.rows, hints.cols, hints.frames, out, o.candidates,
+      detail::fsub(1.f, o.alpha), detail::fadd(1.f, o.alpha), o.dmin, o.dmax);
   VHX_CUDA_LAUNCHED("hint_search_range");
   return Status::Ok();
 }
@@ -178,7 +183,8 @@ Status confidence_filter(const float* fl, const float* fr, const guidance::Featu
   s = detail::check_grid(n, "confidence_filter");
   if (!s.ok()) return s;
   detail::confidence_kernel<<<detail::blocks_for(n), detail::kThreads, 0, stream>>>(
-      fl, fr, shape, detail::plane_of(hints), detail::plane_of(filtered), detail::plane_of(confidence), o.tau);
+      fl, fr, shape, detail::plane_of(hints), detail::plane_of(filtered),
+      detail::plane_of(confidence), o.tau);
   VHX_CUDA_LAUNCHED("confidence_filter");
   return Status::Ok();
 }

@@ -15,8 +15,9 @@ namespace {
 Status upload_map(ConstHintMapView h, float* d, cudaStream_t stream) {
   const std::size_t row = static_cast<std::size_t>(h.cols) * sizeof(float);
   for (int f = 0; f < h.frames; ++f) {
-    VHX_CUDA_TRY(cudaMemcpy2DAsync(d + static_cast<std::size_t>(f) * h.rows * h.cols, row, h.row(f, 0), h.pitch,
-                                   row, h.rows, cudaMemcpyHostToDevice, stream));
+    VHX_CUDA_TRY(cudaMemcpy2DAsync(d + static_cast<std::size_t>(f) * h.rows * h.cols, row,
+                                   h.row(f, 0), h.pitch, row, h.rows, cudaMemcpyHostToDevice,
+                                   stream));
   }
   return Status::Ok();
 }
@@ -24,8 +25,9 @@ Status upload_map(ConstHintMapView h, float* d, cudaStream_t stream) {
 Status download_map(const float* d, HintMapView h, cudaStream_t stream) {
   const std::size_t row = static_cast<std::size_t>(h.cols) * sizeof(float);
   for (int f = 0; f < h.frames; ++f) {
-    VHX_CUDA_TRY(cudaMemcpy2DAsync(h.row(f, 0), h.pitch, d + static_cast<std::size_t>(f) * h.rows * h.cols, row,
-                                   row, h.rows, cudaMemcpyDeviceToHost, stream));
+    VHX_CUDA_TRY(cudaMemcpy2DAsync(h.row(f, 0), h.pitch,
+                                   d + static_cast<std::size_t>(f) * h.rows * h.cols, row, row,
+                                   h.rows, cudaMemcpyDeviceToHost, stream));
   }
   return Status::Ok();
 }
@@ -36,8 +38,12 @@ Status stage(Workspace::Impl& w, ConstHintMapView hints, const ImageView* image,
   const std::size_t n = static_cast<std::size_t>(hints.frames) * hints.rows * hints.cols;
   Status s = w.stage_map.ensure(n * sizeof(float), "stage_map");
   if (!s.ok()) return s;
-  *dev = HintMapView{w.stage_map.as<float>(), hints.rows, hints.cols,
-                     static_cast<std::size_t>(hints.cols) * sizeof(float), hints.frames, 0};
+  *dev = HintMapView{w.stage_map.as<float>(),
+                     hints.rows,
+                     hints.cols,
+                     static_cast<std::size_t>(hints.cols) * sizeof(float),
+                     hints.frames,
+                     0};
   if (n > 0) {
     s = upload_map(hints, dev->data, stream);
     if (!s.ok()) return s;
@@ -46,8 +52,13 @@ Status stage(Workspace::Impl& w, ConstHintMapView hints, const ImageView* image,
     const std::size_t row = static_cast<std::size_t>(image->cols) * image->channels;
     s = w.stage_img.ensure(row * image->rows * image->frames, "stage_img");
     if (!s.ok()) return s;
-    *dev_img = ImageView{w.stage_img.as<std::uint8_t>(), image->rows, image->cols, image->channels, row,
-                         image->frames, 0};
+    *dev_img = ImageView{w.stage_img.as<std::uint8_t>(),
+                         image->rows,
+                         image->cols,
+                         image->channels,
+                         row,
+                         image->frames,
+                         0};
     for (int f = 0; f < image->frames && row > 0 && image->rows > 0; ++f) {
       VHX_CUDA_TRY(cudaMemcpy2DAsync(w.stage_img.as<std::uint8_t>() + row * image->rows * f, row,
                                      image->row(f, 0), image->pitch, row, image->rows,
@@ -82,7 +93,8 @@ Status graph_expand_host(Workspace& ws, ConstHintMapView hints, const ImageView*
     VHX_CUDA_TRY(cudaStreamSynchronize(stream));
     s = ws.result();
     if (s.ok()) break;
-    if (s.code() != Code::kCapacityExceeded || s.needed() > options.max_edges || attempt == 1) return s;
+    if (s.code() != Code::kCapacityExceeded || s.needed() > options.max_edges || attempt == 1)
+      return s;
     s = w.ensure_edges(s.needed());
     if (!s.ok()) return s;
   }

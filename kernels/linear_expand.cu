@@ -21,11 +21,11 @@ struct TilePass {
   char* dst;
   std::size_t dst_pitch, dst_stride;
   int rows, cols, tile;
-  bool first;         // reads the input: sanitises it and counts its hints
-  bool process;       // false: only copy (no tile sizes at all)
+  bool first;    // reads the input: sanitises it and counts its hints
+  bool process;  // false: only copy (no tile sizes at all)
   bool extrapolate;
   bool border_tiles;
-  bool in_shared;     // the tile lives in shared memory (else in place in dst)
+  bool in_shared;  // the tile lives in shared memory (else in place in dst)
   DeviceFrameStats* fs;
 };
 
@@ -66,7 +66,8 @@ __global__ void tile_pass(TilePass t) {
   const bool process = t.process && (whole || t.border_tiles);
   if (!process && !t.first) return;  // later passes leave partial tiles as they are
 
-  char* dtile = t.dst + f * t.dst_stride + static_cast<std::size_t>(y0) * t.dst_pitch + x0 * sizeof(float);
+  char* dtile =
+      t.dst + f * t.dst_stride + static_cast<std::size_t>(y0) * t.dst_pitch + x0 * sizeof(float);
   float* tile;
   int tp;  // the tile's pitch, in floats
   if (t.in_shared) {
@@ -79,11 +80,13 @@ __global__ void tile_pass(TilePass t) {
   if (threadIdx.x < 2) counts[threadIdx.x] = 0;
   __syncthreads();
 
-  const char* stile = t.src + f * t.src_stride + static_cast<std::size_t>(y0) * t.src_pitch + x0 * sizeof(float);
+  const char* stile =
+      t.src + f * t.src_stride + static_cast<std::size_t>(y0) * t.src_pitch + x0 * sizeof(float);
   int before = 0;
   for (int i = threadIdx.x; i < h * w; i += blockDim.x) {
     const int u = i / w, v = i - (i / w) * w;
-    float val = reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.src_pitch)[v];
+    float val =
+        reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.src_pitch)[v];
     if (t.first) val = sanitize(val);
     tile[u * tp + v] = val;
     before += val > 0.f;
@@ -95,9 +98,11 @@ __global__ void tile_pass(TilePass t) {
   if (process && hints_before >= 3) {
     // dense(dense(P)): the second dense() sees at least as many hints.
     for (int rep = 0; rep < 2; ++rep) {
-      for (int u = threadIdx.x; u < h; u += blockDim.x) interp_in_place(tile + u * tp, 1, w, t.extrapolate);
+      for (int u = threadIdx.x; u < h; u += blockDim.x)
+        interp_in_place(tile + u * tp, 1, w, t.extrapolate);
       __syncthreads();
-      for (int v = threadIdx.x; v < w; v += blockDim.x) interp_in_place(tile + v, tp, h, t.extrapolate);
+      for (int v = threadIdx.x; v < w; v += blockDim.x)
+        interp_in_place(tile + v, tp, h, t.extrapolate);
       __syncthreads();
     }
   }
@@ -107,7 +112,8 @@ __global__ void tile_pass(TilePass t) {
     const int u = i / w, v = i - (i / w) * w;
     const float val = tile[u * tp + v];
     after += val > 0.f;
-    if (t.in_shared) reinterpret_cast<float*>(dtile + static_cast<std::size_t>(u) * t.dst_pitch)[v] = val;
+    if (t.in_shared)
+      reinterpret_cast<float*>(dtile + static_cast<std::size_t>(u) * t.dst_pitch)[v] = val;
   }
   atomicAdd(&counts[1], after);
   __syncthreads();
@@ -149,7 +155,8 @@ Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
   w.graph_call = false;
   w.last_frames = hints.frames;
   auto* hdr = w.dstats.as<detail::DeviceStatsHeader>();
-  auto* fst = reinterpret_cast<detail::DeviceFrameStats*>(w.dstats.as<char>() + sizeof(detail::DeviceStatsHeader));
+  auto* fst = reinterpret_cast<detail::DeviceFrameStats*>(w.dstats.as<char>() +
+                                                          sizeof(detail::DeviceStatsHeader));
   VHX_CUDA_TRY(cudaMemsetAsync(hdr, 0, sbytes, stream));
   if (hints.rows > 0 && hints.cols > 0) {
     std::vector<int> tiles = options.tiles;
@@ -177,13 +184,16 @@ Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
       const std::size_t smem = static_cast<std::size_t>(th) * (tw + 1) * sizeof(float);
       t.in_shared = smem <= w.smem_optin;
       if (t.in_shared && smem > 48 * 1024) {
-        VHX_CUDA_TRY(cudaFuncSetAttribute(detail::tile_pass, cudaFuncAttributeMaxDynamicSharedMemorySize,
+        VHX_CUDA_TRY(cudaFuncSetAttribute(detail::tile_pass,
+                                          cudaFuncAttributeMaxDynamicSharedMemorySize,
                                           static_cast<int>(smem)));
       }
-      const dim3 grid((hints.cols + t.tile - 1) / t.tile, (hints.rows + t.tile - 1) / t.tile, hints.frames);
+      const dim3 grid((hints.cols + t.tile - 1) / t.tile, (hints.rows + t.tile - 1) / t.tile,
+                      hints.frames);
       if (grid.y > 65535u || grid.z > 65535u) {
-        return Status(Code::kInvalidArgument, "linear_expand: too many tiles or frames for one launch (tile " +
-                                                  std::to_string(t.tile) + ")");
+        return Status(Code::kInvalidArgument,
+                      "linear_expand: too many tiles or frames for one launch (tile " +
+                          std::to_string(t.tile) + ")");
       }
       const int threads = std::min(256, std::max(32, ((span + 31) / 32) * 32));
       detail::tile_pass<<<grid, threads, t.in_shared ? smem : 0, stream>>>(t);

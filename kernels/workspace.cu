@@ -26,9 +26,9 @@ Status Workspace::Impl::bind_device() {
     return Status::Ok();
   }
   if (current != device) {
-    return Status(Code::kInvalidArgument,
-                  "this workspace belongs to GPU " + std::to_string(device) +
-                      " but GPU " + std::to_string(current) + " is current");
+    return Status(Code::kInvalidArgument, "this workspace belongs to GPU " +
+                                              std::to_string(device) + " but GPU " +
+                                              std::to_string(current) + " is current");
   }
   return Status::Ok();
 }

@@ -28,6 +28,9 @@ target_link_libraries(vhx_tests PRIVATE vhx GTest::gtest GTest::gtest_main Eigen
 # The I/O layer (PNG/JPEG cases skip without OpenCV).
 vhx_add_test_binary(vhx_io_tests test_io.cpp)
 target_link_libraries(vhx_io_tests PRIVATE vhx_io GTest::gtest GTest::gtest_main)
+if(VHX_OPENCV_ENABLED)
+  target_sources(vhx_io_tests PRIVATE test_opencv.cpp)
+endif()
 
 # The command-line tool, run as a user runs it.
 if(TARGET vhx_cli)

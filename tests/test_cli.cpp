@@ -34,8 +34,9 @@ std::string slurp(const std::string& path) {
 class Cli : public testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("vhx-cli-test-" + std::to_string(::getpid()) + "-" +
-                                        testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ =
+        fs::temp_directory_path() / ("vhx-cli-test-" + std::to_string(::getpid()) + "-" +
+                                     testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     // A small hint map and a matching image.
@@ -56,8 +57,8 @@ class Cli : public testing::Test {
 
   Result vhx(const std::string& args) const {
     const std::string out = file("stdout.txt"), err = file("stderr.txt");
-    const std::string cmd = "cd '" + dir_.string() + "' && '" VHX_CLI_PATH "' " + args + " >'" + out +
-                            "' 2>'" + err + "'";
+    const std::string cmd = "cd '" + dir_.string() + "' && '" VHX_CLI_PATH "' " + args + " >'" +
+                            out + "' 2>'" + err + "'";
     const int status = std::system(cmd.c_str());
     Result r;
     r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -81,7 +82,8 @@ class Cli : public testing::Test {
 };
 
 TEST_F(Cli, ExpandWritesTheLibrarysResultAndStats) {
-  Result r = vhx("expand --hints hints.pfm --image left.png --out out.npy --stats st.json --viz v.png");
+  Result r =
+      vhx("expand --hints hints.pfm --image left.png --out out.npy --stats st.json --viz v.png");
   ASSERT_EQ(r.code, 0) << r.err;
   vhx::HintMap in, got;
   ASSERT_TRUE(vhx::read_hints(file("hints.pfm"), &in).ok());
@@ -103,8 +105,9 @@ TEST_F(Cli, ExpandWritesTheLibrarysResultAndStats) {
 }
 
 TEST_F(Cli, LinearWithOptions) {
-  Result r = vhx("expand --hints hints.pfm --out out.pfm --method linear --tiles 4,8 --no-extrapolate "
-              "--border-tiles --stats st.json");
+  Result r =
+      vhx("expand --hints hints.pfm --out out.pfm --method linear --tiles 4,8 --no-extrapolate "
+          "--border-tiles --stats st.json");
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string json = slurp(file("st.json"));
   EXPECT_NE(json.find("\"tiles\": [4, 8]"), std::string::npos) << json;
@@ -150,8 +153,10 @@ TEST_F(Cli, BadInputsAreOneLineErrorsNamingTheFile) {
 
   r = vhx("expand --hints hints.pfm --image small.png --out o.pfm");
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find("size mismatch: the hints hints.pfm are 30x20 but the image small.png is 30x19"),
-            std::string::npos) << r.err;
+  EXPECT_NE(
+      r.err.find("size mismatch: the hints hints.pfm are 30x20 but the image small.png is 30x19"),
+      std::string::npos)
+      << r.err;
 
   r = vhx("expand --hints hints.pfm --out o.pfm --radius -3");
   EXPECT_EQ(r.code, 1);
@@ -197,7 +202,8 @@ TEST_F(Cli, CudaBackendWhereThereIsNoneSaysSo) {
   Result r = vhx("expand --hints hints.pfm --out o.pfm --backend cuda");
   EXPECT_EQ(r.code, 1);
   EXPECT_TRUE(r.err.find("not in this build") != std::string::npos ||
-              r.err.find("GPU") != std::string::npos) << r.err;
+              r.err.find("GPU") != std::string::npos)
+      << r.err;
   EXPECT_EQ(lines(r.err), 1);
   EXPECT_FALSE(fs::exists(file("o.pfm")));
 }
@@ -205,8 +211,10 @@ TEST_F(Cli, CudaBackendWhereThereIsNoneSaysSo) {
 TEST_F(Cli, DemoRunsWithoutFiles) {
   Result r = vhx("demo --out d");
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* m : {"sparse", "graph", "linear", "MAE"}) EXPECT_NE(r.out.find(m), std::string::npos);
-  for (const char* f : {"demo.png", "left.png", "right.png", "hints.pfm", "graph.pfm", "linear.pfm", "gt.pfm"}) {
+  for (const char* m : {"sparse", "graph", "linear", "MAE"})
+    EXPECT_NE(r.out.find(m), std::string::npos);
+  for (const char* f :
+       {"demo.png", "left.png", "right.png", "hints.pfm", "graph.pfm", "linear.pfm", "gt.pfm"}) {
     EXPECT_TRUE(fs::exists(file(std::string("d/") + f))) << f;
   }
   // The demo's maps are real: the graph expansion of its hints is its graph map.
@@ -221,13 +229,14 @@ TEST_F(Cli, MetricsJson) {
   pred.at(1, 1) = 13.f;   // error 3: bad-2 and bad-3? > 3 is false
   pred.at(2, 2) = 16.f;   // error 6
   gt.at(3, 3) = 0.f;
-  pred.at(3, 3) = 5.f;    // not evaluated: no ground truth
+  pred.at(3, 3) = 5.f;  // not evaluated: no ground truth
   ASSERT_TRUE(vhx::write_hints(file("gt.pfm"), gt.view()).ok());
   ASSERT_TRUE(vhx::write_hints(file("pred.pfm"), pred.view()).ok());
   Result r = vhx("metrics --pred pred.pfm --gt gt.pfm --json");
   ASSERT_EQ(r.code, 0) << r.err;
-  for (const char* key : {"\"valid\": 3", "\"mae\": 3.16667", "\"bad2\": 66.6667", "\"bad3\": 33.3333",
-                          "\"bad4\": 33.3333", "\"bad5\": 33.3333", "\"coverage\": 20", "\"density\": 25"}) {
+  for (const char* key :
+       {"\"valid\": 3", "\"mae\": 3.16667", "\"bad2\": 66.6667", "\"bad3\": 33.3333",
+        "\"bad4\": 33.3333", "\"bad5\": 33.3333", "\"coverage\": 20", "\"density\": 25"}) {
     EXPECT_NE(r.out.find(key), std::string::npos) << key << " in " << r.out;
   }
 }

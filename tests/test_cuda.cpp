@@ -18,10 +18,10 @@ using vhx::LinearOptions;
 
 namespace {
 
-#define REQUIRE_GPU()                                                          \
-  do {                                                                         \
-    const vhx::Status s_ = vhx::cuda_status();                                 \
-    if (!s_.ok()) GTEST_SKIP() << "CUDA test skipped: " << s_.message();       \
+#define REQUIRE_GPU()                                                    \
+  do {                                                                   \
+    const vhx::Status s_ = vhx::cuda_status();                           \
+    if (!s_.ok()) GTEST_SKIP() << "CUDA test skipped: " << s_.message(); \
   } while (0)
 
 #define CUDA_OK(call) ASSERT_EQ((call), cudaSuccess) << #call
@@ -46,14 +46,14 @@ struct DevMaps {
     return vhx::HintMapView{reinterpret_cast<float*>(base), rows, cols, pitch, frames, stride};
   }
   void upload(int f, const HintMap& m) {
-    EXPECT_EQ(cudaMemcpy2D(base + stride * f, pitch, m.data(), cols * sizeof(float), cols * sizeof(float),
-                           rows, cudaMemcpyHostToDevice),
+    EXPECT_EQ(cudaMemcpy2D(base + stride * f, pitch, m.data(), cols * sizeof(float),
+                           cols * sizeof(float), rows, cudaMemcpyHostToDevice),
               cudaSuccess);
   }
   HintMap download(int f) const {
     HintMap m(rows, cols);
-    EXPECT_EQ(cudaMemcpy2D(m.data(), cols * sizeof(float), base + stride * f, pitch, cols * sizeof(float),
-                           rows, cudaMemcpyDeviceToHost),
+    EXPECT_EQ(cudaMemcpy2D(m.data(), cols * sizeof(float), base + stride * f, pitch,
+                           cols * sizeof(float), rows, cudaMemcpyDeviceToHost),
               cudaSuccess);
     return m;
   }
@@ -71,14 +71,16 @@ struct DevImage {
     const vhx::Image& a = frames[0];
     const std::size_t pitch = static_cast<std::size_t>(a.cols()) * a.channels() + pad;
     const std::size_t stride = pitch * a.rows();
-    EXPECT_EQ(cudaMalloc(reinterpret_cast<void**>(&base), std::max<std::size_t>(1, stride * frames.size())),
+    EXPECT_EQ(cudaMalloc(reinterpret_cast<void**>(&base),
+                         std::max<std::size_t>(1, stride * frames.size())),
               cudaSuccess);
     for (std::size_t f = 0; f < frames.size(); ++f) {
       EXPECT_EQ(cudaMemcpy2D(base + stride * f, pitch, frames[f].data(), a.cols() * a.channels(),
                              a.cols() * a.channels(), a.rows(), cudaMemcpyHostToDevice),
                 cudaSuccess);
     }
-    view = vhx::ImageView{base, a.rows(), a.cols(), a.channels(), pitch, static_cast<int>(frames.size()), 0};
+    view = vhx::ImageView{
+        base, a.rows(), a.cols(), a.channels(), pitch, static_cast<int>(frames.size()), 0};
   }
   ~DevImage() { cudaFree(base); }
 };
@@ -126,8 +128,8 @@ std::vector<Case> random_cases(int n, unsigned seed) {
 }
 
 // Runs one graph case on both backends and compares every pixel and stat.
-void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream, vhx::cuda::Workspace& ws,
-                      vhx::cuda::RankMode mode) {
+void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream,
+                      vhx::cuda::Workspace& ws, vhx::cuda::RankMode mode) {
   GraphOptions o;
   o.radius = c.radius;
   o.order = c.order;
@@ -138,7 +140,8 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream, vhx
     in.push_back(vhx_test::random_hints(rng, c.rows, c.cols, c.density));
     img.push_back(vhx_test::random_image(rng, c.rows, c.cols, c.channels ? c.channels : 3));
   }
-  DevMaps d_in(c.rows, c.cols, c.frames, c.pad, c.gap), d_out(c.rows, c.cols, c.frames, c.pad + 1, c.gap);
+  DevMaps d_in(c.rows, c.cols, c.frames, c.pad, c.gap),
+      d_out(c.rows, c.cols, c.frames, c.pad + 1, c.gap);
   for (int f = 0; f < c.frames; ++f) d_in.upload(f, in[f]);
   DevImage d_img(img, c.pad * 3 + 1);
   const std::vector<unsigned char> before = d_out.raw();
@@ -157,7 +160,8 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream, vhx
     HintMap want(c.rows, c.cols);
     ExpandStats st;
     const vhx::ImageView iv = img[f].view();
-    ASSERT_TRUE(vhx::graph_expand(in[f].view(), c.channels ? &iv : nullptr, want.view(), o, &st).ok());
+    ASSERT_TRUE(
+        vhx::graph_expand(in[f].view(), c.channels ? &iv : nullptr, want.view(), o, &st).ok());
     const HintMap got = d_out.download(f);
     ASSERT_TRUE(vhx_test::SameBits(got.view(), want.view()))
         << c.rows << "x" << c.cols << " frame " << f << "/" << c.frames << " density " << c.density
@@ -172,7 +176,8 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream, vhx
     for (std::size_t b = 0; b < d_out.stride; ++b) {
       const std::size_t row = b / d_out.pitch, col = b % d_out.pitch;
       if (row < static_cast<std::size_t>(c.rows) && col < c.cols * sizeof(float)) continue;
-      ASSERT_EQ(after[f * d_out.stride + b], before[f * d_out.stride + b]) << "padding byte written";
+      ASSERT_EQ(after[f * d_out.stride + b], before[f * d_out.stride + b])
+          << "padding byte written";
     }
   }
 }
@@ -218,7 +223,9 @@ TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndWritesNothing) {
   DevMaps d_in(50, 60, 1, 0, 0), d_out(50, 60, 1, 0, 0);
   d_in.upload(0, h);
   const std::vector<unsigned char> before = d_out.raw();
-  ASSERT_TRUE(vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_).ok());
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_)
+          .ok());
   CUDA_OK(cudaStreamSynchronize(stream_));
   vhx::Status r = ws.result();
   EXPECT_EQ(r.code(), vhx::Code::kCapacityExceeded);
@@ -235,7 +242,9 @@ TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndWritesNothing) {
   EXPECT_EQ(d_out.raw(), before);
   // Enough edges: the same call succeeds, and the owner map was left clean.
   ASSERT_TRUE(ws.reserve(50, 60, 1, st.edges).ok());
-  ASSERT_TRUE(vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_).ok());
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_)
+          .ok());
   CUDA_OK(cudaStreamSynchronize(stream_));
   ASSERT_TRUE(ws.result().ok());
   const HintMap got = d_out.download(0);
@@ -252,7 +261,8 @@ TEST_F(CudaTest, InPlaceAndGrowingFrames) {
     ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, want.view(), GraphOptions{}, nullptr).ok());
     DevMaps d(h.rows(), h.cols(), 1, 3, 0);
     d.upload(0, h);
-    ASSERT_TRUE(vhx::cuda::graph_expand(ws, d.view(), nullptr, d.view(), GraphOptions{}, stream_).ok());
+    ASSERT_TRUE(
+        vhx::cuda::graph_expand(ws, d.view(), nullptr, d.view(), GraphOptions{}, stream_).ok());
     CUDA_OK(cudaStreamSynchronize(stream_));
     ASSERT_TRUE(ws.result().ok());
     const HintMap got = d.download(0);
@@ -266,7 +276,8 @@ TEST_F(CudaTest, EmptyAndHintFreeFrames) {
   DevMaps d(7, 9, 2, 1, 1), o(7, 9, 2, 0, 0);
   d.upload(0, none);
   d.upload(1, none);
-  ASSERT_TRUE(vhx::cuda::graph_expand(ws, d.view(), nullptr, o.view(), GraphOptions{}, stream_).ok());
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(ws, d.view(), nullptr, o.view(), GraphOptions{}, stream_).ok());
   ASSERT_TRUE(vhx::cuda::linear_expand(ws, d.view(), o.view(), LinearOptions{}, stream_).ok());
   CUDA_OK(cudaStreamSynchronize(stream_));
   EXPECT_EQ(ws.stats(), (ExpandStats{0, 0, 0}));
@@ -351,7 +362,8 @@ TEST_F(CudaTest, AFrameUnderCudaGraphCapture) {
 
   cudaGraph_t graph;
   CUDA_OK(cudaStreamBeginCapture(stream_, cudaStreamCaptureModeThreadLocal));
-  const vhx::Status a = vhx::cuda::graph_expand(ws, d_in.view(), &d_img.view, d_graph.view(), go, stream_);
+  const vhx::Status a =
+      vhx::cuda::graph_expand(ws, d_in.view(), &d_img.view, d_graph.view(), go, stream_);
   const vhx::Status b = vhx::cuda::linear_expand(ws, d_graph.view(), d_lin.view(), lo, stream_);
   CUDA_OK(cudaStreamEndCapture(stream_, &graph));
   ASSERT_TRUE(a.ok()) << a.to_string();
@@ -384,7 +396,8 @@ TEST_F(CudaTest, GrowingInsideACaptureFailsCleanly) {
   DevMaps d(40, 40, 1, 0, 0);
   cudaGraph_t graph;
   CUDA_OK(cudaStreamBeginCapture(stream_, cudaStreamCaptureModeThreadLocal));
-  const vhx::Status s = vhx::cuda::graph_expand(ws, d.view(), nullptr, d.view(), GraphOptions{}, stream_);
+  const vhx::Status s =
+      vhx::cuda::graph_expand(ws, d.view(), nullptr, d.view(), GraphOptions{}, stream_);
   CUDA_OK(cudaStreamEndCapture(stream_, &graph));
   cudaGraphDestroy(graph);
   EXPECT_EQ(s.code(), vhx::Code::kCapacityExceeded);

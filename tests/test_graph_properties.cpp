@@ -95,11 +95,11 @@ TEST(GraphProperties, NearTheRadiusBoundaryTheFloatTestDecides) {
 TEST(GraphProperties, HugeDisparities) {
   HintMap h(3, 12);
   h.at(0, 0) = 3e38f;
-  h.at(0, 4) = 3e38f;           // dd = 0: an edge
-  h.at(2, 0) = 1e-30f;          // tiny but a hint
+  h.at(0, 4) = 3e38f;   // dd = 0: an edge
+  h.at(2, 0) = 1e-30f;  // tiny but a hint
   h.at(2, 5) = 2e-30f;
   h.at(1, 8) = 1e30f;
-  h.at(1, 11) = 1.f;            // dd^2 overflows to inf: no edge
+  h.at(1, 11) = 1.f;  // dd^2 overflows to inf: no edge
   vhx::ExpandStats got, want;
   HintMap oracle = vhx_test::oracle_expand(h, nullptr, GraphOptions{}, &want);
   HintMap out(3, 12);

@@ -20,8 +20,8 @@ namespace {
 class GraphRules : public BackendTest {
  protected:
   // Expands `h` (with an optional image) and returns the output.
-  HintMap expand(const HintMap& h, const GraphOptions& o = GraphOptions{}, const Image* img = nullptr,
-                 ExpandStats* st = nullptr) {
+  HintMap expand(const HintMap& h, const GraphOptions& o = GraphOptions{},
+                 const Image* img = nullptr, ExpandStats* st = nullptr) {
     HintMap out(h.rows(), h.cols(), -7.f);  // poison: every pixel must be written
     vhx::ImageView iv;
     if (img != nullptr) iv = img->view();
@@ -269,7 +269,8 @@ TEST_P(GraphRules, EmptyAndHintFreeInputs) {
   HintMap empty;
   HintMap out0;
   ExpandStats st{5, 5, 5};
-  EXPECT_TRUE(vhx::graph_expand(empty.view(), nullptr, out0.view(), GraphOptions{}, &st, backend()).ok());
+  EXPECT_TRUE(
+      vhx::graph_expand(empty.view(), nullptr, out0.view(), GraphOptions{}, &st, backend()).ok());
   EXPECT_EQ(st, (ExpandStats{0, 0, 0}));
 
   HintMap none(3, 4);
@@ -304,8 +305,9 @@ TEST_P(GraphRules, PitchedRowsGiveTheSameResultAndPaddingIsUntouched) {
   HintMap h = vhx_test::random_hints(rng, 23, 31, 0.2);
   HintMap packed_out(h.rows(), h.cols());
   ExpandStats st_packed, st_pitched;
-  ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, packed_out.view(), GraphOptions{}, &st_packed,
-                                backend()).ok());
+  ASSERT_TRUE(
+      vhx::graph_expand(h.view(), nullptr, packed_out.view(), GraphOptions{}, &st_packed, backend())
+          .ok());
   vhx_test::PitchedMap in(h, 5, 1e30f);  // padding holds values that would be hints
   HintMap zero(h.rows(), h.cols());
   vhx_test::PitchedMap out(zero, 3, -123.f);
@@ -325,8 +327,9 @@ TEST_P(GraphRules, InPlaceEqualsOutOfPlace) {
   ExpandStats a, b;
   ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, out.view(), GraphOptions{}, &a, backend()).ok());
   HintMap inplace = h;
-  ASSERT_TRUE(vhx::graph_expand(inplace.view(), nullptr, inplace.view(), GraphOptions{}, &b,
-                                backend()).ok());
+  ASSERT_TRUE(
+      vhx::graph_expand(inplace.view(), nullptr, inplace.view(), GraphOptions{}, &b, backend())
+          .ok());
   EXPECT_TRUE(vhx_test::SameBits(inplace.view(), out.view()));
   EXPECT_EQ(a, b);
 }
@@ -344,7 +347,9 @@ TEST_P(GraphRules, FramesAreIndependentAndStatsAddUp) {
               stack.begin() + static_cast<std::ptrdiff_t>(f) * rows * cols);
     HintMap o(rows, cols);
     ExpandStats st;
-    ASSERT_TRUE(vhx::graph_expand(single[f].view(), nullptr, o.view(), GraphOptions{}, &st, backend()).ok());
+    ASSERT_TRUE(
+        vhx::graph_expand(single[f].view(), nullptr, o.view(), GraphOptions{}, &st, backend())
+            .ok());
     want += st;
     outs.push_back(o);
   }
@@ -354,7 +359,8 @@ TEST_P(GraphRules, FramesAreIndependentAndStatsAddUp) {
   ExpandStats got;
   ASSERT_TRUE(vhx::graph_expand(in, nullptr, out, GraphOptions{}, &got, backend()).ok());
   EXPECT_EQ(got, want);
-  for (int f = 0; f < frames; ++f) EXPECT_TRUE(vhx_test::SameBits(out.frame(f), outs[f].view())) << f;
+  for (int f = 0; f < frames; ++f)
+    EXPECT_TRUE(vhx_test::SameBits(out.frame(f), outs[f].view())) << f;
 }
 
 TEST_P(GraphRules, EdgeBudgetFailsWithTheCountNeededAndWritesNothing) {
@@ -362,7 +368,8 @@ TEST_P(GraphRules, EdgeBudgetFailsWithTheCountNeededAndWritesNothing) {
   HintMap h = vhx_test::random_hints(rng, 30, 30, 0.3);
   ExpandStats st;
   HintMap ref(h.rows(), h.cols());
-  ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, ref.view(), GraphOptions{}, &st, backend()).ok());
+  ASSERT_TRUE(
+      vhx::graph_expand(h.view(), nullptr, ref.view(), GraphOptions{}, &st, backend()).ok());
   ASSERT_GT(st.edges, 10u);
   GraphOptions o;
   o.max_edges = st.edges - 1;

@@ -63,11 +63,11 @@ TEST(Gsm, ModulatesOnlyHintedPixelsByAGaussianPeak) {
   ASSERT_TRUE(g::gsm_modulate(f.data(), out.data(), sh, h.view()).ok());
   auto at = [&](int c, int d, int x) { return out[(c * 6 + d) * 2 + x]; };
   for (int c = 0; c < 2; ++c) {
-    EXPECT_EQ(at(c, 3, 0), 20.f);                                      // k * F at d = h
-    EXPECT_NEAR(at(c, 4, 0), 2.f * 10.f * std::exp(-0.5), 2e-6);        // one plane away
+    EXPECT_EQ(at(c, 3, 0), 20.f);                                 // k * F at d = h
+    EXPECT_NEAR(at(c, 4, 0), 2.f * 10.f * std::exp(-0.5), 2e-6);  // one plane away
     EXPECT_NEAR(at(c, 5, 0), 2.f * 10.f * std::exp(-2.0), 2e-6);
     EXPECT_NEAR(at(c, 0, 0), 2.f * 10.f * std::exp(-4.5), 2e-7);
-    for (int d = 0; d < 6; ++d) EXPECT_EQ(at(c, d, 1), 2.f);           // no hint: G = F
+    for (int d = 0; d < 6; ++d) EXPECT_EQ(at(c, d, 1), 2.f);  // no hint: G = F
   }
   g::GsmOptions wide;
   wide.k = 5.f;
@@ -84,7 +84,8 @@ TEST(Gsm, ModulatesOnlyHintedPixelsByAGaussianPeak) {
   EXPECT_NE(s.message().find("volume's H x W x N is 1x2x1"), std::string::npos) << s.message();
   g::GsmOptions bad;
   bad.c = 0.f;
-  EXPECT_EQ(g::gsm_modulate(f.data(), out.data(), sh, h.view(), bad).code(), vhx::Code::kInvalidArgument);
+  EXPECT_EQ(g::gsm_modulate(f.data(), out.data(), sh, h.view(), bad).code(),
+            vhx::Code::kInvalidArgument);
 }
 
 TEST(SearchRange, CentredOnTheHintOrTheFullRange) {
@@ -99,7 +100,7 @@ TEST(SearchRange, CentredOnTheHintOrTheFullRange) {
   EXPECT_EQ(out[0 * 2 + 0], 10.f * (1.f - 0.2f));  // lo = h (1 - alpha) = 8
   EXPECT_EQ(out[1 * 2 + 0], 10.f);
   EXPECT_EQ(out[2 * 2 + 0], 10.f * (1.f + 0.2f));  // hi = 12
-  EXPECT_EQ(out[0 * 2 + 1], 0.f);                   // no hint: dmin .. dmax
+  EXPECT_EQ(out[0 * 2 + 1], 0.f);                  // no hint: dmin .. dmax
   EXPECT_EQ(out[1 * 2 + 1], 48.f);
   EXPECT_EQ(out[2 * 2 + 1], 96.f);
   o.candidates = 1;
@@ -116,7 +117,8 @@ TEST(Confidence, MatchingFeaturesKeepAHintOthersRemoveIt) {
   h.at(0, 2) = 2.f;  // x - h = 0: fr = (1, 0), distance 0, conf 1: kept
   h.at(0, 3) = 2.f;  // x - h = 1: fr = (0, 1), distance^2 2: conf 1 - tanh(2) removed
   h.at(0, 1) = 2.f;  // x - h = -1: outside, conf 0
-  ASSERT_TRUE(g::confidence_filter(fl.data(), fr.data(), sh, h.view(), filt.view(), conf.view()).ok());
+  ASSERT_TRUE(
+      g::confidence_filter(fl.data(), fr.data(), sh, h.view(), filt.view(), conf.view()).ok());
   EXPECT_EQ(conf.at(0, 2), 1.f);
   EXPECT_EQ(filt.at(0, 2), 2.f);
   EXPECT_NEAR(conf.at(0, 3), 1.0 - std::tanh(2.0), 1e-7);
@@ -129,21 +131,26 @@ TEST(Confidence, MatchingFeaturesKeepAHintOthersRemoveIt) {
   // fr = 0.5 (0,1) + 0.5 (1,0) = (0.5, 0.5); |(1,0) - (0.5,0.5)|^2 = 0.5.
   HintMap h2(1, 4);
   h2.at(0, 3) = 1.5f;
-  ASSERT_TRUE(g::confidence_filter(fl.data(), fr.data(), sh, h2.view(), filt.view(), conf.view()).ok());
+  ASSERT_TRUE(
+      g::confidence_filter(fl.data(), fr.data(), sh, h2.view(), filt.view(), conf.view()).ok());
   EXPECT_NEAR(conf.at(0, 3), 1.0 - std::tanh(0.5), 1e-7);
   g::ConfidenceOptions low;
   low.tau = 0.5f;  // 1 - tanh(0.5) = 0.538 > 0.5: kept now
-  ASSERT_TRUE(g::confidence_filter(fl.data(), fr.data(), sh, h2.view(), filt.view(), conf.view(), low).ok());
+  ASSERT_TRUE(
+      g::confidence_filter(fl.data(), fr.data(), sh, h2.view(), filt.view(), conf.view(), low)
+          .ok());
   EXPECT_EQ(filt.at(0, 3), 1.5f);
   // xr exactly W - 1 is inside the image.
   HintMap h3(1, 4);
   h3.at(0, 3) = 0.f;
   h3.at(0, 3) = 1e-30f;  // xr rounds to 3.0 = W - 1
-  ASSERT_TRUE(g::confidence_filter(fl.data(), fr.data(), sh, h3.view(), filt.view(), conf.view()).ok());
+  ASSERT_TRUE(
+      g::confidence_filter(fl.data(), fr.data(), sh, h3.view(), filt.view(), conf.view()).ok());
   EXPECT_NEAR(conf.at(0, 3), 1.0 - std::tanh(2.0), 1e-7);
   // In place: filtered may be the hints.
   HintMap h4 = h;
-  ASSERT_TRUE(g::confidence_filter(fl.data(), fr.data(), sh, h4.view(), h4.view(), conf.view()).ok());
+  ASSERT_TRUE(
+      g::confidence_filter(fl.data(), fr.data(), sh, h4.view(), h4.view(), conf.view()).ok());
   EXPECT_EQ(h4.at(0, 2), 2.f);
   EXPECT_EQ(h4.at(0, 3), 0.f);
   EXPECT_EQ(g::confidence_filter(fl.data(), fr.data(), sh, h4.view(), h4.view(), h4.view()).code(),
@@ -164,13 +171,15 @@ struct Dev {
   T* p = nullptr;
   std::size_t n = 0;
   explicit Dev(const std::vector<T>& v) : n(v.size()) {
-    EXPECT_EQ(cudaMalloc(reinterpret_cast<void**>(&p), std::max<std::size_t>(1, n * sizeof(T))), cudaSuccess);
+    EXPECT_EQ(cudaMalloc(reinterpret_cast<void**>(&p), std::max<std::size_t>(1, n * sizeof(T))),
+              cudaSuccess);
     if (n) {
       EXPECT_EQ(cudaMemcpy(p, v.data(), n * sizeof(T), cudaMemcpyHostToDevice), cudaSuccess);
     }
   }
   explicit Dev(std::size_t count) : n(count) {
-    EXPECT_EQ(cudaMalloc(reinterpret_cast<void**>(&p), std::max<std::size_t>(1, n * sizeof(T))), cudaSuccess);
+    EXPECT_EQ(cudaMalloc(reinterpret_cast<void**>(&p), std::max<std::size_t>(1, n * sizeof(T))),
+              cudaSuccess);
     EXPECT_EQ(cudaMemset(p, 0xCD, std::max<std::size_t>(1, n * sizeof(T))), cudaSuccess);
   }
   ~Dev() { cudaFree(p); }
@@ -184,7 +193,8 @@ struct Dev {
 };
 
 // Hints of N frames packed [N][H][W] (pitch = W floats).
-std::vector<float> random_hint_stack(std::mt19937& rng, int n, int rows, int cols, double density, float dmax) {
+std::vector<float> random_hint_stack(std::mt19937& rng, int n, int rows, int cols, double density,
+                                     float dmax) {
   std::vector<float> v;
   for (int f = 0; f < n; ++f) {
     HintMap m = vhx_test::random_hints(rng, rows, cols, density, dmax);
@@ -219,14 +229,18 @@ TEST(GuidanceCuda, DownsampleAndSearchRangeAreExact) {
     const int orows = (rows + scale - 1) / scale, ocols = (cols + scale - 1) / scale;
     for (g::Downsample mode : {g::Downsample::kNearest, g::Downsample::kValidMean}) {
       std::vector<float> want(static_cast<std::size_t>(n) * orows * ocols);
-      ASSERT_TRUE(g::downsample_hints(stack_view(h.data(), n, rows, cols), stack_view(want.data(), n, orows, ocols),
-                                      scale, mode).ok());
+      ASSERT_TRUE(g::downsample_hints(stack_view(h.data(), n, rows, cols),
+                                      stack_view(want.data(), n, orows, ocols), scale, mode)
+                      .ok());
       Dev<float> dout(want.size());
-      ASSERT_TRUE(vhx::cuda::downsample_hints(stack_view(dh.p, n, rows, cols), stack_view(dout.p, n, orows, ocols),
-                                              scale, mode, nullptr).ok());
+      ASSERT_TRUE(vhx::cuda::downsample_hints(stack_view(dh.p, n, rows, cols),
+                                              stack_view(dout.p, n, orows, ocols), scale, mode,
+                                              nullptr)
+                      .ok());
       ASSERT_EQ(cudaDeviceSynchronize(), cudaSuccess);
       const std::vector<float> got = dout.get();
-      ASSERT_EQ(std::memcmp(got.data(), want.data(), want.size() * 4), 0) << "downsample case " << k;
+      ASSERT_EQ(std::memcmp(got.data(), want.data(), want.size() * 4), 0)
+          << "downsample case " << k;
     }
     g::SearchRangeOptions o;
     o.candidates = 2 + static_cast<int>(rng() % 40);
@@ -235,7 +249,8 @@ TEST(GuidanceCuda, DownsampleAndSearchRangeAreExact) {
     std::vector<float> want(static_cast<std::size_t>(n) * o.candidates * rows * cols);
     ASSERT_TRUE(g::hint_search_range(stack_view(h.data(), n, rows, cols), want.data(), o).ok());
     Dev<float> dout(want.size());
-    ASSERT_TRUE(vhx::cuda::hint_search_range(stack_view(dh.p, n, rows, cols), dout.p, o, nullptr).ok());
+    ASSERT_TRUE(
+        vhx::cuda::hint_search_range(stack_view(dh.p, n, rows, cols), dout.p, o, nullptr).ok());
     ASSERT_EQ(cudaDeviceSynchronize(), cudaSuccess);
     const std::vector<float> got = dout.get();
     ASSERT_EQ(std::memcmp(got.data(), want.data(), want.size() * 4), 0) << "range case " << k;
@@ -258,12 +273,17 @@ TEST(GuidanceCuda, GsmWithinEightUlps) {
     o.k = 1.f + static_cast<float>(rng() % 20);
     o.c = 0.5f + 0.25f * static_cast<float>(rng() % 8);
     std::vector<float> want(f.size());
-    ASSERT_TRUE(g::gsm_modulate(f.data(), want.data(), sh, stack_view(h.data(), sh.batch, sh.height, sh.width), o).ok());
+    ASSERT_TRUE(g::gsm_modulate(f.data(), want.data(), sh,
+                                stack_view(h.data(), sh.batch, sh.height, sh.width), o)
+                    .ok());
     Dev<float> df(f), dh(h), dout(f.size());
-    ASSERT_TRUE(vhx::cuda::gsm_modulate(df.p, dout.p, sh, stack_view(dh.p, sh.batch, sh.height, sh.width), o,
-                                        nullptr).ok());
-    ASSERT_TRUE(vhx::cuda::gsm_modulate(df.p, df.p, sh, stack_view(dh.p, sh.batch, sh.height, sh.width), o,
-                                        nullptr).ok());  // in place
+    ASSERT_TRUE(vhx::cuda::gsm_modulate(df.p, dout.p, sh,
+                                        stack_view(dh.p, sh.batch, sh.height, sh.width), o, nullptr)
+                    .ok());
+    ASSERT_TRUE(vhx::cuda::gsm_modulate(df.p, df.p, sh,
+                                        stack_view(dh.p, sh.batch, sh.height, sh.width), o,
+                                        nullptr)
+                    .ok());  // in place
     ASSERT_EQ(cudaDeviceSynchronize(), cudaSuccess);
     EXPECT_TRUE(within_ulps(dout.get(), want)) << "case " << k;
     EXPECT_EQ(df.get(), dout.get());
@@ -280,26 +300,33 @@ TEST(GuidanceCuda, ConfidenceWithinEightUlpsAndTheSameDecisions) {
     const std::size_t plane = static_cast<std::size_t>(sh.height) * sh.width;
     std::vector<float> fl(plane * sh.channels * sh.batch), fr(fl.size());
     for (float& x : fl) x = nd(rng);
-    for (std::size_t i = 0; i < fr.size(); ++i) fr[i] = fl[i] + 0.3f * nd(rng);  // similar, not equal
+    for (std::size_t i = 0; i < fr.size(); ++i)
+      fr[i] = fl[i] + 0.3f * nd(rng);           // similar, not equal
     for (std::vector<float>* v : {&fl, &fr}) {  // L2-normalise each pixel's vector
       for (int n = 0; n < sh.batch; ++n) {
         for (std::size_t p = 0; p < plane; ++p) {
           double s = 0;
-          for (int c = 0; c < sh.channels; ++c) s += std::pow((*v)[(n * sh.channels + c) * plane + p], 2);
-          for (int c = 0; c < sh.channels; ++c) (*v)[(n * sh.channels + c) * plane + p] /= static_cast<float>(std::sqrt(s));
+          for (int c = 0; c < sh.channels; ++c)
+            s += std::pow((*v)[(n * sh.channels + c) * plane + p], 2);
+          for (int c = 0; c < sh.channels; ++c)
+            (*v)[(n * sh.channels + c) * plane + p] /= static_cast<float>(std::sqrt(s));
         }
       }
     }
     std::vector<float> h = random_hint_stack(rng, sh.batch, sh.height, sh.width, 0.4, 20.f);
     std::vector<float> wf(h.size()), wc(h.size());
     auto hv = stack_view(h.data(), sh.batch, sh.height, sh.width);
-    ASSERT_TRUE(g::confidence_filter(fl.data(), fr.data(), sh, hv, stack_view(wf.data(), sh.batch, sh.height, sh.width),
-                                     stack_view(wc.data(), sh.batch, sh.height, sh.width)).ok());
+    ASSERT_TRUE(g::confidence_filter(fl.data(), fr.data(), sh, hv,
+                                     stack_view(wf.data(), sh.batch, sh.height, sh.width),
+                                     stack_view(wc.data(), sh.batch, sh.height, sh.width))
+                    .ok());
     Dev<float> dfl(fl), dfr(fr), dh(h), df(h.size()), dc(h.size());
-    ASSERT_TRUE(vhx::cuda::confidence_filter(dfl.p, dfr.p, sh, stack_view(dh.p, sh.batch, sh.height, sh.width),
+    ASSERT_TRUE(vhx::cuda::confidence_filter(dfl.p, dfr.p, sh,
+                                             stack_view(dh.p, sh.batch, sh.height, sh.width),
                                              stack_view(df.p, sh.batch, sh.height, sh.width),
-                                             stack_view(dc.p, sh.batch, sh.height, sh.width), g::ConfidenceOptions{},
-                                             nullptr).ok());
+                                             stack_view(dc.p, sh.batch, sh.height, sh.width),
+                                             g::ConfidenceOptions{}, nullptr)
+                    .ok());
     ASSERT_EQ(cudaDeviceSynchronize(), cudaSuccess);
     const std::vector<float> gc = dc.get(), gf = df.get();
     EXPECT_TRUE(within_ulps(gc, wc)) << "case " << k;

@@ -5,11 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "io/image_codec.h"
 #include "test_util.h"
@@ -28,16 +28,16 @@ std::string data_dir() {
   return VHX_TEST_DATA_DIR;
 }
 
-#define REQUIRE_DATA()                                                                   \
-  do {                                                                                   \
-    if (!fs::exists(data_dir() + "/scenes.tsv"))                                          \
-      GTEST_SKIP() << "real-data test skipped: no data set at " << data_dir()            \
-                   << " (set VHX_DATA to the folder holding scenes.tsv)";                \
+#define REQUIRE_DATA()                                                        \
+  do {                                                                        \
+    if (!fs::exists(data_dir() + "/scenes.tsv"))                              \
+      GTEST_SKIP() << "real-data test skipped: no data set at " << data_dir() \
+                   << " (set VHX_DATA to the folder holding scenes.tsv)";     \
   } while (0)
 
-#define REQUIRE_OPENCV()                                                                 \
-  do {                                                                                   \
-    if (!vhx::io_has_opencv()) GTEST_SKIP() << "this build has no OpenCV (PNG/JPEG)";    \
+#define REQUIRE_OPENCV()                                                              \
+  do {                                                                                \
+    if (!vhx::io_has_opencv()) GTEST_SKIP() << "this build has no OpenCV (PNG/JPEG)"; \
   } while (0)
 
 class TempDir {
@@ -54,7 +54,8 @@ class TempDir {
   std::string file(const std::string& name) const { return (path_ / name).string(); }
   std::vector<std::string> listing() const {
     std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(path_)) names.push_back(e.path().filename().string());
+    for (const auto& e : fs::directory_iterator(path_))
+      names.push_back(e.path().filename().string());
     std::sort(names.begin(), names.end());
     return names;
   }
@@ -182,19 +183,22 @@ TEST(Npy, BigEndianVersion2AndTrailingUnitAxis) {
     for (int k = 3; k >= 0; --k) payload.push_back(static_cast<char>(b[k]));
   }
   HintMap m;
-  ASSERT_TRUE(decode(npy_with("{'descr': '>f4', 'fortran_order': False, 'shape': (2, 2, 1), }",
-                              payload, 2),
-                     HintFormat::kNpy, &m).ok());
+  ASSERT_TRUE(
+      decode(npy_with("{'descr': '>f4', 'fortran_order': False, 'shape': (2, 2, 1), }", payload, 2),
+             HintFormat::kNpy, &m)
+          .ok());
   EXPECT_EQ(m.at(1, 0), 3.5f);
 }
 
 TEST(Npy, WrongDtypeOrderShapeOrSize) {
   HintMap m;
   const std::string eight(32, '\0');
-  vhx::Status s = decode(npy_with("{'descr': '<f8', 'fortran_order': False, 'shape': (2, 2), }", eight),
-                         HintFormat::kNpy, &m);
+  vhx::Status s =
+      decode(npy_with("{'descr': '<f8', 'fortran_order': False, 'shape': (2, 2), }", eight),
+             HintFormat::kNpy, &m);
   EXPECT_EQ(s.code(), Code::kFormatError);
-  EXPECT_NE(s.message().find("wrong dtype '<f8'; expected float32"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("wrong dtype '<f8'; expected float32"), std::string::npos)
+      << s.message();
   s = decode(npy_with("{'descr': '<f4', 'fortran_order': True, 'shape': (2, 2), }", eight),
              HintFormat::kNpy, &m);
   EXPECT_NE(s.message().find("Fortran"), std::string::npos) << s.message();
@@ -241,15 +245,19 @@ TEST(Csv, SizeFromTheCallerAndErrorsWithLineNumbers) {
   vhx::Status s = decode("1,2,3\n", HintFormat::kCsv, &m);
   EXPECT_NE(s.message().find("does not give the map's size"), std::string::npos) << s.message();
   s = decode("1,2,3\n1,2\n", HintFormat::kCsv, &m, o);
-  EXPECT_NE(s.message().find("line 2: expected 'row,col,disparity'"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("line 2: expected 'row,col,disparity'"), std::string::npos)
+      << s.message();
   s = decode("1,2,3\n9,2,4\n", HintFormat::kCsv, &m, o);
-  EXPECT_NE(s.message().find("line 2: pixel (row 9, col 2) is outside the 5x4 map"), std::string::npos)
+  EXPECT_NE(s.message().find("line 2: pixel (row 9, col 2) is outside the 5x4 map"),
+            std::string::npos)
       << s.message();
   s = decode("1,2,3\n\n1,2,4\n", HintFormat::kCsv, &m, o);
   EXPECT_NE(s.message().find("line 3: pixel (row 1, col 2) was already given on line 1"),
-            std::string::npos) << s.message();
+            std::string::npos)
+      << s.message();
   s = decode("1,2,nan\n", HintFormat::kCsv, &m, o);
-  EXPECT_NE(s.message().find("line 1: disparity nan is not a hint"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("line 1: disparity nan is not a hint"), std::string::npos)
+      << s.message();
   s = decode("1,2,-4\n", HintFormat::kCsv, &m, o);
   EXPECT_NE(s.message().find("is not a hint"), std::string::npos) << s.message();
   s = decode("-1,2,4\n", HintFormat::kCsv, &m, o);
@@ -301,7 +309,8 @@ TEST(Png16, ReadsKittiGroundTruth) {
   REQUIRE_DATA();
   REQUIRE_OPENCV();
   HintMap m;
-  ASSERT_TRUE(vhx::read_hints(data_dir() + "/kitti2015/000046_10/disp_occ_0/000046_10.png", &m).ok());
+  ASSERT_TRUE(
+      vhx::read_hints(data_dir() + "/kitti2015/000046_10/disp_occ_0/000046_10.png", &m).ok());
   EXPECT_EQ(m.cols(), 1242);
   EXPECT_EQ(m.rows(), 375);
   std::size_t valid = 0;
@@ -364,7 +373,8 @@ TEST(Images, PnmRoundTripWithoutOpenCv) {
   vhx::Image colour(5, 4, 3);
   for (int r = 0; r < 5; ++r) {
     for (int c = 0; c < 4; ++c) {
-      for (int ch = 0; ch < 3; ++ch) colour.px(r, c)[ch] = static_cast<std::uint8_t>(r * 40 + c * 9 + ch);
+      for (int ch = 0; ch < 3; ++ch)
+        colour.px(r, c)[ch] = static_cast<std::uint8_t>(r * 40 + c * 9 + ch);
     }
   }
   std::string bytes;

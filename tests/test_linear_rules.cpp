@@ -170,7 +170,8 @@ TEST_P(LinearRules, TileOfOneAndTilesLargerThanTheMap) {
 TEST_P(LinearRules, EmptyOneByNAndPitched) {
   HintMap empty;
   HintMap e_out;
-  EXPECT_TRUE(vhx::linear_expand(empty.view(), e_out.view(), LinearOptions{}, nullptr, backend()).ok());
+  EXPECT_TRUE(
+      vhx::linear_expand(empty.view(), e_out.view(), LinearOptions{}, nullptr, backend()).ok());
   HintMap row = from_rows({{0, 3, 0, 0, 6, 0, 9, 0, 4, 0, 0, 0, 0, 0, 0, 0}});
   LinearOptions o;
   o.tiles = {8};

@@ -38,12 +38,12 @@ inline std::string backend_param_name(const testing::TestParamInfo<vhx::Backend>
 }
 
 // Skips the current test (with the reason) when `b` cannot run here.
-#define VHX_SKIP_IF_UNAVAILABLE(b)                                                   \
-  do {                                                                               \
-    if ((b) == vhx::Backend::kCuda) {                                                \
-      const vhx::Status vhx_cuda_ = vhx::cuda_status();                              \
+#define VHX_SKIP_IF_UNAVAILABLE(b)                                                       \
+  do {                                                                                   \
+    if ((b) == vhx::Backend::kCuda) {                                                    \
+      const vhx::Status vhx_cuda_ = vhx::cuda_status();                                  \
       if (!vhx_cuda_.ok()) GTEST_SKIP() << "CUDA test skipped: " << vhx_cuda_.message(); \
-    }                                                                                \
+    }                                                                                    \
   } while (0)
 
 class BackendTest : public testing::TestWithParam<vhx::Backend> {
@@ -55,9 +55,9 @@ class BackendTest : public testing::TestWithParam<vhx::Backend> {
 // Bitwise equality of two maps (NaN-safe), with the first difference reported.
 inline testing::AssertionResult SameBits(vhx::ConstHintMapView a, vhx::ConstHintMapView b) {
   if (a.rows != b.rows || a.cols != b.cols || a.frames != b.frames) {
-    return testing::AssertionFailure() << "shapes differ: " << a.rows << "x" << a.cols << "x"
-                                       << a.frames << " vs " << b.rows << "x" << b.cols << "x"
-                                       << b.frames;
+    return testing::AssertionFailure()
+           << "shapes differ: " << a.rows << "x" << a.cols << "x" << a.frames << " vs " << b.rows
+           << "x" << b.cols << "x" << b.frames;
   }
   std::size_t diffs = 0;
   std::string first;
@@ -85,7 +85,8 @@ inline vhx::HintMap random_hints(std::mt19937& rng, int rows, int cols, double d
                                  float dmax = 40.f) {
   vhx::HintMap m(rows, cols);
   std::uniform_real_distribution<float> u(0.f, 1.f);
-  const float a = 1.f + dmax * u(rng) * 0.5f, b = (u(rng) - 0.5f) * 0.4f, c = (u(rng) - 0.5f) * 0.4f;
+  const float a = 1.f + dmax * u(rng) * 0.5f, b = (u(rng) - 0.5f) * 0.4f,
+              c = (u(rng) - 0.5f) * 0.4f;
   const int split = cols > 0 ? static_cast<int>(u(rng) * cols) : 0;
   for (int r = 0; r < rows; ++r) {
     for (int x = 0; x < cols; ++x) {
@@ -129,7 +130,8 @@ struct PitchedMap {
     const int pitch_floats = m.cols() + pad;
     buf.assign(static_cast<std::size_t>(std::max(1, m.rows())) * pitch_floats, poison);
     for (int r = 0; r < m.rows(); ++r) {
-      for (int c = 0; c < m.cols(); ++c) buf[static_cast<std::size_t>(r) * pitch_floats + c] = m.at(r, c);
+      for (int c = 0; c < m.cols(); ++c)
+        buf[static_cast<std::size_t>(r) * pitch_floats + c] = m.at(r, c);
     }
     view = vhx::HintMapView{buf.data(), m.rows(), m.cols(),
                             static_cast<std::size_t>(pitch_floats) * sizeof(float)};

@@ -116,8 +116,8 @@ INSTANTIATE_TEST_SUITE_P(Backends, Validation, testing::ValuesIn(vhx_test::built
 TEST(Backends, CudaWithoutCudaSaysSo) {
   if (vhx::cuda_status().ok()) GTEST_SKIP() << "a GPU is present here";
   HintMap h(2, 2), o(2, 2);
-  const vhx::Status s = vhx::graph_expand(h.view(), nullptr, o.view(), GraphOptions{}, nullptr,
-                                          vhx::Backend::kCuda);
+  const vhx::Status s =
+      vhx::graph_expand(h.view(), nullptr, o.view(), GraphOptions{}, nullptr, vhx::Backend::kCuda);
   EXPECT_TRUE(s.code() == Code::kNotBuilt || s.code() == Code::kNoDevice) << s.to_string();
   EXPECT_FALSE(s.message().empty());
   EXPECT_EQ(vhx::available_backends().size(), 1u);

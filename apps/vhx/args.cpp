@@ -76,8 +76,10 @@ std::string Args::usage() const {
   os << "usage: vhx " << command_ << " " << synopsis_ << "\n\noptions:\n";
   for (const auto& [n, s] : specs_) {
     std::string left = "  --" + n + (s.takes_value ? " " + s.value : "");
-    if (left.size() < 28) left.append(28 - left.size(), ' ');
-    else left += "  ";
+    if (left.size() < 28)
+      left.append(28 - left.size(), ' ');
+    else
+      left += "  ";
     os << left << s.help << "\n";
   }
   os << "  --help                    this text\n";
@@ -143,7 +145,8 @@ Status Args::get_int_list(const std::string& name, const std::vector<int>& fallb
     char* end = nullptr;
     const long v = std::strtol(item.c_str(), &end, 10);
     if (item.empty() || end != item.c_str() + item.size()) {
-      return usage_error("--" + name + ": '" + get(name) + "' is not a comma-separated list of integers");
+      return usage_error("--" + name + ": '" + get(name) +
+                         "' is not a comma-separated list of integers");
     }
     if (v < 1 || v > 1 << 20) {
       return usage_error("--" + name + ": " + item + " must be between 1 and 1048576");

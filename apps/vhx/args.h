@@ -13,7 +13,8 @@ namespace vhx_cli {
 
 class Args {
  public:
-  Args(std::string command, std::string synopsis) : command_(std::move(command)), synopsis_(std::move(synopsis)) {}
+  Args(std::string command, std::string synopsis)
+      : command_(std::move(command)), synopsis_(std::move(synopsis)) {}
 
   // Declares an option taking a value (repeatable options keep every value).
   void option(const std::string& name, const std::string& value, const std::string& help,

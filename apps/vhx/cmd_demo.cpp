@@ -43,7 +43,8 @@ int cmd_demo(int argc, char** argv) {
   const std::string dir = a.get("out", "vhx-demo");
 
   const int rows = 375, cols = 450;
-  vhx::eval::SyntheticScene scene = vhx::eval::make_synthetic_scene(rows, cols, static_cast<std::uint32_t>(seed));
+  vhx::eval::SyntheticScene scene =
+      vhx::eval::make_synthetic_scene(rows, cols, static_cast<std::uint32_t>(seed));
   vhx::eval::LoadedScene ls;
   ls.scene.name = "synthetic";
   ls.left = scene.left;
@@ -52,14 +53,19 @@ int cmd_demo(int argc, char** argv) {
   s = vhx::eval::evaluate_scene(ls, *vhx::eval::keypoint_hints(ko), eo, &res);
   if (!s.ok()) return fail("demo", s);
 
-  std::printf("vhx demo: a synthetic %dx%d stereo scene (slanted planes, occluders; exact ground truth)\n",
-              cols, rows);
-  std::printf("hints: up to %d Shi-Tomasi corners of the left image, noise sigma %.2g px + %.0f%% outliers\n\n",
-              ko.count, ko.noise.sigma, 100.0 * ko.noise.outliers);
-  std::printf("%-8s %8s %9s %9s %8s %10s\n", "method", "hints", "density", "MAE (px)", "bad-3", "time");
+  std::printf(
+      "vhx demo: a synthetic %dx%d stereo scene (slanted planes, occluders; exact ground truth)\n",
+      cols, rows);
+  std::printf(
+      "hints: up to %d Shi-Tomasi corners of the left image, noise sigma %.2g px + %.0f%% "
+      "outliers\n\n",
+      ko.count, ko.noise.sigma, 100.0 * ko.noise.outliers);
+  std::printf("%-8s %8s %9s %9s %8s %10s\n", "method", "hints", "density", "MAE (px)", "bad-3",
+              "time");
   for (const auto& mr : res.methods) {
     char t[32] = "";
-    if (mr.method != vhx::eval::Method::kSparse) std::snprintf(t, sizeof t, "%.2f ms", mr.expand_ms);
+    if (mr.method != vhx::eval::Method::kSparse)
+      std::snprintf(t, sizeof t, "%.2f ms", mr.expand_ms);
     std::printf("%-8s %8llu %8.2f%% %9.3f %7.1f%% %10s\n", vhx::eval::method_name(mr.method),
                 static_cast<unsigned long long>(mr.metrics.pred_valid), mr.metrics.density,
                 mr.metrics.mae, mr.metrics.bad3, t);
@@ -91,14 +97,18 @@ int cmd_demo(int argc, char** argv) {
     vhx::ColorizeOptions co;
     if (mr.method != vhx::eval::Method::kSparse) co.point_radius = 0;
     if (s.ok()) s = stage_image(n + ".png", vhx::colorize(mr.map.view(), sc, co));
-    if (s.ok()) s = stage_map((mr.method == vhx::eval::Method::kSparse ? "hints" : n) + ".pfm", mr.map);
+    if (s.ok())
+      s = stage_map((mr.method == vhx::eval::Method::kSparse ? "hints" : n) + ".pfm", mr.map);
   }
   if (!s.ok()) return fail("demo", s);
   s = out.commit();
   if (!s.ok()) return fail("demo", s);
-  std::printf("\npictures: %s/demo.png (left | hints | graph | linear | ground truth | error)\n", dir.c_str());
-  std::printf("maps:     %s/{hints,graph,linear,gt}.pfm; try: vhx expand --hints %s/hints.pfm --image %s/left.png --out x.pfm\n",
-              dir.c_str(), dir.c_str(), dir.c_str());
+  std::printf("\npictures: %s/demo.png (left | hints | graph | linear | ground truth | error)\n",
+              dir.c_str());
+  std::printf(
+      "maps:     %s/{hints,graph,linear,gt}.pfm; try: vhx expand --hints %s/hints.pfm --image "
+      "%s/left.png --out x.pfm\n",
+      dir.c_str(), dir.c_str(), dir.c_str());
   return 0;
 }
 

@@ -24,13 +24,15 @@ std::string flat_name(const std::string& scene) {
 void declare_scene_options(Args& a) {
   a.option("scenes", "LIST", "a scene list (tab-separated, like ../shared/data/scenes.tsv)");
   a.option("kitti", "DIR", "a KITTI 2015 training folder (image_2/, disp_occ_0/)");
-  a.option("middlebury", "DIR", "a Middlebury 2014 / MiddEval3 folder (<scene>/im0.png, disp0GT.pfm)");
+  a.option("middlebury", "DIR",
+           "a Middlebury 2014 / MiddEval3 folder (<scene>/im0.png, disp0GT.pfm)");
 }
 
 Status read_scenes(const Args& a, std::vector<vhx::eval::Scene>* scenes) {
   const int given = a.has("scenes") + a.has("kitti") + a.has("middlebury");
   if (given != 1) {
-    return Status(vhx::Code::kInvalidArgument, "give exactly one of --scenes, --kitti and --middlebury");
+    return Status(vhx::Code::kInvalidArgument,
+                  "give exactly one of --scenes, --kitti and --middlebury");
   }
   if (a.has("scenes")) return vhx::eval::read_scene_list(a.get("scenes"), scenes);
   if (a.has("kitti")) return vhx::eval::find_kitti_scenes(a.get("kitti"), scenes);
@@ -43,7 +45,8 @@ void declare_hint_options(Args& a, bool allow_file) {
   a.option("count", "N", "keypoints: at most N corners (default 500)");
   a.option("density", "P", "lidar: fraction of all pixels, e.g. 0.05 or 5% (default 5%)");
   a.option("noise", "SIGMA", "Gaussian hint noise, px (default keypoints 1.2, lidar 0)");
-  a.option("outliers", "F", "fraction of outliers with 3-20 px error (default keypoints 0.05, lidar 0)");
+  a.option("outliers", "F",
+           "fraction of outliers with 3-20 px error (default keypoints 0.05, lidar 0)");
   if (allow_file) a.option("hints-dir", "DIR", "file: <DIR>/<scene>.{npy,pfm,png,csv}");
 }
 
@@ -60,8 +63,9 @@ Status make_hint_source(const Args& a, std::unique_ptr<vhx::eval::HintSource>* s
     if (!s.ok()) return s;
     o.count = static_cast<int>(count);
     *source = vhx::eval::keypoint_hints(o);
-    std::snprintf(buf, sizeof buf, "keypoints: up to %d corners, noise sigma %.3g px, %.3g%% outliers",
-                  o.count, o.noise.sigma, 100.0 * o.noise.outliers);
+    std::snprintf(buf, sizeof buf,
+                  "keypoints: up to %d corners, noise sigma %.3g px, %.3g%% outliers", o.count,
+                  o.noise.sigma, 100.0 * o.noise.outliers);
   } else if (kind == "lidar") {
     vhx::eval::LidarOptions o;
     Status s = a.get_fraction("density", o.density, &o.density);
@@ -70,7 +74,8 @@ Status make_hint_source(const Args& a, std::unique_ptr<vhx::eval::HintSource>* s
     if (!s.ok()) return s;
     if (o.density <= 0.0) return Status(vhx::Code::kInvalidArgument, "--density must be > 0");
     *source = vhx::eval::lidar_hints(o);
-    std::snprintf(buf, sizeof buf, "lidar: %.3g%% of the pixels, noise sigma %.3g px, %.3g%% outliers",
+    std::snprintf(buf, sizeof buf,
+                  "lidar: %.3g%% of the pixels, noise sigma %.3g px, %.3g%% outliers",
                   100.0 * o.density, o.noise.sigma, 100.0 * o.noise.outliers);
   } else if (kind == "file" && a.has("hints-dir")) {
     *source = vhx::eval::file_hints(a.get("hints-dir"));
@@ -104,7 +109,8 @@ int cmd_eval(int argc, char** argv) {
   }
   std::vector<vhx::eval::Scene> scenes;
   s = read_scenes(a, &scenes);
-  if (!s.ok()) return fail("eval", s.message(), s.code() == vhx::Code::kInvalidArgument ? kExitUsage : 1);
+  if (!s.ok())
+    return fail("eval", s.message(), s.code() == vhx::Code::kInvalidArgument ? kExitUsage : 1);
   std::unique_ptr<vhx::eval::HintSource> source;
   std::string hint_desc;
   s = make_hint_source(a, &source, &hint_desc);
@@ -147,11 +153,13 @@ int cmd_eval(int argc, char** argv) {
     } else if (!out_dir.empty()) {
       std::string bytes;
       Status st = vhx::encode_image(vhx::eval::scene_figure(ls, r), ".png", &bytes);
-      if (st.ok()) outputs.stage(out_dir + "/figures/" + flat_name(sc.name) + ".png", std::move(bytes));
+      if (st.ok())
+        outputs.stage(out_dir + "/figures/" + flat_name(sc.name) + ".png", std::move(bytes));
       for (const auto& mr : r.methods) {
         if (mr.method != vhx::eval::Method::kSparse) continue;
         st = vhx::encode_hints(mr.map.view(), vhx::HintFormat::kNpy, &bytes);
-        if (st.ok()) outputs.stage(out_dir + "/hints/" + flat_name(sc.name) + ".npy", std::move(bytes));
+        if (st.ok())
+          outputs.stage(out_dir + "/hints/" + flat_name(sc.name) + ".npy", std::move(bytes));
       }
     }
     // The maps are not needed any more; keep the metrics only.
@@ -186,12 +194,15 @@ int cmd_eval(int argc, char** argv) {
     outputs.stage(out_dir + "/results.csv", vhx::eval::results_csv(results));
     outputs.stage(out_dir + "/table.txt", "hints: " + hint_desc + "\n\n" + table);
     std::error_code ec;
-    for (const char* sub : {"", "/figures", "/hints"}) std::filesystem::create_directories(out_dir + sub, ec);
+    for (const char* sub : {"", "/figures", "/hints"})
+      std::filesystem::create_directories(out_dir + sub, ec);
     if (ec) return fail("eval", out_dir + ": cannot create the folder: " + ec.message());
     s = outputs.check_against(inputs);
     if (s.ok()) s = outputs.commit();
     if (!s.ok()) return fail("eval", s);
-    if (!a.has("json")) std::printf("\nwritten: %s/{results.json,results.csv,table.txt,figures/,hints/}\n", out_dir.c_str());
+    if (!a.has("json"))
+      std::printf("\nwritten: %s/{results.json,results.csv,table.txt,figures/,hints/}\n",
+                  out_dir.c_str());
   }
   if (failed > 0) {
     std::fprintf(stderr, "vhx eval: %d of %zu scene(s) failed\n", failed, scenes.size());

@@ -16,7 +16,8 @@ void declare_expansion_options(Args& a) {
   a.option("radius", "R", "graph: radius in (row, col, disparity) pixels (default 8)");
   a.option("tau", "T", "graph: colour gate cos >= T, needs --image; <= 0 disables (default 0.9)");
   a.option("order", "3d|2d", "graph: rank edges by 3D (default) or 2D length");
-  a.option("max-edges", "N", "graph: fail (saying how many are needed) above N edges (default 2^26)");
+  a.option("max-edges", "N",
+           "graph: fail (saying how many are needed) above N edges (default 2^26)");
   a.option("tiles", "W1,W2,..", "linear: tile sizes, one pass each, in order (default 8,16)");
   a.flag("no-extrapolate", "linear: do not extend rows/columns beyond their outer hints");
   a.flag("border-tiles", "linear: also expand the partial tiles at the right and bottom");
@@ -32,7 +33,8 @@ Status read_expansion_options(const Args& a, vhx::GraphOptions* g, vhx::LinearOp
   } else if (order == "2d") {
     g->order = vhx::EdgeOrder::kLength2d;
   } else {
-    return Status(vhx::Code::kInvalidArgument, "--order: '" + order + "' is not an order (use 3d or 2d)");
+    return Status(vhx::Code::kInvalidArgument,
+                  "--order: '" + order + "' is not an order (use 3d or 2d)");
   }
   long long me = 0;
   s = a.get_int("max-edges", static_cast<long long>(g->max_edges), 1, 0xffffffffll, &me);
@@ -62,12 +64,15 @@ int cmd_expand(int argc, char** argv) {
     std::printf("%s", a.usage().c_str());
     return 0;
   }
-  if (!a.has("hints")) return fail("expand", "--hints IN is required (see vhx expand --help)", kExitUsage);
-  if (!a.has("out")) return fail("expand", "--out OUT is required (see vhx expand --help)", kExitUsage);
+  if (!a.has("hints"))
+    return fail("expand", "--hints IN is required (see vhx expand --help)", kExitUsage);
+  if (!a.has("out"))
+    return fail("expand", "--out OUT is required (see vhx expand --help)", kExitUsage);
 
   const std::string method = a.get("method", "graph");
   if (method != "graph" && method != "linear") {
-    return fail("expand", "--method: '" + method + "' is not a method (use graph or linear)", kExitUsage);
+    return fail("expand", "--method: '" + method + "' is not a method (use graph or linear)",
+                kExitUsage);
   }
   vhx::GraphOptions gopt;
   vhx::LinearOptions lopt;
@@ -79,7 +84,8 @@ int cmd_expand(int argc, char** argv) {
   const std::string out_path = a.get("out");
   const vhx::HintFormat out_format = vhx::format_from_path(out_path);
   if (out_format == vhx::HintFormat::kAuto) {
-    return fail("expand", "--out " + out_path + ": unknown extension (use .pfm, .png, .npy or .csv)",
+    return fail("expand",
+                "--out " + out_path + ": unknown extension (use .pfm, .png, .npy or .csv)",
                 kExitUsage);
   }
   if (a.has("viz") && !vhx::io_has_opencv()) {
@@ -97,7 +103,8 @@ int cmd_expand(int argc, char** argv) {
   if (a.has("size")) {
     int cols = 0, rows = 0;
     if (std::sscanf(a.get("size").c_str(), "%dx%d", &cols, &rows) != 2 || cols < 1 || rows < 1) {
-      return fail("expand", "--size: '" + a.get("size") + "' is not COLSxROWS (e.g. 1242x375)", kExitUsage);
+      return fail("expand", "--size: '" + a.get("size") + "' is not COLSxROWS (e.g. 1242x375)",
+                  kExitUsage);
     }
     ro.rows = rows;
     ro.cols = cols;
@@ -111,8 +118,8 @@ int cmd_expand(int argc, char** argv) {
   if (!image.empty() && (image.rows() != hints.rows() || image.cols() != hints.cols())) {
     return fail("expand", "size mismatch: the hints " + a.get("hints") + " are " +
                               std::to_string(hints.cols()) + "x" + std::to_string(hints.rows()) +
-                              " but the image " + image_path + " is " + std::to_string(image.cols()) +
-                              "x" + std::to_string(image.rows()));
+                              " but the image " + image_path + " is " +
+                              std::to_string(image.cols()) + "x" + std::to_string(image.rows()));
   }
 
   // The expansion.
@@ -121,11 +128,13 @@ int cmd_expand(int argc, char** argv) {
   const vhx::ImageView iv = image.view();
   const auto t0 = std::chrono::steady_clock::now();
   if (method == "graph") {
-    s = vhx::graph_expand(hints.view(), image.empty() ? nullptr : &iv, out.view(), gopt, &stats, backend);
+    s = vhx::graph_expand(hints.view(), image.empty() ? nullptr : &iv, out.view(), gopt, &stats,
+                          backend);
   } else {
     s = vhx::linear_expand(hints.view(), out.view(), lopt, &stats, backend);
   }
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   if (!s.ok()) return fail("expand", s);
 
   // Outputs: all or nothing, never over an input.
@@ -151,8 +160,11 @@ int cmd_expand(int argc, char** argv) {
           .boolean("colour_gate", !image.empty() && gopt.tau > 0.f);
     } else {
       std::string tiles = "[";
-      for (std::size_t k = 0; k < lopt.tiles.size(); ++k) tiles += (k ? ", " : "") + std::to_string(lopt.tiles[k]);
-      o.raw("tiles", tiles + "]").boolean("extrapolate", lopt.extrapolate).boolean("border_tiles", lopt.border_tiles);
+      for (std::size_t k = 0; k < lopt.tiles.size(); ++k)
+        tiles += (k ? ", " : "") + std::to_string(lopt.tiles[k]);
+      o.raw("tiles", tiles + "]")
+          .boolean("extrapolate", lopt.extrapolate)
+          .boolean("border_tiles", lopt.border_tiles);
     }
     o.str("hints", a.get("hints")).str("out", out_path).str("vhx", VHX_VERSION_STRING);
     outputs.stage(a.get("stats"), o.str() + "\n");
@@ -172,9 +184,10 @@ int cmd_expand(int argc, char** argv) {
   s = outputs.commit();
   if (!s.ok()) return fail("expand", s);
   std::printf("vhx expand: %s on %s: %llu hints, %llu edges, %llu pixels filled in %.3f ms -> %s\n",
-              method.c_str(), vhx::backend_name(backend), static_cast<unsigned long long>(stats.nodes),
-              static_cast<unsigned long long>(stats.edges), static_cast<unsigned long long>(stats.filled),
-              ms, out_path.c_str());
+              method.c_str(), vhx::backend_name(backend),
+              static_cast<unsigned long long>(stats.nodes),
+              static_cast<unsigned long long>(stats.edges),
+              static_cast<unsigned long long>(stats.filled), ms, out_path.c_str());
   return 0;
 }
 
@@ -191,7 +204,8 @@ int cmd_colorize(int argc, char** argv) {
     std::printf("%s", a.usage().c_str());
     return 0;
   }
-  if (!a.has("in") || !a.has("out")) return fail("colorize", "--in and --out are required", kExitUsage);
+  if (!a.has("in") || !a.has("out"))
+    return fail("colorize", "--in and --out are required", kExitUsage);
   vhx::DisparityEncoding enc;
   s = vhx::parse_encoding(a.get("encoding", "auto"), &enc);
   if (!s.ok()) return fail("colorize", s.message(), kExitUsage);
@@ -211,7 +225,8 @@ int cmd_colorize(int argc, char** argv) {
   std::vector<vhx::Image> panels;
   for (const auto& v : views) panels.push_back(vhx::colorize(v, sc));
   std::string bytes;
-  s = vhx::encode_image(vhx::tile_images(panels, static_cast<int>(panels.size()), 4), ".png", &bytes);
+  s = vhx::encode_image(vhx::tile_images(panels, static_cast<int>(panels.size()), 4), ".png",
+                        &bytes);
   if (!s.ok()) return fail("colorize", s);
   vhx::OutputSet out;
   out.stage(a.get("out"), std::move(bytes));
@@ -219,8 +234,8 @@ int cmd_colorize(int argc, char** argv) {
   if (!s.ok()) return fail("colorize", s.message(), kExitUsage);
   s = out.commit();
   if (!s.ok()) return fail("colorize", s);
-  std::printf("vhx colorize: %zu map(s), disparity %.3g to %.3g -> %s\n", maps.size(), sc.vmin, sc.vmax,
-              a.get("out").c_str());
+  std::printf("vhx colorize: %zu map(s), disparity %.3g to %.3g -> %s\n", maps.size(), sc.vmin,
+              sc.vmax, a.get("out").c_str());
   return 0;
 }
 

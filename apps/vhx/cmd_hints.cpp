@@ -28,7 +28,8 @@ int cmd_hints(int argc, char** argv) {
   if (!a.has("out")) return fail("hints", "--out DIR is required", kExitUsage);
   std::vector<vhx::eval::Scene> scenes;
   s = read_scenes(a, &scenes);
-  if (!s.ok()) return fail("hints", s.message(), s.code() == vhx::Code::kInvalidArgument ? kExitUsage : 1);
+  if (!s.ok())
+    return fail("hints", s.message(), s.code() == vhx::Code::kInvalidArgument ? kExitUsage : 1);
   std::unique_ptr<vhx::eval::HintSource> source;
   std::string desc;
   s = make_hint_source(a, &source, &desc);
@@ -38,7 +39,8 @@ int cmd_hints(int argc, char** argv) {
   const std::string fmt = a.get("format", "npy");
   const vhx::HintFormat format = vhx::format_from_path("x." + fmt);
   if (format == vhx::HintFormat::kAuto) {
-    return fail("hints", "--format: '" + fmt + "' is not a hint format (npy, pfm, png, csv)", kExitUsage);
+    return fail("hints", "--format: '" + fmt + "' is not a hint format (npy, pfm, png, csv)",
+                kExitUsage);
   }
   // The same per-scene seed as vhx eval, so that both give the same hints.
   vhx::eval::EvalOptions eo;
@@ -57,7 +59,8 @@ int cmd_hints(int argc, char** argv) {
     std::string bytes;
     if (s.ok()) s = vhx::encode_hints(r.methods[0].map.view(), format, &bytes);
     if (!s.ok()) {
-      std::fprintf(stderr, "vhx hints: scene %s failed: %s\n", sc.name.c_str(), s.message().c_str());
+      std::fprintf(stderr, "vhx hints: scene %s failed: %s\n", sc.name.c_str(),
+                   s.message().c_str());
       ++failed;
       continue;
     }

@@ -21,7 +21,8 @@ int cmd_metrics(int argc, char** argv) {
     std::printf("%s", a.usage().c_str());
     return 0;
   }
-  if (!a.has("pred") || !a.has("gt")) return fail("metrics", "--pred and --gt are required", kExitUsage);
+  if (!a.has("pred") || !a.has("gt"))
+    return fail("metrics", "--pred and --gt are required", kExitUsage);
   vhx::DisparityEncoding enc;
   s = vhx::parse_encoding(a.get("gt-encoding", "auto"), &enc);
   if (!s.ok()) return fail("metrics", "--gt-encoding: " + s.message(), kExitUsage);
@@ -50,11 +51,13 @@ int cmd_metrics(int argc, char** argv) {
     std::printf("%s\n", vhx::eval::metrics_json(m).c_str());
     return 0;
   }
-  std::printf("evaluated %llu of %llu valid ground-truth pixels (coverage %.2f%%), prediction density %.2f%%\n",
-              static_cast<unsigned long long>(m.valid), static_cast<unsigned long long>(m.gt_valid),
-              m.coverage, m.density);
-  std::printf("MAE %.4f px   bad-2 %.2f%%   bad-3 %.2f%%   bad-4 %.2f%%   bad-5 %.2f%%\n", m.mae, m.bad2,
-              m.bad3, m.bad4, m.bad5);
+  std::printf(
+      "evaluated %llu of %llu valid ground-truth pixels (coverage %.2f%%), prediction density "
+      "%.2f%%\n",
+      static_cast<unsigned long long>(m.valid), static_cast<unsigned long long>(m.gt_valid),
+      m.coverage, m.density);
+  std::printf("MAE %.4f px   bad-2 %.2f%%   bad-3 %.2f%%   bad-4 %.2f%%   bad-5 %.2f%%\n", m.mae,
+              m.bad2, m.bad3, m.bad4, m.bad5);
   return 0;
 }
 

@@ -9,18 +9,19 @@
 namespace {
 
 void usage(std::FILE* f) {
-  std::fprintf(f,
-               "vhx %s: expansion of sparse stereo hints (WACV 2023)\n\n"
-               "usage: vhx <command> [options]   (vhx <command> --help for its options)\n\n"
-               "commands:\n"
-               "  expand     expand one hint map (graph or linear), optionally with the left image\n"
-               "  demo       a synthetic scene with exact ground truth, expanded both ways\n"
-               "  eval       hints, density and error before and after expansion on stereo data\n"
-               "  metrics    MAE and bad-t rates of a disparity map against ground truth\n"
-               "  hints      simulate hints (corners or LiDAR-like) for scenes, write them as files\n"
-               "  colorize   a picture of disparity or hint maps, one colour scale\n"
-               "  info       what this build contains, and the GPU it would use\n",
-               VHX_VERSION_STRING);
+  std::fprintf(
+      f,
+      "vhx %s: expansion of sparse stereo hints (WACV 2023)\n\n"
+      "usage: vhx <command> [options]   (vhx <command> --help for its options)\n\n"
+      "commands:\n"
+      "  expand     expand one hint map (graph or linear), optionally with the left image\n"
+      "  demo       a synthetic scene with exact ground truth, expanded both ways\n"
+      "  eval       hints, density and error before and after expansion on stereo data\n"
+      "  metrics    MAE and bad-t rates of a disparity map against ground truth\n"
+      "  hints      simulate hints (corners or LiDAR-like) for scenes, write them as files\n"
+      "  colorize   a picture of disparity or hint maps, one colour scale\n"
+      "  info       what this build contains, and the GPU it would use\n",
+      VHX_VERSION_STRING);
 }
 
 }  // namespace

@@ -78,9 +78,7 @@ VHX_HD float sanitize(float v) { return is_hint(v) ? v : 0.f; }
 // ---- graph expansion: the edge test ------------------------------------------
 
 // s = float(q) + (dd * dd), each operation rounded on its own.
-VHX_HD float edge_s(std::uint32_t q, float dd) {
-  return fadd(static_cast<float>(q), fmul(dd, dd));
-}
+VHX_HD float edge_s(std::uint32_t q, float dd) { return fadd(static_cast<float>(q), fmul(dd, dd)); }
 
 // Colours are packed as 0x00CCBBAA (channel 0 in the low byte). `channels` is
 // 1 or 3. tau2 = double(tau) * double(tau), computed by the caller.
@@ -93,7 +91,7 @@ VHX_HD bool colour_gate(std::uint32_t a, std::uint32_t b, int channels, double t
     na += x * x;
     nb += y * y;
   }
-  if (na == 0 && nb == 0) return true;                // both black
+  if (na == 0 && nb == 0) return true;               // both black
   if (na == 0 || nb == 0 || dot == 0) return false;  // one black, or orthogonal
   const double lhs = static_cast<double>(dot * dot);
   const double rhs = dmul(dmul(tau2, static_cast<double>(na)), static_cast<double>(nb));
@@ -109,11 +107,11 @@ struct NodeRef {
 };
 
 struct EdgeParams {
-  float r2;         // R * R in float32
-  bool gate;        // an image is given and tau > 0
-  int channels;     // 1 or 3 (the colour gate's channels)
-  double tau2;      // double(tau) * double(tau)
-  bool length2d;    // rank by q instead of s
+  float r2;       // R * R in float32
+  bool gate;      // an image is given and tau > 0
+  int channels;   // 1 or 3 (the colour gate's channels)
+  double tau2;    // double(tau) * double(tau)
+  bool length2d;  // rank by q instead of s
 };
 
 struct EdgeTest {
@@ -160,8 +158,8 @@ VHX_HD std::int64_t floor_div(std::int64_t a, std::int64_t b) {
 // The spec's formula for step m of an edge with offset (dr, dc) and
 // n = max(|dr|, |dc|) steps: offset floor((2*m*d + n) / (2*n)).
 VHX_HD int line_offset(int d, int n, int m) {
-  return static_cast<int>(floor_div(2 * static_cast<std::int64_t>(m) * d + n,
-                                    2 * static_cast<std::int64_t>(n)));
+  return static_cast<int>(
+      floor_div(2 * static_cast<std::int64_t>(m) * d + n, 2 * static_cast<std::int64_t>(n)));
 }
 
 // The value drawn at step m of n: d_i + (t * dd), t = float(m) / float(n).

@@ -48,7 +48,9 @@ VHX_HD bool sample_at(float x, float h, int width, Sample* s) {
   s->x1 = s->x0 + 1 < width ? s->x0 + 1 : s->x0;
   return true;
 }
-VHX_HD float lerp2(float v0, float v1, float a) { return fadd(fmul(fsub(1.f, a), v0), fmul(a, v1)); }
+VHX_HD float lerp2(float v0, float v1, float a) {
+  return fadd(fmul(fsub(1.f, a), v0), fmul(a, v1));
+}
 
 // Candidate k of K from lo to hi: lo + (k / (K - 1)) * (hi - lo).
 VHX_HD float range_candidate(float lo, float hi, int k, int count) {

@@ -86,8 +86,8 @@ class Workspace {
 // shape; may be the same buffer). `image`: nullptr, or device memory.
 // Returns an error for bad arguments and launch failures; the data-dependent
 // outcome (enough edges?) comes from ws.result() after the stream completes.
-Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* image,
-                    HintMapView out, const GraphOptions& options, cudaStream_t stream,
+Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* image, HintMapView out,
+                    const GraphOptions& options, cudaStream_t stream,
                     RankMode mode = RankMode::kKey);
 
 // Tile-wise linear expansion: one thread block per tile, the tile in shared

@@ -11,8 +11,8 @@
 namespace vhx {
 namespace cuda {
 
-Status downsample_hints(ConstHintMapView in, HintMapView out, int scale,
-                        guidance::Downsample mode, cudaStream_t stream);
+Status downsample_hints(ConstHintMapView in, HintMapView out, int scale, guidance::Downsample mode,
+                        cudaStream_t stream);
 Status gsm_modulate(const float* in, float* out, const guidance::VolumeShape& shape,
                     ConstHintMapView hints, const guidance::GsmOptions& options,
                     cudaStream_t stream);

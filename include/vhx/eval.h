@@ -29,23 +29,22 @@ struct Metrics {
   std::uint64_t valid = 0;       // evaluated pixels
   double mae = 0;                // mean |pred - gt| over the evaluated pixels (NaN if none)
   double bad2 = 0, bad3 = 0, bad4 = 0, bad5 = 0;  // % of evaluated pixels with error > t
-  double coverage = 0;  // % of valid ground truth that was evaluated
-  double density = 0;   // % of all pixels with a valid prediction
+  double coverage = 0;                            // % of valid ground truth that was evaluated
+  double density = 0;                             // % of all pixels with a valid prediction
 };
 
 // `mask`: nullptr, or a 1-channel image of the same size.
-Status compute_metrics(ConstHintMapView pred, ConstHintMapView gt, const Image* mask,
-                       Metrics* out);
+Status compute_metrics(ConstHintMapView pred, ConstHintMapView gt, const Image* mask, Metrics* out);
 std::string metrics_json(const Metrics& m);  // one JSON object, keys as in Metrics
 
 // ---- scenes -------------------------------------------------------------------------
 
 struct Scene {
-  std::string name;          // "middlebury2003/teddy"
-  std::string left, right;   // image paths
-  std::string gt;            // ground-truth path
+  std::string name;         // "middlebury2003/teddy"
+  std::string left, right;  // image paths
+  std::string gt;           // ground-truth path
   DisparityEncoding gt_encoding;
-  std::string mask;          // "" when there is none
+  std::string mask;  // "" when there is none
 };
 
 // A scene list like ../shared/data/scenes.tsv: tab-separated
@@ -61,9 +60,9 @@ Status find_middlebury_scenes(const std::string& dir, std::vector<Scene>* scenes
 
 struct LoadedScene {
   Scene scene;
-  Image left;   // 8-bit grey, BGR or BGRA
-  HintMap gt;   // disparity; invalid pixels 0 or non-finite
-  Image mask;   // empty, or 1 channel (channel 0 of the file)
+  Image left;  // 8-bit grey, BGR or BGRA
+  HintMap gt;  // disparity; invalid pixels 0 or non-finite
+  Image mask;  // empty, or 1 channel (channel 0 of the file)
 };
 Status load_scene(const Scene& scene, LoadedScene* out);
 
@@ -87,9 +86,9 @@ struct NoiseModel {
 };
 
 struct KeypointOptions {
-  int count = 500;              // at most this many hints
-  double quality = 0.01;        // cv::goodFeaturesToTrack quality level
-  double min_distance = 3.0;    // pixels between corners (real detectors cluster on texture)
+  int count = 500;            // at most this many hints
+  double quality = 0.01;      // cv::goodFeaturesToTrack quality level
+  double min_distance = 3.0;  // pixels between corners (real detectors cluster on texture)
   NoiseModel noise;
 };
 // Shi-Tomasi corners (cv::goodFeaturesToTrack) on the left image, strongest
@@ -167,7 +166,7 @@ Image scene_figure(const LoadedScene& scene, const SceneResult& result);
 struct MethodSummary {
   Method method;
   int scenes = 0;
-  double hints = 0;    // mean valid pixels
+  double hints = 0;  // mean valid pixels
   double density = 0, mae = 0, bad2 = 0, bad3 = 0, bad4 = 0, bad5 = 0, coverage = 0;
   double expand_ms = 0;
 };

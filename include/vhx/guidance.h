@@ -58,8 +58,8 @@ Status gsm_modulate(const float* in, float* out, const VolumeShape& shape, Const
 // ---- hint-centred search range (the paper's DeepPruner variant) ------------------
 
 struct SearchRangeOptions {
-  float alpha = 0.2f;   // [h (1 - alpha), h (1 + alpha)] around a hint h
-  float dmin = 0.f;     // the range where there is no hint
+  float alpha = 0.2f;  // [h (1 - alpha), h (1 + alpha)] around a hint h
+  float dmin = 0.f;    // the range where there is no hint
   float dmax = 192.f;
   int candidates = 64;  // K >= 2, spaced uniformly from lo to hi inclusive
 };

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Installs what vhx needs on Debian 12 (as root), only what is missing.
+# The CUDA toolkit is not a Debian package here: when /usr/local/cuda exists
+# the CUDA backend is built too.
+set -euo pipefail
+pkgs=(build-essential cmake ninja-build pkg-config git
+      libeigen3-dev libnanoflann-dev
+      libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+      libgtest-dev libbenchmark-dev clang-format)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "install-deps: installing ${missing[*]}"
+  sudo_cmd=""
+  [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
+  $sudo_cmd apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends "${missing[@]}" > /dev/null
+fi
+echo "install-deps: all dependencies present"

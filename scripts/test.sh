@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Installs what is missing, then builds and tests vhx twice: CPU only (no CUDA
+# anywhere), and with the CUDA backend when a CUDA compiler is present (its
+# GPU tests skip, saying so, where there is no GPU). Installs each build and
+# compiles examples/downstream against the installed package. Checks the
+# formatting.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/install-deps.sh
+jobs=$(nproc)
+root=$PWD
+work=${VHX_TEST_DIR:-$root/build-test}
+mkdir -p "$work"
+
+check_format() {
+  local files
+  files=$(git ls-files '*.h' '*.cpp' '*.cu')
+  if ! clang-format --dry-run --Werror $files > "$work/format.log" 2>&1; then
+    echo "test: these files are not clang-formatted (run: clang-format -i \$(git ls-files '*.h' '*.cpp' '*.cu')):"
+    grep -o '^[^:]*' "$work/format.log" | sort -u | head -20
+    return 1
+  fi
+  echo "test: formatting ok"
+}
+
+build_and_test() {  # name, cmake options...
+  local name=$1
+  shift
+  echo "=== $name: configure, build, test"
+  cmake -S . -B "$work/$name" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$work/$name-install" "$@" > "$work/$name-configure.log"
+  grep -E "vhx:" "$work/$name-configure.log" || true
+  cmake --build "$work/$name" -j "$jobs"
+  (cd "$work/$name" && ctest --output-on-failure -j "$jobs" --timeout 600)
+  cmake --install "$work/$name" > /dev/null
+  echo "=== $name: downstream project against the installed package"
+  cmake -S examples/downstream -B "$work/$name-downstream" -G Ninja -DCMAKE_PREFIX_PATH="$work/$name-install" > /dev/null
+  cmake --build "$work/$name-downstream"
+  "$work/$name-downstream/vhx_downstream"
+}
+
+check_format
+build_and_test cpu -DVHX_WITH_CUDA=OFF
+if [ -x /usr/local/cuda/bin/nvcc ] || command -v nvcc > /dev/null; then
+  build_and_test cuda -DVHX_WITH_CUDA=ON
+else
+  echo "=== cuda: skipped (no CUDA compiler on this machine)"
+fi
+echo "test: all green"
