@@ -45,3 +45,11 @@ if(VHX_CUDA_ENABLED)
   vhx_add_test_binary(vhx_cuda_tests test_cuda.cpp)
   target_link_libraries(vhx_cuda_tests PRIVATE vhx GTest::gtest GTest::gtest_main Eigen3::Eigen nanoflann::nanoflann)
 endif()
+
+# The evaluation layer and `vhx eval` (real-data cases skip without ../shared/data).
+if(TARGET vhx_eval AND TARGET vhx_cli)
+  vhx_add_test_binary(vhx_eval_tests test_eval.cpp)
+  target_link_libraries(vhx_eval_tests PRIVATE vhx_eval GTest::gtest GTest::gtest_main)
+  target_compile_definitions(vhx_eval_tests PRIVATE VHX_CLI_PATH="$<TARGET_FILE:vhx_cli>")
+  add_dependencies(vhx_eval_tests vhx_cli)
+endif()

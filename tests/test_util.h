@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <ostream>
 #include <random>
 #include <string>
 #include <vector>
@@ -15,6 +16,11 @@
 #include "vhx/graph.h"
 #include "vhx/linear.h"
 #include "vhx/views.h"
+
+namespace vhx {
+// Backends print by name in test names and messages.
+inline void PrintTo(Backend b, std::ostream* os) { *os << backend_name(b); }
+}  // namespace vhx
 
 namespace vhx_test {
 

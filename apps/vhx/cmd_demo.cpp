@@ -18,7 +18,7 @@ int cmd_demo(int argc, char** argv) {
   a.option("out", "DIR", "where the pictures and maps go (default vhx-demo)");
   a.option("backend", "cpu|cuda", "where the expansions run (default cpu)");
   a.option("count", "N", "corners to take as hints (default 600)");
-  a.option("noise", "SIGMA", "Gaussian hint noise in pixels (default 1.2)");
+  a.option("noise", "SIGMA", "Gaussian hint noise in pixels (default 1.4)");
   a.option("outliers", "F", "fraction of outlier hints, error 3-20 px (default 0.05)");
   a.option("seed", "S", "the scene's and the noise's seed (default 1)");
   a.option("radius", "R", "graph expansion radius (default 8)");

@@ -44,7 +44,7 @@ void declare_hint_options(Args& a, bool allow_file) {
            "where the hints come from (default keypoints)");
   a.option("count", "N", "keypoints: at most N corners (default 500)");
   a.option("density", "P", "lidar: fraction of all pixels, e.g. 0.05 or 5% (default 5%)");
-  a.option("noise", "SIGMA", "Gaussian hint noise, px (default keypoints 1.2, lidar 0)");
+  a.option("noise", "SIGMA", "Gaussian hint noise, px (default keypoints 1.4, lidar 0)");
   a.option("outliers", "F",
            "fraction of outliers with 3-20 px error (default keypoints 0.05, lidar 0)");
   if (allow_file) a.option("hints-dir", "DIR", "file: <DIR>/<scene>.{npy,pfm,png,csv}");
@@ -53,6 +53,18 @@ void declare_hint_options(Args& a, bool allow_file) {
 Status make_hint_source(const Args& a, std::unique_ptr<vhx::eval::HintSource>* source,
                         std::string* description) {
   const std::string kind = a.get("hints", "keypoints");
+  if (a.has("density") && kind != "lidar") {
+    return Status(vhx::Code::kInvalidArgument,
+                  "--density is for --hints lidar (the hints are " + kind + ")");
+  }
+  if (a.has("count") && kind != "keypoints") {
+    return Status(vhx::Code::kInvalidArgument,
+                  "--count is for --hints keypoints (the hints are " + kind + ")");
+  }
+  if (kind == "file" && (a.has("noise") || a.has("outliers"))) {
+    return Status(vhx::Code::kInvalidArgument,
+                  "--noise and --outliers simulate hints; --hints file reads them");
+  }
   char buf[256];
   if (kind == "keypoints") {
     vhx::eval::KeypointOptions o;

@@ -78,10 +78,11 @@ class HintSource {
 
 // Disparity noise of simulated hints: Gaussian with `sigma` pixels, and a
 // fraction `outliers` of hints whose error is uniform in +-[3, 20] pixels.
-// The defaults give hints with a mean absolute error of about 1.5 px, like
-// the VIO hints of the paper (1.43 to 2.06 px away from KITTI).
+// The defaults give hints with a mean absolute error of about 1.6 px
+// (0.95 * 0.80 * 1.4 + 0.05 * 11.5), like the VIO hints of the paper (1.43 to
+// 2.06 px away from KITTI); tests/test_eval.cpp checks it on the data set.
 struct NoiseModel {
-  float sigma = 1.2f;
+  float sigma = 1.4f;
   float outliers = 0.05f;
 };
 
