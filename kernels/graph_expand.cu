@@ -239,6 +239,10 @@ __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* 
       const int c = eg.ca + wc.next();
       const unsigned p = eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c);
       if (pos[p + 1] != pos[p]) continue;  // an input hint is never written
+      // Owner values only decrease, so a read (even a stale one) at or below
+      // our rank means the atomic cannot win: skip it. Exact, and it spares
+      // most of the contended atomics when many edges cross a pixel.
+      if (__ldcg(owner + p) <= rank) continue;
       atomicMin(owner + p, rank);
     }
   }
