@@ -37,7 +37,8 @@ ByteRange range_of(const void* data, int rows, int cols, std::size_t pitch, int 
 Status invalid(std::string message) { return Status(Code::kInvalidArgument, std::move(message)); }
 
 Status check_plane(const char* name, const void* data, int rows, int cols, std::size_t pitch,
-                   std::size_t elem_bytes, int frames, std::size_t frame_stride) {
+                   std::size_t elem_bytes, int frames, std::size_t frame_stride,
+                   std::size_t align) {
   const std::string n(name);
   if (rows < 0 || cols < 0) {
     return invalid(n + ": rows and cols must be >= 0 (got " + std::to_string(rows) + "x" +
@@ -55,9 +56,9 @@ Status check_plane(const char* name, const void* data, int rows, int cols, std::
                    std::to_string(cols) + " x " + std::to_string(elem_bytes) + " = " +
                    std::to_string(row_bytes) + " bytes)");
   }
-  if (elem_bytes > 1 && pitch % elem_bytes != 0) {
+  if (align > 1 && pitch % align != 0) {
     return invalid(n + ": pitch " + std::to_string(pitch) + " bytes is not a multiple of " +
-                   std::to_string(elem_bytes));
+                   std::to_string(align));
   }
   const std::size_t stride =
       frame_stride != 0 ? frame_stride : static_cast<std::size_t>(rows) * pitch;
@@ -66,9 +67,9 @@ Status check_plane(const char* name, const void* data, int rows, int cols, std::
                    " bytes is smaller than a frame (" + std::to_string(rows) + " rows x " +
                    std::to_string(pitch) + " bytes)");
   }
-  if (elem_bytes > 1 && stride % elem_bytes != 0) {
+  if (align > 1 && stride % align != 0) {
     return invalid(n + ": frame_stride " + std::to_string(stride) + " is not a multiple of " +
-                   std::to_string(elem_bytes));
+                   std::to_string(align));
   }
   const std::uint64_t pixels = static_cast<std::uint64_t>(frames) * rows * cols;
   if (pixels >= 0xffffffffull) {
@@ -80,7 +81,7 @@ Status check_plane(const char* name, const void* data, int rows, int cols, std::
 
 Status check_hints(const char* name, ConstHintMapView v) {
   return check_plane(name, v.data, v.rows, v.cols, v.pitch, sizeof(float), v.frames,
-                     v.frame_stride);
+                     v.frame_stride, alignof(float));
 }
 
 Status check_output(ConstHintMapView in, HintMapView out) {
@@ -112,7 +113,7 @@ Status check_image(const ImageView* image, ConstHintMapView hints) {
   }
   Status s =
       check_plane("image", image->data, image->rows, image->cols, image->pitch,
-                  static_cast<std::size_t>(image->channels), image->frames, image->frame_stride);
+                  static_cast<std::size_t>(image->channels), image->frames, image->frame_stride, 1);
   if (!s.ok()) return s;
   if (image->rows != hints.rows || image->cols != hints.cols || image->frames != hints.frames) {
     return invalid("image is " + std::to_string(image->cols) + "x" + std::to_string(image->rows) +

@@ -332,10 +332,12 @@ Status graph_scan_temp_bytes(std::uint64_t pixels, std::size_t* bytes) {
 Status graph_sort_temp_bytes(std::uint64_t edges, std::size_t* bytes) {
   // What thrust::sort's radix sort asks its allocator for: the alternate key
   // buffer (rounded to 128 bytes) and CUB's temporary storage.
+  // thrust::sort on raw pointers passes its count as std::ptrdiff_t, and CUB
+  // sizes its temporary storage by the count's type: query with the same.
   cub::DoubleBuffer<unsigned long long> keys(nullptr, nullptr);
   std::size_t cub_bytes = 0;
-  VHX_CUDA_TRY(
-      cub::DeviceRadixSort::SortKeys(nullptr, cub_bytes, keys, static_cast<int>(edges), 0, 64));
+  VHX_CUDA_TRY(cub::DeviceRadixSort::SortKeys(nullptr, cub_bytes, keys,
+                                              static_cast<std::ptrdiff_t>(edges), 0, 64));
   *bytes = ((edges * 8 + 127) / 128) * 128 + cub_bytes + 4096;
   return Status::Ok();
 }

@@ -451,6 +451,19 @@ TEST_P(ColourGate, GreyImages) {
   EXPECT_EQ(edges_with_colours(black, black, 1, 0.5f), 1u);
 }
 
+TEST_P(ColourGate, ImageRowsMayStartAtAnyByte) {
+  // A BGR image with a 3 * 5 + 1 = 16-byte pitch: rows need no alignment.
+  std::vector<std::uint8_t> buf(16 * 1 + 1, 0);
+  for (int c = 0; c < 5; ++c) buf[3 * c] = buf[3 * c + 1] = buf[3 * c + 2] = 100;
+  vhx::ImageView iv{buf.data(), 1, 5, 3, 16};
+  HintMap h(1, 5), out(1, 5);
+  h.at(0, 0) = 10.f;
+  h.at(0, 4) = 10.f;
+  ExpandStats st;
+  ASSERT_TRUE(vhx::graph_expand(h.view(), &iv, out.view(), GraphOptions{}, &st, backend()).ok());
+  EXPECT_EQ(st.edges, 1u);
+}
+
 TEST_P(ColourGate, AlphaChannelIsIgnored) {
   const std::uint8_t a[] = {100, 100, 100, 0}, b[] = {90, 100, 110, 255};
   EXPECT_EQ(edges_with_colours(a, b, 4, 0.9f), 1u);

@@ -3,6 +3,7 @@
 // arithmetic is; within 8 ulps where exp and tanh are involved).
 #include <gtest/gtest.h>
 
+#include <cfloat>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -207,10 +208,25 @@ vhx::HintMapView stack_view(float* p, int n, int rows, int cols) {
   return vhx::HintMapView{p, rows, cols, static_cast<std::size_t>(cols) * 4, n};
 }
 
-// |a - b| <= 8 ulps of the larger magnitude (relative 2^-20).
+// The modulation's tolerance: 8 ulps of the larger magnitude (relative
+// 2^-20), where a magnitude below FLT_MIN counts as FLT_MIN (exp underflows
+// into subnormals, which CUDA and the C library round differently).
 testing::AssertionResult within_ulps(const std::vector<float>& a, const std::vector<float>& b) {
   for (std::size_t k = 0; k < a.size(); ++k) {
-    const float tol = std::ldexp(std::max(std::fabs(a[k]), std::fabs(b[k])), -20);
+    const float mag = std::max({std::fabs(a[k]), std::fabs(b[k]), FLT_MIN});
+    if (!(std::fabs(a[k] - b[k]) <= std::ldexp(mag, -20))) {
+      return testing::AssertionFailure() << "element " << k << ": " << a[k] << " vs " << b[k];
+    }
+  }
+  return testing::AssertionSuccess();
+}
+
+// The confidence's tolerance: conf = 1 - tanh(.) lies in [0, 1], and tanh's
+// few-ulp differences near 1 stay absolute after the subtraction: 8 ulps of
+// 1.0 (2^-21).
+constexpr float kConfTolerance = 1.f / (1 << 21);
+testing::AssertionResult within_abs(const std::vector<float>& a, const std::vector<float>& b, float tol) {
+  for (std::size_t k = 0; k < a.size(); ++k) {
     if (!(std::fabs(a[k] - b[k]) <= tol)) {
       return testing::AssertionFailure() << "element " << k << ": " << a[k] << " vs " << b[k];
     }
@@ -290,30 +306,49 @@ TEST(GuidanceCuda, GsmWithinEightUlps) {
   }
 }
 
-TEST(GuidanceCuda, ConfidenceWithinEightUlpsAndTheSameDecisions) {
+TEST(GuidanceCuda, ConfidenceWithinToleranceAndTheSameDecisions) {
   REQUIRE_GPU();
   std::mt19937 rng(7);
   std::normal_distribution<float> nd(0.f, 1.f);
   for (int k = 0; k < vhx_test::cases(10); ++k) {
     const g::FeatureShape sh{1 + static_cast<int>(rng() % 2), 1 + static_cast<int>(rng() % 64),
-                             1 + static_cast<int>(rng() % 40), 2 + static_cast<int>(rng() % 80)};
+                             1 + static_cast<int>(rng() % 40), 12 + static_cast<int>(rng() % 80)};
     const std::size_t plane = static_cast<std::size_t>(sh.height) * sh.width;
+    // The right features are the left ones shifted by a true disparity D,
+    // plus a little noise: hints at D find matching features, others do not.
+    const int D = 1 + static_cast<int>(rng() % 8);
     std::vector<float> fl(plane * sh.channels * sh.batch), fr(fl.size());
     for (float& x : fl) x = nd(rng);
-    for (std::size_t i = 0; i < fr.size(); ++i)
-      fr[i] = fl[i] + 0.3f * nd(rng);           // similar, not equal
+    for (int n = 0; n < sh.batch; ++n) {
+      for (int c = 0; c < sh.channels; ++c) {
+        for (int y = 0; y < sh.height; ++y) {
+          const std::size_t row = ((static_cast<std::size_t>(n) * sh.channels + c) * sh.height + y) * sh.width;
+          for (int x = 0; x < sh.width; ++x) {
+            fr[row + x] = (x + D < sh.width ? fl[row + x + D] : nd(rng)) + 0.05f * nd(rng);
+          }
+        }
+      }
+    }
     for (std::vector<float>* v : {&fl, &fr}) {  // L2-normalise each pixel's vector
       for (int n = 0; n < sh.batch; ++n) {
         for (std::size_t p = 0; p < plane; ++p) {
           double s = 0;
-          for (int c = 0; c < sh.channels; ++c)
-            s += std::pow((*v)[(n * sh.channels + c) * plane + p], 2);
-          for (int c = 0; c < sh.channels; ++c)
+          for (int c = 0; c < sh.channels; ++c) s += std::pow((*v)[(n * sh.channels + c) * plane + p], 2);
+          for (int c = 0; c < sh.channels; ++c) {
             (*v)[(n * sh.channels + c) * plane + p] /= static_cast<float>(std::sqrt(s));
+          }
         }
       }
     }
-    std::vector<float> h = random_hint_stack(rng, sh.batch, sh.height, sh.width, 0.4, 20.f);
+    // Hints: the true disparity, near it (interpolated), wrong, or none.
+    std::vector<float> h(plane * sh.batch, 0.f);
+    for (float& x : h) {
+      const unsigned u = rng() % 10;
+      x = u < 3   ? static_cast<float>(D)
+          : u < 5 ? static_cast<float>(D) + 0.25f * static_cast<float>(rng() % 4)
+          : u < 7 ? 1.f + static_cast<float>(rng() % 20)
+                  : 0.f;
+    }
     std::vector<float> wf(h.size()), wc(h.size());
     auto hv = stack_view(h.data(), sh.batch, sh.height, sh.width);
     ASSERT_TRUE(g::confidence_filter(fl.data(), fr.data(), sh, hv,
@@ -321,22 +356,23 @@ TEST(GuidanceCuda, ConfidenceWithinEightUlpsAndTheSameDecisions) {
                                      stack_view(wc.data(), sh.batch, sh.height, sh.width))
                     .ok());
     Dev<float> dfl(fl), dfr(fr), dh(h), df(h.size()), dc(h.size());
-    ASSERT_TRUE(vhx::cuda::confidence_filter(dfl.p, dfr.p, sh,
-                                             stack_view(dh.p, sh.batch, sh.height, sh.width),
+    ASSERT_TRUE(vhx::cuda::confidence_filter(dfl.p, dfr.p, sh, stack_view(dh.p, sh.batch, sh.height, sh.width),
                                              stack_view(df.p, sh.batch, sh.height, sh.width),
                                              stack_view(dc.p, sh.batch, sh.height, sh.width),
                                              g::ConfidenceOptions{}, nullptr)
                     .ok());
     ASSERT_EQ(cudaDeviceSynchronize(), cudaSuccess);
     const std::vector<float> gc = dc.get(), gf = df.get();
-    EXPECT_TRUE(within_ulps(gc, wc)) << "case " << k;
-    int kept = 0;
+    EXPECT_TRUE(within_abs(gc, wc, kConfTolerance)) << "case " << k;
+    int kept = 0, removed = 0;
     for (std::size_t i = 0; i < h.size(); ++i) {
       kept += wf[i] > 0.f;
-      if (std::fabs(wc[i] - 0.9f) <= std::ldexp(1.f, -20)) continue;  // within the tolerance of tau
+      removed += h[i] > 0.f && wf[i] == 0.f;
+      if (std::fabs(wc[i] - 0.9f) <= kConfTolerance) continue;  // within the tolerance of tau
       ASSERT_EQ(gf[i], wf[i]) << "pixel " << i << " conf " << wc[i];
     }
-    EXPECT_GT(kept, 0) << "no hint survived: the test is not testing the filter";
+    EXPECT_GT(kept, 0) << "no hint survived: the test would not test the filter";
+    EXPECT_GT(removed, 0) << "no hint was removed: the test would not test the filter";
   }
 }
 
