@@ -123,65 +123,135 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, const unsig
   if (img.gate) node_rgb[n] = img.colour(f, r, c);
 }
 
-// The pairs (t, j > t) of node t within the radius window, in increasing j,
-// passed to `emit(j, test)` when they pass the exact test.
-template <class Emit>
-__device__ __forceinline__ void for_each_edge(const Geometry& g, const EdgeParams& prm, int kmax,
-                                              const unsigned* pos, const unsigned* node_pix,
-                                              const float* node_d, const unsigned* node_rgb,
-                                              unsigned t, Emit emit) {
-  const unsigned p = node_pix[t];
+// One node's view of the radius query: where it is and what the exact test
+// needs to know about it.
+struct Query {
+  NodeRef a;
+  unsigned f;
+};
+
+__device__ __forceinline__ Query load_query(const Geometry& g, const EdgeParams& prm, unsigned t,
+                                            const unsigned* node_pix, const float* node_d,
+                                            const unsigned* node_rgb) {
   unsigned f, r, c;
-  split(g, p, &f, &r, &c);
-  NodeRef a{static_cast<int>(r), static_cast<int>(c), node_d[t], prm.gate ? node_rgb[t] : 0u};
-  for (int dr = 0; dr <= kmax; ++dr) {
-    const int r2 = static_cast<int>(r) + dr;
-    if (r2 >= g.rows) break;
-    // Columns of the disc dr^2 + dc^2 <= R^2, with a margin; the exact test decides.
-    const float rem = fmaxf(0.f, prm.r2 - static_cast<float>(dr * dr));
-    const int dcmax = min(kmax, static_cast<int>(sqrtf(rem)) + 1);
-    const int c_lo = dr == 0 ? static_cast<int>(c) + 1 : max(0, static_cast<int>(c) - dcmax);
-    const int c_hi = min(g.cols - 1, static_cast<int>(c) + dcmax);
-    if (c_lo > c_hi) continue;
-    const unsigned rowbase = (f * static_cast<unsigned>(g.rows) + static_cast<unsigned>(r2)) *
-                             static_cast<unsigned>(g.cols);
-    const unsigned jb = pos[rowbase + c_lo], je = pos[rowbase + c_hi + 1];
-    for (unsigned j = jb; j < je; ++j) {
-      NodeRef b{r2, static_cast<int>(node_pix[j] - rowbase), node_d[j],
-                prm.gate ? node_rgb[j] : 0u};
-      const EdgeTest te = test_edge(a, b, prm);
-      if (te.pass) emit(j, te);
-    }
-  }
+  split(g, node_pix[t], &f, &r, &c);
+  return Query{
+      NodeRef{static_cast<int>(r), static_cast<int>(c), node_d[t], prm.gate ? node_rgb[t] : 0u}, f};
 }
 
+// The pairs (t, j > t) on row r + dr of node t's radius window, in increasing
+// j, that pass the spec's exact test, handed to `emit(j, test)`; returns
+// their number.
+template <class Emit>
+__device__ __forceinline__ unsigned row_edges(const Geometry& g, const EdgeParams& prm, int kmax,
+                                              const unsigned* pos, const unsigned* node_pix,
+                                              const float* node_d, const unsigned* node_rgb,
+                                              const Query& q, int dr, Emit emit) {
+  const int r2 = q.a.r + dr;
+  if (r2 >= g.rows) return 0;
+  // The columns of the disc dr^2 + dc^2 <= R^2, with a margin; the test decides.
+  const float rem = fmaxf(0.f, prm.r2 - static_cast<float>(dr * dr));
+  const int dcmax = min(kmax, static_cast<int>(sqrtf(rem)) + 1);
+  const int c_lo = dr == 0 ? q.a.c + 1 : max(0, q.a.c - dcmax);
+  const int c_hi = min(g.cols - 1, q.a.c + dcmax);
+  if (c_lo > c_hi) return 0;
+  const unsigned rowbase = (q.f * static_cast<unsigned>(g.rows) + static_cast<unsigned>(r2)) *
+                           static_cast<unsigned>(g.cols);
+  const unsigned jb = pos[rowbase + c_lo], je = pos[rowbase + c_hi + 1];
+  unsigned k = 0;
+  for (unsigned j = jb; j < je; ++j) {
+    const NodeRef b{r2, static_cast<int>(node_pix[j] - rowbase), node_d[j],
+                    prm.gate ? node_rgb[j] : 0u};
+    const EdgeTest te = test_edge(q.a, b, prm);
+    if (!te.pass) continue;
+    emit(j, te);
+    ++k;
+  }
+  return k;
+}
+
+__device__ __forceinline__ unsigned warp_sum(unsigned v) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
+  return __shfl_sync(0xffffffffu, v, 0);
+}
+
+__device__ __forceinline__ unsigned warp_inclusive_scan(unsigned v, unsigned lane) {
+  for (int o = 1; o < 32; o <<= 1) {
+    const unsigned u = __shfl_up_sync(0xffffffffu, v, o);
+    if (lane >= static_cast<unsigned>(o)) v += u;
+  }
+  return v;
+}
+
+// One warp per node: lane l takes the window rows dr = l, l + 32, ...; the
+// node's count is the warp's sum. (One thread per node would walk up to
+// 2R + 1 rows of dependent loads alone.)
 __global__ void count_edges(Geometry g, EdgeParams prm, int kmax, const unsigned* pos,
                             const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
                             unsigned* cnt) {
+  const unsigned lane = threadIdx.x & 31u;
+  const unsigned warps = (gridDim.x * blockDim.x) >> 5;
   const unsigned n = pos[g.P];
-  for (unsigned t = blockIdx.x * blockDim.x + threadIdx.x; t < n; t += gridDim.x * blockDim.x) {
+  for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
+    const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
     unsigned k = 0;
-    for_each_edge(g, prm, kmax, pos, node_pix, node_d, node_rgb, t,
-                  [&](unsigned, const EdgeTest&) { ++k; });
-    cnt[t] = k;
+    for (int dr = static_cast<int>(lane); dr <= kmax; dr += 32) {
+      k += row_edges(g, prm, kmax, pos, node_pix, node_d, node_rgb, q, dr,
+                     [](unsigned, const EdgeTest&) {});
+    }
+    k = warp_sum(k);
+    if (lane == 0) cnt[t] = k;
   }
 }
 
+// The edges themselves, in (i, j) order: a warp scan over the rows gives each
+// lane where its row's edges start. Block 0 also writes the statistics
+// (nodes, edges, the overflow flag) and zeroes the filled counters that
+// finalize adds to.
 __global__ void write_edges(Geometry g, EdgeParams prm, int kmax, const unsigned* pos,
                             const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
                             const unsigned long long* eoff, unsigned long long cap, uint2* edges,
-                            unsigned long long* keys) {
+                            unsigned long long* keys, DeviceStatsHeader* hdr,
+                            DeviceFrameStats* fs) {
+  if (blockIdx.x == 0) {
+    for (int f = threadIdx.x; f < g.frames; f += blockDim.x) {
+      const unsigned n0 = pos[static_cast<unsigned>(f) * g.rc];
+      const unsigned n1 = pos[static_cast<unsigned>(f + 1) * g.rc];
+      fs[f].nodes = n1 - n0;
+      fs[f].edges = eoff[n1] - eoff[n0];
+      fs[f].filled = 0;
+    }
+    if (threadIdx.x == 0) {
+      hdr->needed_edges = eoff[g.P];
+      hdr->overflow = eoff[g.P] > cap ? 1u : 0u;
+      hdr->frames = static_cast<unsigned>(g.frames);
+    }
+  }
   if (eoff[g.P] > cap) return;  // too many edges: write nothing
+  const unsigned lane = threadIdx.x & 31u;
+  const unsigned warps = (gridDim.x * blockDim.x) >> 5;
   const unsigned n = pos[g.P];
-  for (unsigned t = blockIdx.x * blockDim.x + threadIdx.x; t < n; t += gridDim.x * blockDim.x) {
-    unsigned long long e = eoff[t];
-    for_each_edge(g, prm, kmax, pos, node_pix, node_d, node_rgb, t,
+  for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
+    const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
+    unsigned long long base = eoff[t];
+    for (int d0 = 0; d0 <= kmax; d0 += 32) {
+      const int dr = d0 + static_cast<int>(lane);
+      const unsigned k = dr <= kmax ? row_edges(g, prm, kmax, pos, node_pix, node_d, node_rgb, q,
+                                                dr, [](unsigned, const EdgeTest&) {})
+                                    : 0u;
+      const unsigned incl = warp_inclusive_scan(k, lane);
+      unsigned long long e = base + (incl - k);
+      if (k > 0) {
+        row_edges(g, prm, kmax, pos, node_pix, node_d, node_rgb, q, dr,
                   [&](unsigned j, const EdgeTest& te) {
                     edges[e] = make_uint2(t, j);
                     if (keys != nullptr)
                       keys[e] = edge_key(te, static_cast<std::uint32_t>(e), prm.length2d);
                     ++e;
                   });
+      }
+      base += __shfl_sync(0xffffffffu, incl, 31);
+    }
   }
 }
 
@@ -208,6 +278,10 @@ __device__ __forceinline__ EdgeGeom edge_geometry(const Geometry& g, const uint2
   return e;
 }
 
+// Lanes per edge in the rasterisation: each lane takes every kGroup-th step
+// of the digital line, so a long edge is not one thread's chain of atomics.
+constexpr unsigned kGroup = 8;
+
 // Pass 1 of the rasterisation: per pixel, the minimum rank (key or sorted
 // position) of the edges covering it.
 __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* eoff,
@@ -216,8 +290,11 @@ __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* 
                            const unsigned long long* sorted, unsigned long long* owner) {
   const unsigned long long total = eoff[g.P];
   if (total > cap) return;
-  for (unsigned long long k = blockIdx.x * blockDim.x + threadIdx.x; k < total;
-       k += static_cast<unsigned long long>(gridDim.x) * blockDim.x) {
+  const unsigned gid = blockIdx.x * blockDim.x + threadIdx.x;
+  const unsigned lane = gid % kGroup;
+  const unsigned long long groups =
+      static_cast<unsigned long long>(gridDim.x) * blockDim.x / kGroup;
+  for (unsigned long long k = gid / kGroup; k < total; k += groups) {
     unsigned long long e, rank;
     if (sorted != nullptr) {
       e = sorted[k] & kLow32;
@@ -233,10 +310,9 @@ __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* 
       te.pass = true;
       rank = edge_key(te, static_cast<std::uint32_t>(e), length2d);
     }
-    MinorAxisWalker wr(eg.dr, eg.n), wc(eg.dc, eg.n);
-    for (int m = 1; m < eg.n; ++m) {
-      const int r = eg.ra + wr.next();
-      const int c = eg.ca + wc.next();
+    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(kGroup)) {
+      const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
+      const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
       const unsigned p = eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c);
       if (pos[p + 1] != pos[p]) continue;  // an input hint is never written
       // Owner values only decrease, so a read (even a stale one) at or below
@@ -257,40 +333,37 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
                          unsigned long long* owner, DeviceFrameStats* fstats) {
   if (eoff[g.P] > cap) return;
   const unsigned p = blockIdx.x * blockDim.x + threadIdx.x;
-  if (p >= g.P) return;
-  unsigned f, r, c;
-  split(g, p, &f, &r, &c);
-  const float v = *in.at(f, r, c);
-  float o = 0.f;
-  if (is_hint(v)) {
-    o = v;
-  } else {
-    const unsigned long long w = owner[p];
-    if (w != kIdle) {
-      const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
-      const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
-      const int m = abs(eg.dr) >= abs(eg.dc) ? abs(static_cast<int>(r) - eg.ra)
-                                             : abs(static_cast<int>(c) - eg.ca);
-      o = line_value(eg.da, eg.dd, m, eg.n);
-      owner[p] = kIdle;
-      atomicAdd(&fstats[f].filled, 1ull);
+  const bool inside = p < g.P;
+  unsigned f = 0, r = 0, c = 0;
+  split(g, inside ? p : g.P - 1, &f, &r, &c);
+  bool filled = false;
+  if (inside) {
+    const float v = *in.at(f, r, c);
+    float o = 0.f;
+    if (is_hint(v)) {
+      o = v;
+    } else {
+      const unsigned long long w = owner[p];
+      if (w != kIdle) {
+        const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
+        const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
+        const int m = abs(eg.dr) >= abs(eg.dc) ? abs(static_cast<int>(r) - eg.ra)
+                                               : abs(static_cast<int>(c) - eg.ca);
+        o = line_value(eg.da, eg.dd, m, eg.n);
+        owner[p] = kIdle;
+        filled = true;
+      }
     }
+    *reinterpret_cast<float*>(out_base + f * out_stride + r * out_pitch + c * sizeof(float)) = o;
   }
-  *reinterpret_cast<float*>(out_base + f * out_stride + r * out_pitch + c * sizeof(float)) = o;
-}
-
-__global__ void frame_stats(Geometry g, const unsigned* pos, const unsigned long long* eoff,
-                            unsigned long long cap, DeviceStatsHeader* hdr, DeviceFrameStats* fs) {
-  for (int f = blockIdx.x * blockDim.x + threadIdx.x; f < g.frames; f += gridDim.x * blockDim.x) {
-    const unsigned n0 = pos[static_cast<unsigned>(f) * g.rc];
-    const unsigned n1 = pos[static_cast<unsigned>(f + 1) * g.rc];
-    fs[f].nodes = n1 - n0;
-    fs[f].edges = eoff[n1] - eoff[n0];
-  }
-  if (blockIdx.x == 0 && threadIdx.x == 0) {
-    hdr->needed_edges = eoff[g.P];
-    hdr->overflow = eoff[g.P] > cap ? 1u : 0u;
-    hdr->frames = static_cast<unsigned>(g.frames);
+  // One atomic per warp when the warp's pixels lie in one frame.
+  const unsigned filled_mask = __ballot_sync(0xffffffffu, filled);
+  if (__all_sync(0xffffffffu, f == __shfl_sync(0xffffffffu, f, 0))) {
+    if ((threadIdx.x & 31u) == 0 && filled_mask != 0) {
+      atomicAdd(&fstats[f].filled, static_cast<unsigned long long>(__popc(filled_mask)));
+    }
+  } else if (filled) {
+    atomicAdd(&fstats[f].filled, 1ull);
   }
 }
 
@@ -373,12 +446,13 @@ Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* imag
   w.graph_call = true;
   w.last_frames = hints.frames;
   w.last_budget = options.max_edges;
+  // The statistics stay on the device (write_edges and finalize write them);
+  // result() and stats() fetch them when asked.
   const std::size_t sbytes = detail::stats_bytes(hints.frames);
   auto* hdr = w.dstats.as<DeviceStatsHeader>();
   auto* fst = reinterpret_cast<DeviceFrameStats*>(w.dstats.as<char>() + sizeof(DeviceStatsHeader));
-  VHX_CUDA_TRY(cudaMemsetAsync(hdr, 0, sbytes, stream));
   if (pixels == 0) {
-    VHX_CUDA_TRY(cudaMemcpyAsync(w.hstats.as<void>(), hdr, sbytes, cudaMemcpyDeviceToHost, stream));
+    VHX_CUDA_TRY(cudaMemsetAsync(hdr, 0, sbytes, stream));
     return Status::Ok();
   }
   // From here on a failure leaves the owner map in an unknown state.
@@ -419,7 +493,7 @@ Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* imag
                                                                      node_d, node_rgb);
   VHX_CUDA_LAUNCHED("scatter_nodes");
   // 3. edges: count, scan, write
-  const unsigned node_blocks = detail::grid_for(g.P, w.sms);
+  const unsigned node_blocks = detail::grid_for(32ull * g.P, w.sms);  // a warp per node
   detail::count_edges<<<node_blocks, detail::kBlock, 0, stream>>>(g, prm, kmax, pos, node_pix,
                                                                   node_d, node_rgb, cnt);
   VHX_CUDA_LAUNCHED("count_edges");
@@ -429,13 +503,12 @@ Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* imag
   VHX_CUDA_TRY(
       cub::DeviceScan::ExclusiveSum(w.scan_temp.as<void>(), temp, counts, eoff, g.P + 1, stream));
   detail::write_edges<<<node_blocks, detail::kBlock, 0, stream>>>(
-      g, prm, kmax, pos, node_pix, node_d, node_rgb, eoff, cap, edges, keys);
+      g, prm, kmax, pos, node_pix, node_d, node_rgb, eoff, cap, edges, keys, hdr, fst);
   VHX_CUDA_LAUNCHED("write_edges");
-  detail::frame_stats<<<1, detail::kBlock, 0, stream>>>(g, pos, eoff, cap, hdr, fst);
-  VHX_CUDA_LAUNCHED("frame_stats");
 
   // 4. ranks
-  const unsigned edge_blocks = detail::grid_for(std::max<unsigned long long>(cap, 1), w.sms);
+  const unsigned edge_blocks =
+      detail::grid_for(detail::kGroup * std::max<unsigned long long>(cap, 1), w.sms);
   if (mode == RankMode::kSort) {
     auto* count = w.hcount.as<unsigned long long>();
     VHX_CUDA_TRY(cudaMemcpyAsync(count, eoff + g.P, sizeof(unsigned long long),
@@ -463,7 +536,6 @@ Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* imag
       g, in, reinterpret_cast<char*>(out.data), out.pitch, out.stride(), eoff, cap, edges, node_pix,
       node_d, keys, owner, fst);
   VHX_CUDA_LAUNCHED("finalize");
-  VHX_CUDA_TRY(cudaMemcpyAsync(w.hstats.as<void>(), hdr, sbytes, cudaMemcpyDeviceToHost, stream));
   // Every pixel an edge claimed was reset by finalize (or, on overflow, none
   // was claimed): the owner map is clean again.
   w.owner_clean = true;

@@ -26,7 +26,7 @@ struct TilePass {
   bool extrapolate;
   bool border_tiles;
   bool in_shared;  // the tile lives in shared memory (else in place in dst)
-  DeviceFrameStats* fs;
+  uint2* slots;    // this pass's per-tile counts: (hints before, pixels filled)
 };
 
 // interp() of the spec on one line, in place: walking left to right, every
@@ -64,7 +64,12 @@ __global__ void tile_pass(TilePass t) {
   const int h = min(t.tile, t.rows - y0), w = min(t.tile, t.cols - x0);
   const bool whole = h == t.tile && w == t.tile;
   const bool process = t.process && (whole || t.border_tiles);
-  if (!process && !t.first) return;  // later passes leave partial tiles as they are
+  uint2* slot =
+      t.slots + (static_cast<std::size_t>(f) * gridDim.y + blockIdx.y) * gridDim.x + blockIdx.x;
+  if (!process && !t.first) {  // later passes leave partial tiles as they are
+    if (threadIdx.x == 0) *slot = make_uint2(0u, 0u);
+    return;
+  }
 
   char* dtile =
       t.dst + f * t.dst_stride + static_cast<std::size_t>(y0) * t.dst_pitch + x0 * sizeof(float);
@@ -117,10 +122,10 @@ __global__ void tile_pass(TilePass t) {
   }
   atomicAdd(&counts[1], after);
   __syncthreads();
+  // Every block writes its own slot: no atomics, no zeroing between calls.
   if (threadIdx.x == 0) {
-    if (t.first) atomicAdd(&t.fs[f].nodes, static_cast<unsigned long long>(hints_before));
-    const int gained = counts[1] - hints_before;
-    if (gained > 0) atomicAdd(&t.fs[f].filled, static_cast<unsigned long long>(gained));
+    *slot = make_uint2(static_cast<unsigned>(hints_before),
+                       static_cast<unsigned>(counts[1] - hints_before));
   }
 }
 
@@ -138,30 +143,34 @@ Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
   Workspace::Impl& w = *ws.impl();
   s = w.bind_device();
   if (!s.ok()) return s;
-  const std::size_t sbytes = detail::stats_bytes(hints.frames);
-  if (w.dstats.bytes() < sbytes || w.frame_cap < hints.frames) {
+  std::vector<int> tiles = options.tiles;
+  const bool copy_only = tiles.empty();
+  if (copy_only) tiles.push_back(32);
+  // One (hints before, pixels filled) slot per tile and pass.
+  std::size_t nslots = 0;
+  for (int tile : tiles) {
+    nslots += static_cast<std::size_t>((hints.rows + tile - 1) / tile) *
+              ((hints.cols + tile - 1) / tile) * hints.frames;
+  }
+  if (w.slots.bytes() < nslots * sizeof(uint2)) {
     cudaStreamCaptureStatus cs = cudaStreamCaptureStatusNone;
     VHX_CUDA_TRY(cudaStreamIsCapturing(stream, &cs));
     if (cs != cudaStreamCaptureStatusNone) {
       return Status(Code::kCapacityExceeded,
-                    "the workspace holds statistics for " + std::to_string(w.frame_cap) +
-                        " frames; call reserve() before capturing a graph");
+                    "the workspace's Lin 3D statistics are smaller than this call needs; run the "
+                    "same call once before capturing a graph");
     }
-    s = w.dstats.ensure(sbytes, "stats");
-    if (s.ok()) s = w.hstats.ensure(sbytes);
+    s = w.slots.ensure(nslots * sizeof(uint2), "slots");
     if (!s.ok()) return s;
-    w.frame_cap = std::max(w.frame_cap, hints.frames);
   }
   w.graph_call = false;
   w.last_frames = hints.frames;
-  auto* hdr = w.dstats.as<detail::DeviceStatsHeader>();
-  auto* fst = reinterpret_cast<detail::DeviceFrameStats*>(w.dstats.as<char>() +
-                                                          sizeof(detail::DeviceStatsHeader));
-  VHX_CUDA_TRY(cudaMemsetAsync(hdr, 0, sbytes, stream));
+  w.last_linear.rows = hints.rows;
+  w.last_linear.cols = hints.cols;
+  w.last_linear.frames = hints.frames;
+  w.last_linear.tiles = (hints.rows > 0 && hints.cols > 0) ? tiles : std::vector<int>{};
+  uint2* slot = w.slots.as<uint2>();
   if (hints.rows > 0 && hints.cols > 0) {
-    std::vector<int> tiles = options.tiles;
-    const bool copy_only = tiles.empty();
-    if (copy_only) tiles.push_back(32);
     for (std::size_t k = 0; k < tiles.size(); ++k) {
       detail::TilePass t;
       t.first = k == 0;
@@ -177,7 +186,7 @@ Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
       t.process = !copy_only;
       t.extrapolate = options.extrapolate;
       t.border_tiles = options.border_tiles;
-      t.fs = fst;
+      t.slots = slot;
       // The largest tile that actually occurs, with the padded pitch.
       const int th = std::min(t.tile, hints.rows), tw = std::min(t.tile, hints.cols);
       const int span = std::max(th, tw);
@@ -198,9 +207,9 @@ Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
       const int threads = std::min(256, std::max(32, ((span + 31) / 32) * 32));
       detail::tile_pass<<<grid, threads, t.in_shared ? smem : 0, stream>>>(t);
       VHX_CUDA_LAUNCHED("tile_pass");
+      slot += static_cast<std::size_t>(grid.x) * grid.y * grid.z;
     }
   }
-  VHX_CUDA_TRY(cudaMemcpyAsync(w.hstats.as<void>(), hdr, sbytes, cudaMemcpyDeviceToHost, stream));
   return Status::Ok();
 }
 

@@ -14,11 +14,23 @@ Status graph_sort_temp_bytes(std::uint64_t edges, std::size_t* bytes);
 
 namespace cuda {
 
+Workspace::Impl::~Impl() {
+  if (aux != nullptr) cudaStreamDestroy(aux);
+}
+
+Status Workspace::Impl::fetch(void* dst, const void* src, std::size_t bytes) {
+  if (bytes == 0) return Status::Ok();
+  VHX_CUDA_TRY(cudaMemcpyAsync(dst, src, bytes, cudaMemcpyDeviceToHost, aux));
+  VHX_CUDA_TRY(cudaStreamSynchronize(aux));
+  return Status::Ok();
+}
+
 Status Workspace::Impl::bind_device() {
   int current = 0;
   VHX_CUDA_TRY(cudaGetDevice(&current));
   if (device < 0) {
     device = current;
+    VHX_CUDA_TRY(cudaStreamCreateWithFlags(&aux, cudaStreamNonBlocking));
     VHX_CUDA_TRY(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
     int optin = 0;
     VHX_CUDA_TRY(cudaDeviceGetAttribute(&optin, cudaDevAttrMaxSharedMemoryPerBlockOptin, device));
@@ -132,6 +144,11 @@ Status Workspace::reserve(int rows, int cols, int frames, std::uint64_t edge_cap
   // An explicit capacity first, so that the default one is not taken.
   if (edge_capacity > 0) s = impl_->ensure_edges(edge_capacity);
   if (s.ok()) s = impl_->ensure_pixels(pixels, frames, nullptr);
+  // Lin 3D's per-tile statistics, for tilings of up to pixels / 16 tiles in
+  // all (the default 8,16 needs pixels / 51), so that such calls can be
+  // captured in a graph right after reserve().
+  if (s.ok())
+    s = impl_->slots.ensure(std::max<std::uint64_t>(64, pixels / 16) * sizeof(uint2), "slots");
   if (s.ok() && !impl_->owner_clean) {
     VHX_CUDA_TRY(cudaMemset(impl_->owner.as<void>(), 0xff, impl_->owner.bytes()));
     impl_->owner_clean = true;
@@ -143,10 +160,12 @@ std::uint64_t Workspace::edge_capacity() const { return impl_->edge_cap; }
 std::size_t Workspace::device_bytes() const { return impl_->bytes(); }
 
 Status Workspace::result() const {
-  const Impl& m = *impl_;
+  Impl& m = *impl_;
   if (m.last_frames == 0 || !m.graph_call) return Status::Ok();
+  Status s = m.fetch(m.hstats.as<void>(), m.dstats.as<void>(), sizeof(detail::DeviceStatsHeader));
+  if (!s.ok()) return s;
   const auto* h = m.hstats.as<detail::DeviceStatsHeader>();
-  if (h == nullptr || h->overflow == 0) return Status::Ok();
+  if (h->overflow == 0) return Status::Ok();
   if (h->needed_edges > m.last_budget) {
     return Status(Code::kCapacityExceeded,
                   "graph expansion needs " + std::to_string(h->needed_edges) +
@@ -161,16 +180,41 @@ Status Workspace::result() const {
 }
 
 ExpandStats Workspace::stats(int frame) const {
-  const Impl& m = *impl_;
+  Impl& m = *impl_;
   ExpandStats sum;
-  if (m.last_frames == 0 || m.hstats.as<void>() == nullptr) return sum;
-  const auto* f = reinterpret_cast<const detail::DeviceFrameStats*>(
-      m.hstats.as<char>() + sizeof(detail::DeviceStatsHeader));
-  for (int k = 0; k < m.last_frames; ++k) {
-    if (frame >= 0 && k != frame) continue;
-    sum.nodes += f[k].nodes;
-    sum.edges += f[k].edges;
-    sum.filled += f[k].filled;
+  if (m.last_frames == 0) return sum;
+  if (m.graph_call) {
+    if (!m.fetch(m.hstats.as<void>(), m.dstats.as<void>(), detail::stats_bytes(m.last_frames)).ok())
+      return sum;
+    const auto* f = reinterpret_cast<const detail::DeviceFrameStats*>(
+        m.hstats.as<char>() + sizeof(detail::DeviceStatsHeader));
+    for (int k = 0; k < m.last_frames; ++k) {
+      if (frame >= 0 && k != frame) continue;
+      sum.nodes += f[k].nodes;
+      sum.edges += f[k].edges;
+      sum.filled += f[k].filled;
+    }
+    return sum;
+  }
+  // Lin 3D: sum the per-tile slots of every pass.
+  const Impl::LinearLayout& L = m.last_linear;
+  std::size_t count = 0;
+  for (int t : L.tiles) {
+    count += static_cast<std::size_t>((L.rows + t - 1) / t) * ((L.cols + t - 1) / t) * L.frames;
+  }
+  if (!m.hslots.ensure(count * sizeof(uint2)).ok()) return sum;
+  if (!m.fetch(m.hslots.as<void>(), m.slots.as<void>(), count * sizeof(uint2)).ok()) return sum;
+  const uint2* slot = m.hslots.as<uint2>();
+  for (std::size_t k = 0; k < L.tiles.size(); ++k) {
+    const std::size_t per_frame = static_cast<std::size_t>((L.rows + L.tiles[k] - 1) / L.tiles[k]) *
+                                  ((L.cols + L.tiles[k] - 1) / L.tiles[k]);
+    for (int f = 0; f < L.frames; ++f, slot += per_frame) {
+      if (frame >= 0 && f != frame) continue;
+      for (std::size_t i = 0; i < per_frame; ++i) {
+        if (k == 0) sum.nodes += slot[i].x;
+        sum.filled += slot[i].y;
+      }
+    }
   }
   return sum;
 }

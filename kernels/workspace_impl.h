@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "kernels/cuda_util.h"
 #include "vhx/cuda.h"
@@ -57,13 +58,27 @@ struct Workspace::Impl {
   detail::PinnedBuffer hstats;
   detail::PinnedBuffer hcount;  // RankMode::kSort: the edge count read back
 
+  // Lin 3D: per tile and pass, the tile's hints before it and the pixels it
+  // filled (uint2), written by every block of every pass; stats() sums them.
+  detail::DeviceBuffer slots;
+  detail::PinnedBuffer hslots;
+  struct LinearLayout {
+    int rows = 0, cols = 0, frames = 0;
+    std::vector<int> tiles;  // the tile size of each pass
+  } last_linear;
+
+  cudaStream_t aux = nullptr;  // result() and stats() copy the statistics on it
+
   bool owner_clean = false;  // false after an error: owner is reset before the next use
   bool graph_call = false;   // the last call was a graph expansion
   std::uint64_t last_budget = 0;
   int last_frames = 0;
   bool sort_ready = false;
 
+  ~Impl();
   Status bind_device();
+  // Copies `bytes` of device memory into pinned `dst` and waits (on aux only).
+  Status fetch(void* dst, const void* src, std::size_t bytes);
   Status ensure_pixels(std::uint64_t pixels, int frames, cudaStream_t stream);
   Status ensure_edges(std::uint64_t edges);
   Status ensure_sort(std::uint64_t edges);

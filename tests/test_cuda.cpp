@@ -146,7 +146,8 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream,
   DevImage d_img(img, c.pad * 3 + 1);
   const std::vector<unsigned char> before = d_out.raw();
   const vhx::ImageView* gimg = c.channels ? &d_img.view : nullptr;
-  const vhx::Status first = vhx::cuda::graph_expand(ws, d_in.view(), gimg, d_out.view(), o, stream, mode);
+  const vhx::Status first =
+      vhx::cuda::graph_expand(ws, d_in.view(), gimg, d_out.view(), o, stream, mode);
   ASSERT_TRUE(first.ok()) << first.to_string();
   ASSERT_EQ(cudaStreamSynchronize(stream), cudaSuccess);
   if (ws.result().code() == vhx::Code::kCapacityExceeded) {  // grow, as a caller would

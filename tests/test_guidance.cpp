@@ -225,7 +225,8 @@ testing::AssertionResult within_ulps(const std::vector<float>& a, const std::vec
 // few-ulp differences near 1 stay absolute after the subtraction: 8 ulps of
 // 1.0 (2^-21).
 constexpr float kConfTolerance = 1.f / (1 << 21);
-testing::AssertionResult within_abs(const std::vector<float>& a, const std::vector<float>& b, float tol) {
+testing::AssertionResult within_abs(const std::vector<float>& a, const std::vector<float>& b,
+                                    float tol) {
   for (std::size_t k = 0; k < a.size(); ++k) {
     if (!(std::fabs(a[k] - b[k]) <= tol)) {
       return testing::AssertionFailure() << "element " << k << ": " << a[k] << " vs " << b[k];
@@ -322,7 +323,8 @@ TEST(GuidanceCuda, ConfidenceWithinToleranceAndTheSameDecisions) {
     for (int n = 0; n < sh.batch; ++n) {
       for (int c = 0; c < sh.channels; ++c) {
         for (int y = 0; y < sh.height; ++y) {
-          const std::size_t row = ((static_cast<std::size_t>(n) * sh.channels + c) * sh.height + y) * sh.width;
+          const std::size_t row =
+              ((static_cast<std::size_t>(n) * sh.channels + c) * sh.height + y) * sh.width;
           for (int x = 0; x < sh.width; ++x) {
             fr[row + x] = (x + D < sh.width ? fl[row + x + D] : nd(rng)) + 0.05f * nd(rng);
           }
@@ -333,7 +335,8 @@ TEST(GuidanceCuda, ConfidenceWithinToleranceAndTheSameDecisions) {
       for (int n = 0; n < sh.batch; ++n) {
         for (std::size_t p = 0; p < plane; ++p) {
           double s = 0;
-          for (int c = 0; c < sh.channels; ++c) s += std::pow((*v)[(n * sh.channels + c) * plane + p], 2);
+          for (int c = 0; c < sh.channels; ++c)
+            s += std::pow((*v)[(n * sh.channels + c) * plane + p], 2);
           for (int c = 0; c < sh.channels; ++c) {
             (*v)[(n * sh.channels + c) * plane + p] /= static_cast<float>(std::sqrt(s));
           }
@@ -356,7 +359,8 @@ TEST(GuidanceCuda, ConfidenceWithinToleranceAndTheSameDecisions) {
                                      stack_view(wc.data(), sh.batch, sh.height, sh.width))
                     .ok());
     Dev<float> dfl(fl), dfr(fr), dh(h), df(h.size()), dc(h.size());
-    ASSERT_TRUE(vhx::cuda::confidence_filter(dfl.p, dfr.p, sh, stack_view(dh.p, sh.batch, sh.height, sh.width),
+    ASSERT_TRUE(vhx::cuda::confidence_filter(dfl.p, dfr.p, sh,
+                                             stack_view(dh.p, sh.batch, sh.height, sh.width),
                                              stack_view(df.p, sh.batch, sh.height, sh.width),
                                              stack_view(dc.p, sh.batch, sh.height, sh.width),
                                              g::ConfidenceOptions{}, nullptr)

@@ -22,6 +22,21 @@ TEST(Math, IncrementalDigitalLineEqualsTheSpecFormula) {
   }
 }
 
+TEST(Math, ThirtyTwoBitLineOffsetEqualsTheSpecFormula) {
+  for (int n = 1; n <= 300; ++n) {
+    for (int d = -n; d <= n; ++d) {
+      for (int m = 1; m < n; ++m) ASSERT_EQ(line_offset_fast(d, n, m), line_offset(d, n, m));
+    }
+  }
+  std::srand(11);
+  for (int k = 0; k < 200000; ++k) {  // long lines, up to and beyond the 32-bit limit
+    const int n = 1 + std::rand() % 65535;
+    const int d = std::rand() % (2 * n + 1) - n;
+    const int m = std::rand() % n;
+    ASSERT_EQ(line_offset_fast(d, n, m), line_offset(d, n, m)) << n << " " << d << " " << m;
+  }
+}
+
 TEST(Math, DigitalLineStaysOnItsSegment) {
   for (int n = 2; n <= 60; ++n) {
     for (int d = -n; d <= n; ++d) {

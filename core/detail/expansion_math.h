@@ -162,6 +162,15 @@ VHX_HD int line_offset(int d, int n, int m) {
       floor_div(2 * static_cast<std::int64_t>(m) * d + n, 2 * static_cast<std::int64_t>(n)));
 }
 
+// line_offset in 32-bit arithmetic where it cannot overflow (n <= 32767:
+// |2*m*d + n| <= 2*n*n + n < 2^31), for device code; identical results.
+VHX_HD int line_offset_fast(int d, int n, int m) {
+  if (n > 32767) return line_offset(d, n, m);
+  const int a = 2 * m * d + n, b = 2 * n;
+  const int q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
 // The value drawn at step m of n: d_i + (t * dd), t = float(m) / float(n).
 VHX_HD float line_value(float di, float dd, int m, int n) {
   const float t = fdiv(static_cast<float>(m), static_cast<float>(n));

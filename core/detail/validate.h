@@ -18,8 +18,7 @@ Status invalid(std::string message);
 // `align`: the alignment pitches and strides need (4 for float maps, 1 for
 // 8-bit images, whose rows may start at any byte).
 Status check_plane(const char* name, const void* data, int rows, int cols, std::size_t pitch,
-                   std::size_t elem_bytes, int frames, std::size_t frame_stride,
-                   std::size_t align);
+                   std::size_t elem_bytes, int frames, std::size_t frame_stride, std::size_t align);
 Status check_hints(const char* name, ConstHintMapView v);
 // `out` must have the same rows, cols and frames as `in` and must either be
 // the same buffer (same data, pitch and stride) or not overlap it at all.

@@ -57,7 +57,9 @@ class Workspace {
   Workspace& operator=(const Workspace&) = delete;
 
   // Allocates for calls of up to frames x rows x cols pixels and up to
-  // `edge_capacity` graph edges per call (all frames together). Synchronous.
+  // `edge_capacity` graph edges per call (all frames together), and for Lin 3D
+  // tilings of up to pixels / 16 tiles in all (8,16 needs pixels / 51; a
+  // finer tiling allocates on its first call). Synchronous.
   // A later call with a bigger frame grows the workspace itself (outside
   // stream capture; during capture it fails instead). Edges cannot grow
   // inside a call: a call that needs more fails, after the fact, through
