@@ -55,10 +55,7 @@ std::vector<Backend> available_backends() {
 
 Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
                     const GraphOptions& options, ExpandStats* stats, Backend backend) {
-  Status s = detail::check_hints("hints", hints);
-  if (s.ok()) s = detail::check_output(hints, out);
-  if (s.ok()) s = detail::check_image(image, hints);
-  if (s.ok()) s = detail::check_graph_options(options);
+  Status s = detail::check_graph_call(hints, image, out, options);
   if (!s.ok()) return s;
   try {
     switch (backend) {
@@ -79,9 +76,7 @@ Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView 
 
 Status linear_expand(ConstHintMapView hints, HintMapView out, const LinearOptions& options,
                      ExpandStats* stats, Backend backend) {
-  Status s = detail::check_hints("hints", hints);
-  if (s.ok()) s = detail::check_output(hints, out);
-  if (s.ok()) s = detail::check_linear_options(options);
+  Status s = detail::check_linear_call(hints, out, options);
   if (!s.ok()) return s;
   try {
     switch (backend) {

@@ -80,8 +80,8 @@ Status check_plane(const char* name, const void* data, int rows, int cols, std::
 }
 
 Status check_hints(const char* name, ConstHintMapView v) {
-  return check_plane(name, v.data, v.rows, v.cols, v.pitch, sizeof(float), v.frames,
-                     v.frame_stride, alignof(float));
+  return check_plane(name, v.data, v.rows, v.cols, v.pitch, sizeof(float), v.frames, v.frame_stride,
+                     alignof(float));
 }
 
 Status check_output(ConstHintMapView in, HintMapView out) {
@@ -154,6 +154,22 @@ Status check_linear_options(const LinearOptions& o) {
     }
   }
   return Status::Ok();
+}
+
+Status check_graph_call(ConstHintMapView hints, const ImageView* image, HintMapView out,
+                        const GraphOptions& options) {
+  Status s = check_hints("hints", hints);
+  if (s.ok()) s = check_output(hints, out);
+  if (s.ok()) s = check_image(image, hints);
+  if (s.ok()) s = check_graph_options(options);
+  return s;
+}
+
+Status check_linear_call(ConstHintMapView hints, HintMapView out, const LinearOptions& options) {
+  Status s = check_hints("hints", hints);
+  if (s.ok()) s = check_output(hints, out);
+  if (s.ok()) s = check_linear_options(options);
+  return s;
 }
 
 EdgeParams edge_params(const GraphOptions& o, const ImageView* image) {

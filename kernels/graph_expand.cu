@@ -424,10 +424,7 @@ using detail::DeviceStatsHeader;
 
 Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* image, HintMapView out,
                     const GraphOptions& options, cudaStream_t stream, RankMode mode) {
-  Status s = detail::check_hints("hints", hints);
-  if (s.ok()) s = detail::check_output(hints, out);
-  if (s.ok()) s = detail::check_image(image, hints);
-  if (s.ok()) s = detail::check_graph_options(options);
+  Status s = detail::check_graph_call(hints, image, out, options);
   if (!s.ok()) return s;
   Workspace::Impl& w = *ws.impl();
   s = w.bind_device();

@@ -73,10 +73,7 @@ Status stage(Workspace::Impl& w, ConstHintMapView hints, const ImageView* image,
 Status graph_expand_host(Workspace& ws, ConstHintMapView hints, const ImageView* image,
                          HintMapView out, const GraphOptions& options, ExpandStats* stats,
                          cudaStream_t stream) {
-  Status s = detail::check_hints("hints", hints);
-  if (s.ok()) s = detail::check_output(hints, out);
-  if (s.ok()) s = detail::check_image(image, hints);
-  if (s.ok()) s = detail::check_graph_options(options);
+  Status s = detail::check_graph_call(hints, image, out, options);
   if (!s.ok()) return s;
   Workspace::Impl& w = *ws.impl();
   s = w.bind_device();
@@ -107,9 +104,7 @@ Status graph_expand_host(Workspace& ws, ConstHintMapView hints, const ImageView*
 
 Status linear_expand_host(Workspace& ws, ConstHintMapView hints, HintMapView out,
                           const LinearOptions& options, ExpandStats* stats, cudaStream_t stream) {
-  Status s = detail::check_hints("hints", hints);
-  if (s.ok()) s = detail::check_output(hints, out);
-  if (s.ok()) s = detail::check_linear_options(options);
+  Status s = detail::check_linear_call(hints, out, options);
   if (!s.ok()) return s;
   Workspace::Impl& w = *ws.impl();
   s = w.bind_device();

@@ -136,9 +136,7 @@ namespace cuda {
 
 Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
                      const LinearOptions& options, cudaStream_t stream) {
-  Status s = detail::check_hints("hints", hints);
-  if (s.ok()) s = detail::check_output(hints, out);
-  if (s.ok()) s = detail::check_linear_options(options);
+  Status s = detail::check_linear_call(hints, out, options);
   if (!s.ok()) return s;
   Workspace::Impl& w = *ws.impl();
   s = w.bind_device();

@@ -19,17 +19,8 @@ using vhx::HintMap;
 
 namespace {
 
-std::string data_dir() {
-  if (const char* e = std::getenv("VHX_DATA")) return e;
-  return VHX_TEST_DATA_DIR;
-}
-
-#define REQUIRE_DATA()                                                        \
-  do {                                                                        \
-    if (!fs::exists(data_dir() + "/scenes.tsv"))                              \
-      GTEST_SKIP() << "real-data test skipped: no data set at " << data_dir() \
-                   << " (set VHX_DATA to the folder holding scenes.tsv)";     \
-  } while (0)
+using vhx_test::data_dir;
+#define REQUIRE_DATA() VHX_REQUIRE_DATA()
 
 class Tmp {
  public:

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <ostream>
 #include <random>
 #include <string>
@@ -23,6 +24,25 @@ inline void PrintTo(Backend b, std::ostream* os) { *os << backend_name(b); }
 }  // namespace vhx
 
 namespace vhx_test {
+
+// The data set (../shared/data, or $VHX_DATA) for the real-data tests, which
+// skip, saying why, when it is absent.
+inline std::string data_dir() {
+  if (const char* e = std::getenv("VHX_DATA")) return e;
+#ifdef VHX_TEST_DATA_DIR
+  return VHX_TEST_DATA_DIR;
+#else
+  return "../shared/data";
+#endif
+}
+
+#define VHX_REQUIRE_DATA()                                                              \
+  do {                                                                                  \
+    std::ifstream vhx_probe_(vhx_test::data_dir() + "/scenes.tsv");                     \
+    if (!vhx_probe_)                                                                    \
+      GTEST_SKIP() << "real-data test skipped: no data set at " << vhx_test::data_dir() \
+                   << " (set VHX_DATA to the folder holding scenes.tsv)";               \
+  } while (0)
 
 // The number of random cases to run: n, or n / 10 (at least 1) when
 // VHX_TEST_QUICK is set (for runs under compute-sanitizer, which is slow).

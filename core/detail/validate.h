@@ -27,6 +27,12 @@ Status check_image(const ImageView* image, ConstHintMapView hints);
 Status check_graph_options(const GraphOptions& options);
 Status check_linear_options(const LinearOptions& options);
 
+// Every check of a graph / linear expansion call, in one order for all
+// backends and entry points.
+Status check_graph_call(ConstHintMapView hints, const ImageView* image, HintMapView out,
+                        const GraphOptions& options);
+Status check_linear_call(ConstHintMapView hints, HintMapView out, const LinearOptions& options);
+
 // The spec's edge test parameters for these options and image.
 EdgeParams edge_params(const GraphOptions& options, const ImageView* image);
 
