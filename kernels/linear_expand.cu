@@ -87,14 +87,34 @@ __global__ void tile_pass(TilePass t) {
 
   const char* stile =
       t.src + f * t.src_stride + static_cast<std::size_t>(y0) * t.src_pitch + x0 * sizeof(float);
+  // Each thread issues all its loads of a batch before any store: the tile
+  // may alias the source (in place, in global memory), so the compiler would
+  // otherwise wait out a memory latency per element.
+  constexpr int kBatch = 8;
+  const int n = h * w;
   int before = 0;
-  for (int i = threadIdx.x; i < h * w; i += blockDim.x) {
-    const int u = i / w, v = i - (i / w) * w;
-    float val =
-        reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.src_pitch)[v];
-    if (t.first) val = sanitize(val);
-    tile[u * tp + v] = val;
-    before += val > 0.f;
+  for (int base = threadIdx.x; base < n; base += kBatch * static_cast<int>(blockDim.x)) {
+    float vals[kBatch];
+#pragma unroll
+    for (int k = 0; k < kBatch; ++k) {
+      const int i = base + k * static_cast<int>(blockDim.x);
+      vals[k] = 0.f;
+      if (i < n) {
+        const int u = i / w, v = i - u * w;
+        vals[k] =
+            reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.src_pitch)[v];
+      }
+    }
+#pragma unroll
+    for (int k = 0; k < kBatch; ++k) {
+      const int i = base + k * static_cast<int>(blockDim.x);
+      if (i < n) {
+        const int u = i / w, v = i - u * w;
+        const float val = t.first ? sanitize(vals[k]) : vals[k];
+        tile[u * tp + v] = val;
+        before += val > 0.f;
+      }
+    }
   }
   atomicAdd(&counts[0], before);
   __syncthreads();

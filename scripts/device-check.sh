@@ -37,19 +37,17 @@ fi
 if [ "${SKIP_BENCH:-0}" = 0 ]; then
   step bench
   timeout 400 $B/bench/vhx_bench --benchmark_filter="${BENCH_FILTER:-.}" --benchmark_min_time=${BENCH_MIN_TIME:-0.3} \
-    --benchmark_out="$OUT/bench.json" --benchmark_out_format=json > "$OUT/bench.txt" 2>&1; echo "bench rc=$?"
-  grep -E "cuda|gpu:" "$OUT/bench.txt" | cut -c1-150
+    --benchmark_out="$OUT/bench.json" --benchmark_out_format=json > /tmp/bench.txt 2>&1; echo "bench rc=$?"
+  grep -E "cuda|gpu:" /tmp/bench.txt | cut -c1-150
 fi
 if [ "${SKIP_NCU:-0}" = 0 ]; then
   step ncu
-  for f in 'graph/cuda/kitti1242x375/kp600/R20/manual_time' 'graph/cuda/kitti1242x375/lidar5/R20/manual_time' \
-           'linear/cuda/kitti1242x375/kp600/tiles8,16/manual_time' 'graph/cuda/teddy450x375/kp560/R8/manual_time'; do
+  for f in ${NCU_CASES:-'graph/cuda/kitti1242x375/kp600/R20/manual_time' 'graph/cuda/kitti1242x375/lidar5/R20/manual_time' 'linear/cuda/kitti1242x375/kp600/tiles8,16/manual_time' 'graph/cuda/teddy450x375/kp560/R8/manual_time'}; do
     name=$(echo "$f" | tr '/,' '__')
     timeout 120 ncu --clock-control none --metrics gpu__time_duration.sum --print-summary per-kernel \
-      $B/bench/vhx_bench --benchmark_filter="^$f\$" --benchmark_min_time=0.001 > "$OUT/ncu-$name.txt" 2>&1
-    echo "--- $f"
-    grep -E "^  [a-z_:<>A-Z0-9(), ]+\(|gpu__time_duration.sum" "$OUT/ncu-$name.txt" | sed 's/  */ /g' | paste - - | \
-      awk '{print}' | cut -c1-160 | head -20
+      $B/bench/vhx_bench --benchmark_filter="^$f\$" --benchmark_min_time=0.001 > "/tmp/ncu-$name.txt" 2>&1
+    echo "--- $f" | tee -a "$OUT/ncu.txt"
+    awk '/^  [a-zA-Z].*Invocations/ {n=$0; sub(/\(.*/, "", n); gsub(/^ +/, "", n)} /gpu__time_duration.sum/ {print substr(n, 1, 60), $3, $4, $5}' "/tmp/ncu-$name.txt" | tee -a "$OUT/ncu.txt"
   done
 fi
 step done

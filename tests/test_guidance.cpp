@@ -209,11 +209,13 @@ vhx::HintMapView stack_view(float* p, int n, int rows, int cols) {
 }
 
 // The modulation's tolerance: 8 ulps of the larger magnitude (relative
-// 2^-20), where a magnitude below FLT_MIN counts as FLT_MIN (exp underflows
-// into subnormals, which CUDA and the C library round differently).
+// 2^-20). Where exp(-(d-h)^2 / 2c^2) underflows, the factor is subnormal and
+// keeps fewer bits, which CUDA and the C library round differently, so
+// magnitudes below 2^-100 count as 2^-100 (an absolute 2^-120, far below any
+// cost a network uses).
 testing::AssertionResult within_ulps(const std::vector<float>& a, const std::vector<float>& b) {
   for (std::size_t k = 0; k < a.size(); ++k) {
-    const float mag = std::max({std::fabs(a[k]), std::fabs(b[k]), FLT_MIN});
+    const float mag = std::max({std::fabs(a[k]), std::fabs(b[k]), std::ldexp(1.f, -100)});
     if (!(std::fabs(a[k] - b[k]) <= std::ldexp(mag, -20))) {
       return testing::AssertionFailure() << "element " << k << ": " << a[k] << " vs " << b[k];
     }

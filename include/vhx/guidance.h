@@ -12,7 +12,9 @@
 // float32 order on both backends and agree bit for bit. The modulation uses
 // exp() and the confidence tanh(), which the CPU math library and CUDA round
 // differently by a few ulps: CUDA equals the CPU within 8 ulps (relative
-// 2^-20 of the larger magnitude), which tests/test_guidance.cpp checks.
+// 2^-20 of the larger magnitude; below 2^-100, where exp underflows into
+// subnormals, within 2^-120 absolute), and the confidence, which lies in
+// [0, 1], within 2^-21 absolute; tests/test_guidance.cpp checks both.
 #pragma once
 
 #include <cstdint>
