@@ -186,6 +186,29 @@ std::vector<Patch> make_patches(int rows, int cols, std::uint32_t seed) {
   return p;
 }
 
+// The nearest (largest disparity) patch seen at row r of a view, where
+// `left_column(p)` is the left-image column at which patch p would be seen
+// (the view's own column for the left view). Returns its index and sets the
+// disparity and the left column there.
+template <class LeftColumn>
+int nearest_patch(const std::vector<Patch>& patches, int r, LeftColumn left_column,
+                  double* disparity, double* x_left) {
+  int best = -1;
+  double best_d = -1;
+  for (std::size_t k = 0; k < patches.size(); ++k) {
+    const double x = left_column(patches[k]);
+    if (!patches[k].contains(r, x)) continue;
+    const double d = patches[k].disparity(r, x);
+    if (d > best_d) {
+      best_d = d;
+      best = static_cast<int>(k);
+      *x_left = x;
+    }
+  }
+  *disparity = best_d;
+  return best;  // the background contains every point: never -1
+}
+
 }  // namespace
 
 SyntheticScene make_synthetic_scene(int rows, int cols, std::uint32_t seed) {
@@ -196,37 +219,17 @@ SyntheticScene make_synthetic_scene(int rows, int cols, std::uint32_t seed) {
   s.gt = HintMap(rows, cols);
   for (int r = 0; r < rows; ++r) {
     for (int c = 0; c < cols; ++c) {
-      // Left view: the nearest (largest disparity) patch at (r, c).
-      int best = -1;
-      double best_d = -1;
-      for (std::size_t k = 0; k < patches.size(); ++k) {
-        if (!patches[k].contains(r, c)) continue;
-        const double d = patches[k].disparity(r, c);
-        if (d > best_d) {
-          best_d = d;
-          best = static_cast<int>(k);
-        }
-      }
-      s.gt.at(r, c) = static_cast<float>(best_d);
-      texture(patches[best], best, r, c, s.left.px(r, c));
-
-      // Right view: the point of patch k seen at right column c lies at left
+      double d = 0, x = 0;
+      // Left view: the patch at (r, c) itself.
+      int k = nearest_patch(
+          patches, r, [c](const Patch&) { return static_cast<double>(c); }, &d, &x);
+      s.gt.at(r, c) = static_cast<float>(d);
+      texture(patches[k], k, r, x, s.left.px(r, c));
+      // Right view: patch p's point seen at right column c lies at left
       // column x with x - d(r, x) = c.
-      best = -1;
-      best_d = -1;
-      double best_x = 0;
-      for (std::size_t k = 0; k < patches.size(); ++k) {
-        const Patch& p = patches[k];
-        const double x = (c + p.a + p.e * r) / (1.0 - p.b);
-        if (!p.contains(r, x)) continue;
-        const double d = p.disparity(r, x);
-        if (d > best_d) {
-          best_d = d;
-          best = static_cast<int>(k);
-          best_x = x;
-        }
-      }
-      texture(patches[best], best, r, best_x, s.right.px(r, c));
+      k = nearest_patch(
+          patches, r, [c, r](const Patch& p) { return (c + p.a + p.e * r) / (1.0 - p.b); }, &d, &x);
+      texture(patches[k], k, r, x, s.right.px(r, c));
     }
   }
   return s;
