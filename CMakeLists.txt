@@ -18,6 +18,9 @@ option(VHX_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VHX_BUILD_BENCH "Build the Google Benchmark programs (when Google Benchmark is found)" ON)
 option(VHX_BUILD_APPS "Build the vhx command-line tool (needs OpenCV)" ON)
 option(BUILD_SHARED_LIBS "Build shared libraries" OFF)
+set(VHX_CUDA_RUNTIME "Static" CACHE STRING
+  "CUDA runtime that vhx's own programs link, and the default for consumers of the installed package: Static or Shared")
+set_property(CACHE VHX_CUDA_RUNTIME PROPERTY STRINGS Static Shared)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -108,15 +111,31 @@ target_compile_definitions(vhx PRIVATE VHX_WITH_CUDA=${VHX_CUDA_ENABLED})
 if(VHX_CUDA_ENABLED)
   target_sources(vhx PRIVATE
     kernels/device.cu
+    kernels/plan.cu
     kernels/workspace.cu
     kernels/graph_expand.cu
     kernels/linear_expand.cu
     kernels/guidance.cu
     kernels/host_api.cu)
-  if(BUILD_SHARED_LIBS)
-    target_link_libraries(vhx PUBLIC CUDA::cudart)
+  # The CUDA runtime is the consumer's choice. A shared libvhx links the one
+  # VHX_CUDA_RUNTIME names, privately. A static libvhx needs one at the
+  # final link: in this build tree the one VHX_CUDA_RUNTIME names; from the
+  # installed package, the one the consumer names (vhxConfig.cmake reads
+  # VHX_CUDA_RUNTIME before find_package(vhx); default: this build's).
+  # vhx/cuda.h includes cuda_runtime_api.h (the installed config adds the
+  # toolkit's include directory it finds).
+  target_include_directories(vhx PUBLIC $<BUILD_INTERFACE:${CUDAToolkit_INCLUDE_DIRS}>)
+  if(VHX_CUDA_RUNTIME STREQUAL "Shared")
+    set(_vhx_cudart CUDA::cudart)
+  elseif(VHX_CUDA_RUNTIME STREQUAL "Static")
+    set(_vhx_cudart CUDA::cudart_static)
   else()
-    target_link_libraries(vhx PUBLIC CUDA::cudart_static)
+    message(FATAL_ERROR "VHX_CUDA_RUNTIME must be Static or Shared (got ${VHX_CUDA_RUNTIME})")
+  endif()
+  if(BUILD_SHARED_LIBS)
+    target_link_libraries(vhx PRIVATE ${_vhx_cudart})
+  else()
+    target_link_libraries(vhx INTERFACE $<BUILD_INTERFACE:${_vhx_cudart}>)
   endif()
   set_target_properties(vhx PROPERTIES CUDA_RUNTIME_LIBRARY None)
 endif()

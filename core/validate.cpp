@@ -71,11 +71,23 @@ Status check_plane(const char* name, const void* data, int rows, int cols, std::
     return invalid(n + ": frame_stride " + std::to_string(stride) + " is not a multiple of " +
                    std::to_string(align));
   }
-  const std::uint64_t pixels = static_cast<std::uint64_t>(frames) * rows * cols;
-  if (pixels >= 0xffffffffull) {
-    return invalid(n + ": " + std::to_string(pixels) +
-                   " pixels in one call; vhx takes fewer than 2^32 - 1 per call");
+  std::uint64_t pixels = 0;
+  return check_pixel_count(name, rows, cols, frames, &pixels);
+}
+
+Status check_pixel_count(const char* name, int rows, int cols, int frames, std::uint64_t* pixels) {
+  constexpr std::uint64_t kLimit = 0xffffffffull;  // 2^32 - 1
+  const std::uint64_t plane = static_cast<std::uint64_t>(rows < 0 ? 0 : rows) *
+                              static_cast<std::uint64_t>(cols < 0 ? 0 : cols);  // < 2^62
+  const std::uint64_t f = static_cast<std::uint64_t>(frames < 1 ? 1 : frames);
+  if (plane != 0 && (plane >= kLimit || f >= kLimit / plane + 1 || plane * f >= kLimit)) {
+    return invalid(
+        std::string(name) + ": " + std::to_string(frames) + " frame(s) of " + std::to_string(rows) +
+        "x" + std::to_string(cols) +
+        " pixels in one call; vhx takes fewer than 2^32 - 1 = 4294967295 pixels per call "
+        "(split the batch)");
   }
+  *pixels = plane * f;
   return Status::Ok();
 }
 

@@ -2,6 +2,7 @@
 // the spec states it: each tile P becomes dense(dense(P)), with P and Q kept
 // apart, so it can check the in-place CUDA kernel.
 #include <algorithm>
+#include <cstdint>
 #include <vector>
 
 #include "detail/expansion_math.h"
@@ -19,33 +20,38 @@ void interp_line(const float* in, std::size_t in_step, float* out, std::size_t o
                  bool extrapolate) {
   int first = -1, prev = -1;
   for (int x = 0; x < n; ++x) {
-    const float fx = in[x * in_step];
+    const float fx = in[static_cast<std::size_t>(x) * in_step];
     if (!(fx > 0.f)) continue;
     if (first < 0) {
       first = x;
     } else {
-      const float fp = in[prev * in_step];
-      for (int y = prev + 1; y < x; ++y) out[y * out_step] = lerp_hint(fp, fx, y - prev, x - prev);
+      const float fp = in[static_cast<std::size_t>(prev) * in_step];
+      for (int y = prev + 1; y < x; ++y)
+        out[static_cast<std::size_t>(y) * out_step] = lerp_hint(fp, fx, y - prev, x - prev);
     }
-    out[x * out_step] = fx;
+    out[static_cast<std::size_t>(x) * out_step] = fx;
     prev = x;
   }
   if (extrapolate) {
-    for (int y = 0; y < first; ++y) out[y * out_step] = in[first * in_step];
-    for (int y = prev + 1; y < n; ++y) out[y * out_step] = in[prev * in_step];
+    for (int y = 0; y < first; ++y)
+      out[static_cast<std::size_t>(y) * out_step] = in[static_cast<std::size_t>(first) * in_step];
+    for (int y = prev + 1; y < n; ++y)
+      out[static_cast<std::size_t>(y) * out_step] = in[static_cast<std::size_t>(prev) * in_step];
   }
 }
 
-int count_hints(const float* v, std::size_t step, int n) {
-  int k = 0;
-  for (int x = 0; x < n; ++x) k += v[x * step] > 0.f;
+// Tiles may hold more than 2^31 pixels (a 50000 x 50000 map with one tile):
+// counts and indices are 64-bit.
+std::int64_t count_hints(const float* v, std::size_t step, std::int64_t n) {
+  std::int64_t k = 0;
+  for (std::int64_t x = 0; x < n; ++x) k += v[static_cast<std::size_t>(x) * step] > 0.f;
   return k;
 }
 
 // dense(P) on an h x w tile stored row-major in `p`; `q` is scratch of the
 // same size. The result is left in `p`.
 void dense(std::vector<float>& p, std::vector<float>& q, int h, int w, bool extrapolate) {
-  if (count_hints(p.data(), 1, h * w) < 3) return;
+  if (count_hints(p.data(), 1, static_cast<std::int64_t>(h) * w) < 3) return;
   q = p;
   for (int u = 0; u < h; ++u) {
     const float* row = p.data() + static_cast<std::size_t>(u) * w;
@@ -56,7 +62,7 @@ void dense(std::vector<float>& p, std::vector<float>& q, int h, int w, bool extr
   // Columns read Q as the row step left it.
   p = q;
   for (int v = 0; v < w; ++v) {
-    if (count_hints(q.data() + v, w, h) >= 2) {
+    if (count_hints(q.data() + v, static_cast<std::size_t>(w), h) >= 2) {
       interp_line(q.data() + v, w, p.data() + v, w, h, extrapolate);
     }
   }

@@ -1,15 +1,21 @@
-// vhx internal: CUDA errors as Status values, and RAII device/pinned buffers.
+// vhx internal: CUDA errors as Status values, launches that leave the
+// application's error state alone, and RAII device/pinned buffers.
 #pragma once
 
 #include <cuda_runtime_api.h>
 
 #include <cstddef>
 #include <string>
+#include <tuple>
+#include <type_traits>
+#include <utility>
 
 #include "vhx/status.h"
 
 namespace vhx {
 namespace detail {
+
+inline std::string byte_count(std::size_t bytes) { return std::to_string(bytes) + " bytes"; }
 
 inline Status cuda_error(cudaError_t e, const char* what) {
   if (e == cudaSuccess) return Status::Ok();
@@ -30,12 +36,57 @@ inline Status cuda_error(cudaError_t e, const char* what) {
     if (!vhx_s_.ok()) return vhx_s_;                                       \
   } while (0)
 
-// After a kernel launch: the launch error, if any.
-#define VHX_CUDA_LAUNCHED(name)                                                       \
-  do {                                                                                \
-    const ::vhx::Status vhx_s_ = ::vhx::detail::cuda_error(cudaGetLastError(), name); \
-    if (!vhx_s_.ok()) return vhx_s_;                                                  \
+#define VHX_TRY(expr)                    \
+  do {                                   \
+    const ::vhx::Status vhx_s_ = (expr); \
+    if (!vhx_s_.ok()) return vhx_s_;     \
   } while (0)
+
+// The CUDA runtime keeps one "last error" per host thread, and the
+// application may have one pending when it calls vhx. vhx reports its own
+// failures as Status values and must neither clear the application's error
+// nor leave one of its own behind. Every public entry point holds one of
+// these: it peeks at entry and, when nothing was pending then, discards
+// whatever vhx's own calls left there (they were returned as Status).
+class ErrorStateGuard {
+ public:
+  ErrorStateGuard() : pending_(cudaPeekAtLastError()) {}
+  ~ErrorStateGuard() {
+    if (pending_ == cudaSuccess) (void)cudaGetLastError();
+  }
+  ErrorStateGuard(const ErrorStateGuard&) = delete;
+  ErrorStateGuard& operator=(const ErrorStateGuard&) = delete;
+
+ private:
+  cudaError_t pending_;
+};
+
+// Launches `kernel` through cudaLaunchKernel and returns that launch's own
+// error: no cudaGetLastError, so an error the application left pending is
+// neither read as ours nor cleared.
+template <class... Params, class... Args>
+Status launch(const char* name, void (*kernel)(Params...), dim3 grid, dim3 block, std::size_t smem,
+              cudaStream_t stream, Args&&... args) {
+  static_assert(sizeof...(Params) == sizeof...(Args), "kernel argument count");
+  std::tuple<typename std::decay<Params>::type...> held(std::forward<Args>(args)...);
+  void* ptrs[sizeof...(Params) == 0 ? 1 : sizeof...(Params)] = {};
+  std::apply(
+      [&](auto&... a) {
+        std::size_t k = 0;
+        ((ptrs[k++] = static_cast<void*>(&a)), ...);
+      },
+      held);
+  return cuda_error(
+      cudaLaunchKernel(reinterpret_cast<const void*>(kernel), grid, block, ptrs, smem, stream),
+      name);
+}
+
+// Whether `stream` is being captured into a CUDA graph (errors read as "no").
+inline bool stream_capturing(cudaStream_t stream) {
+  cudaStreamCaptureStatus st = cudaStreamCaptureStatusNone;
+  if (cudaStreamIsCapturing(stream, &st) != cudaSuccess) return false;
+  return st != cudaStreamCaptureStatusNone;
+}
 
 class DeviceBuffer {
  public:
@@ -45,14 +96,19 @@ class DeviceBuffer {
   DeviceBuffer& operator=(const DeviceBuffer&) = delete;
 
   // Makes the buffer at least `bytes` long (contents are lost when it grows).
+  // Out of memory names the buffer and the bytes asked for.
   Status ensure(std::size_t bytes, const char* what) {
-    if (bytes <= bytes_) return Status::Ok();
+    if (bytes <= bytes_ && ptr_ != nullptr) return Status::Ok();
     release();
     void* p = nullptr;
-    VHX_CUDA_TRY(cudaMalloc(&p, bytes == 0 ? 1 : bytes));
+    const cudaError_t e = cudaMalloc(&p, bytes == 0 ? 1 : bytes);
+    if (e != cudaSuccess) {
+      Status s = cuda_error(e, "cudaMalloc");
+      return Status(s.code(), std::string("cannot allocate ") + what + " (" + byte_count(bytes) +
+                                  " of GPU memory): " + s.message());
+    }
     ptr_ = p;
     bytes_ = bytes;
-    (void)what;
     return Status::Ok();
   }
   void release() {
@@ -71,29 +127,40 @@ class DeviceBuffer {
   std::size_t bytes_ = 0;
 };
 
+// Page-locked host memory; `mapped` also maps it into the device's address
+// space (kernels and copies on any stream can write it).
 class PinnedBuffer {
  public:
   PinnedBuffer() = default;
-  ~PinnedBuffer() {
-    if (ptr_ != nullptr) cudaFreeHost(ptr_);
-  }
+  ~PinnedBuffer() { release(); }
   PinnedBuffer(const PinnedBuffer&) = delete;
   PinnedBuffer& operator=(const PinnedBuffer&) = delete;
-  Status ensure(std::size_t bytes) {
-    if (bytes <= bytes_) return Status::Ok();
-    if (ptr_ != nullptr) cudaFreeHost(ptr_);
-    ptr_ = nullptr;
-    bytes_ = 0;
+  Status ensure(std::size_t bytes, const char* what, bool mapped = false) {
+    if (bytes <= bytes_ && ptr_ != nullptr) return Status::Ok();
+    release();
     void* p = nullptr;
-    VHX_CUDA_TRY(cudaMallocHost(&p, bytes));
+    const unsigned flags = cudaHostAllocPortable | (mapped ? cudaHostAllocMapped : 0u);
+    const cudaError_t e = cudaHostAlloc(&p, bytes == 0 ? 1 : bytes, flags);
+    if (e != cudaSuccess) {
+      Status s = cuda_error(e, "cudaHostAlloc");
+      return Status(Code::kOutOfMemory, std::string("cannot allocate ") + what + " (" +
+                                            byte_count(bytes) +
+                                            " of pinned host memory): " + s.message());
+    }
     ptr_ = p;
     bytes_ = bytes;
     return Status::Ok();
+  }
+  void release() {
+    if (ptr_ != nullptr) cudaFreeHost(ptr_);
+    ptr_ = nullptr;
+    bytes_ = 0;
   }
   template <class T>
   T* as() const {
     return static_cast<T*>(ptr_);
   }
+  std::size_t bytes() const { return bytes_; }
 
  private:
   void* ptr_ = nullptr;

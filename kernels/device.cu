@@ -11,10 +11,10 @@ namespace vhx {
 namespace detail {
 
 Status cuda_runtime_status() {
+  ErrorStateGuard guard;  // leaves the application's pending error, discards ours
   int n = 0;
   const cudaError_t e = cudaGetDeviceCount(&n);
   if (e != cudaSuccess) {
-    cudaGetLastError();  // clear it
     return Status(Code::kNoDevice, std::string("no usable GPU: ") + cudaGetErrorString(e));
   }
   if (n == 0) return Status(Code::kNoDevice, "no GPU is present");
@@ -24,6 +24,7 @@ Status cuda_runtime_status() {
 std::string cuda_runtime_description() {
   Status s = cuda_runtime_status();
   if (!s.ok()) return s.message();
+  ErrorStateGuard guard;
   int dev = 0, rt = 0, drv = 0;
   cudaGetDevice(&dev);
   cudaDeviceProp p{};

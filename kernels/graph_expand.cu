@@ -1,21 +1,24 @@
 // CUDA graph expansion (spec section 1), bit for bit equal to cpu/graph_expand.cpp.
 //
-// The stages, all on the caller's stream, all frames of a batch together:
+// The stages, all on the caller's stream, all frames of a batch together,
+// every buffer carved from the caller's scratch (nothing kept between calls):
 //  1. hint flags -> exclusive scan (CUB) = node numbers in row-major order.
 //     The scan is also the radius query's index: the nodes of row r between
 //     columns a and b are numbers pos[r*cols + a] .. pos[r*cols + b + 1] - 1,
 //     a uniform grid over the image plane with one cell per pixel, each
 //     cell's node found in O(1) (a collision-free spatial hash of the nodes).
-//  2. scatter the nodes (pixel, disparity, colour) into compact arrays.
+//  2. scatter the nodes (pixel, disparity, colour) into compact arrays, and
+//     set every pixel's owner to idle.
 //  3. count, per node i, the pairs (i, j > i) within the radius window that
 //     pass the spec's exact test; exclusive scan (CUB) = edge positions in
-//     (i, j) order; write the edges. More than the capacity: nothing written,
-//     the count reported.
+//     (i, j) order; decide which frames fit the edge limit (a prefix of the
+//     frames), write their edges.
 //  4. rasterise: every edge walks its digital line and takes, per pixel, the
 //     atomic minimum of its rank key (RankMode::kKey) or of its position in
 //     the Thrust-sorted keys (RankMode::kSort).
-//  5. per pixel: input hint, else the winning edge's value, else 0; the
-//     owner map is reset to all ones where it was used.
+//  5. per pixel: input hint, else the winning edge's value, else 0; a frame
+//     that did not fit gets its sanitised input. The outcome is copied to
+//     the caller's memory last.
 #include <thrust/execution_policy.h>
 #include <thrust/iterator/counting_iterator.h>
 #include <thrust/iterator/transform_iterator.h>
@@ -28,7 +31,8 @@
 
 #include "detail/expansion_math.h"
 #include "detail/validate.h"
-#include "kernels/workspace_impl.h"
+#include "kernels/cuda_util.h"
+#include "kernels/scratch.h"
 #include "vhx/cuda.h"
 
 namespace vhx {
@@ -39,18 +43,20 @@ namespace {
 constexpr unsigned long long kIdle = ~0ull;
 constexpr unsigned long long kLow32 = 0xffffffffull;
 constexpr int kBlock = 256;
+constexpr std::int32_t kOverflow = static_cast<std::int32_t>(Code::kCapacityExceeded);
 
 struct Geometry {
   int rows, cols, frames;
   unsigned rc;  // rows * cols
-  unsigned P;   // frames * rows * cols
+  unsigned P;   // frames * rows * cols (< 2^32 - 1)
 };
 
 struct PlaneDev {  // a pitched float plane stack in device memory
   const char* base;
   std::size_t pitch, stride;
   __device__ const float* at(unsigned f, unsigned r, unsigned c) const {
-    return reinterpret_cast<const float*>(base + f * stride + r * pitch + c * sizeof(float));
+    return reinterpret_cast<const float*>(base + f * stride + r * pitch +
+                                          static_cast<std::size_t>(c) * sizeof(float));
   }
 };
 
@@ -60,7 +66,8 @@ struct ImageDev {
   int channels;  // 1, 3 or 4
   bool gate;
   __device__ std::uint32_t colour(unsigned f, unsigned r, unsigned c) const {
-    const std::uint8_t* px = base + f * stride + r * pitch + c * static_cast<unsigned>(channels);
+    const std::uint8_t* px = base + f * stride + r * pitch +
+                             static_cast<std::size_t>(c) * static_cast<unsigned>(channels);
     if (channels == 1) return px[0];
     return static_cast<std::uint32_t>(px[0]) | (static_cast<std::uint32_t>(px[1]) << 8) |
            (static_cast<std::uint32_t>(px[2]) << 16);
@@ -73,6 +80,12 @@ __device__ __forceinline__ void split(const Geometry& g, unsigned p, unsigned* f
   const unsigned rem = p - *f * g.rc;
   *r = rem / static_cast<unsigned>(g.cols);
   *c = rem - *r * static_cast<unsigned>(g.cols);
+}
+
+// The pixel a thread of a one-thread-per-pixel launch takes, in 64 bits
+// (grids are rounded up past P, which may be close to 2^32).
+__device__ __forceinline__ std::uint64_t pixel_index() {
+  return static_cast<std::uint64_t>(blockIdx.x) * blockDim.x + threadIdx.x;
 }
 
 // p -> 1 when pixel p holds a hint (p == P: 0, the scan's total).
@@ -109,10 +122,15 @@ struct EdgeCount {
 using FlagIter = thrust::transform_iterator<HintFlag, thrust::counting_iterator<unsigned>>;
 using CountIter = thrust::transform_iterator<EdgeCount, thrust::counting_iterator<unsigned>>;
 
+// Nodes into compact arrays; every pixel's owner set idle (the scratch holds
+// nothing from an earlier call).
 __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, const unsigned* pos,
-                              unsigned* node_pix, float* node_d, unsigned* node_rgb) {
-  const unsigned p = blockIdx.x * blockDim.x + threadIdx.x;
-  if (p >= g.P) return;
+                              unsigned* node_pix, float* node_d, unsigned* node_rgb,
+                              unsigned long long* owner) {
+  const std::uint64_t p64 = pixel_index();
+  if (p64 >= g.P) return;
+  const unsigned p = static_cast<unsigned>(p64);
+  owner[p] = kIdle;
   unsigned f, r, c;
   split(g, p, &f, &r, &c);
   const float v = *in.at(f, r, c);
@@ -130,6 +148,13 @@ struct Query {
   unsigned f;
 };
 
+// The radius window: qmax is the largest dr^2 + dc^2 the float32 test can
+// accept (max_q_within), kmax = isqrt(qmax) the largest offset.
+struct Window {
+  unsigned long long qmax;
+  int kmax;
+};
+
 __device__ __forceinline__ Query load_query(const Geometry& g, const EdgeParams& prm, unsigned t,
                                             const unsigned* node_pix, const float* node_d,
                                             const unsigned* node_rgb) {
@@ -139,25 +164,31 @@ __device__ __forceinline__ Query load_query(const Geometry& g, const EdgeParams&
       NodeRef{static_cast<int>(r), static_cast<int>(c), node_d[t], prm.gate ? node_rgb[t] : 0u}, f};
 }
 
+// The rows of node t's window: dr = 0 .. last_row(q).
+__device__ __forceinline__ int last_row(const Geometry& g, const Window& w, const Query& q) {
+  return min(w.kmax, g.rows - 1 - q.a.r);
+}
+
 // The pairs (t, j > t) on row r + dr of node t's radius window, in increasing
 // j, that pass the spec's exact test, handed to `emit(j, test)`; returns
-// their number.
+// their number. The window's columns are exact: every dc with
+// dr^2 + dc^2 <= qmax, so no pair the test accepts is left out at any radius.
 template <class Emit>
-__device__ __forceinline__ unsigned row_edges(const Geometry& g, const EdgeParams& prm, int kmax,
-                                              const unsigned* pos, const unsigned* node_pix,
-                                              const float* node_d, const unsigned* node_rgb,
-                                              const Query& q, int dr, Emit emit) {
+__device__ __forceinline__ unsigned row_edges(const Geometry& g, const EdgeParams& prm,
+                                              const Window& w, const unsigned* pos,
+                                              const unsigned* node_pix, const float* node_d,
+                                              const unsigned* node_rgb, const Query& q, int dr,
+                                              Emit emit) {
   const int r2 = q.a.r + dr;
-  if (r2 >= g.rows) return 0;
-  // The columns of the disc dr^2 + dc^2 <= R^2, with a margin; the test decides.
-  const float rem = fmaxf(0.f, prm.r2 - static_cast<float>(dr * dr));
-  const int dcmax = min(kmax, static_cast<int>(sqrtf(rem)) + 1);
-  const int c_lo = dr == 0 ? q.a.c + 1 : max(0, q.a.c - dcmax);
-  const int c_hi = min(g.cols - 1, q.a.c + dcmax);
+  const unsigned long long dr2 = static_cast<unsigned long long>(dr) * dr;
+  const long long dcmax = static_cast<long long>(isqrt_u64(w.qmax - dr2));
+  const long long c_lo = dr == 0 ? q.a.c + 1ll : max(0ll, q.a.c - dcmax);
+  const long long c_hi = min(static_cast<long long>(g.cols) - 1, q.a.c + dcmax);
   if (c_lo > c_hi) return 0;
   const unsigned rowbase = (q.f * static_cast<unsigned>(g.rows) + static_cast<unsigned>(r2)) *
                            static_cast<unsigned>(g.cols);
-  const unsigned jb = pos[rowbase + c_lo], je = pos[rowbase + c_hi + 1];
+  const unsigned jb = pos[rowbase + static_cast<unsigned>(c_lo)];
+  const unsigned je = pos[rowbase + static_cast<unsigned>(c_hi) + 1];
   unsigned k = 0;
   for (unsigned j = jb; j < je; ++j) {
     const NodeRef b{r2, static_cast<int>(node_pix[j] - rowbase), node_d[j],
@@ -186,7 +217,7 @@ __device__ __forceinline__ unsigned warp_inclusive_scan(unsigned v, unsigned lan
 // One warp per node: lane l takes the window rows dr = l, l + 32, ...; the
 // node's count is the warp's sum. (One thread per node would walk up to
 // 2R + 1 rows of dependent loads alone.)
-__global__ void count_edges(Geometry g, EdgeParams prm, int kmax, const unsigned* pos,
+__global__ void count_edges(Geometry g, EdgeParams prm, Window w, const unsigned* pos,
                             const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
                             unsigned* cnt) {
   const unsigned lane = threadIdx.x & 31u;
@@ -194,9 +225,10 @@ __global__ void count_edges(Geometry g, EdgeParams prm, int kmax, const unsigned
   const unsigned n = pos[g.P];
   for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
     const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
+    const int last = last_row(g, w, q);
     unsigned k = 0;
-    for (int dr = static_cast<int>(lane); dr <= kmax; dr += 32) {
-      k += row_edges(g, prm, kmax, pos, node_pix, node_d, node_rgb, q, dr,
+    for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
+      k += row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
                      [](unsigned, const EdgeTest&) {});
     }
     k = warp_sum(k);
@@ -204,45 +236,83 @@ __global__ void count_edges(Geometry g, EdgeParams prm, int kmax, const unsigned
   }
 }
 
-// The edges themselves, in (i, j) order: a warp scan over the rows gives each
-// lane where its row's edges start. Block 0 also writes the statistics
-// (nodes, edges, the overflow flag) and zeroes the filled counters that
-// finalize adds to.
-__global__ void write_edges(Geometry g, EdgeParams prm, int kmax, const unsigned* pos,
-                            const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
-                            const unsigned long long* eoff, unsigned long long cap, uint2* edges,
-                            unsigned long long* keys, DeviceStatsHeader* hdr,
-                            DeviceFrameStats* fs) {
-  if (blockIdx.x == 0) {
-    for (int f = threadIdx.x; f < g.frames; f += blockDim.x) {
-      const unsigned n0 = pos[static_cast<unsigned>(f) * g.rc];
-      const unsigned n1 = pos[static_cast<unsigned>(f + 1) * g.rc];
-      fs[f].nodes = n1 - n0;
-      fs[f].edges = eoff[n1] - eoff[n0];
-      fs[f].filled = 0;
-    }
-    if (threadIdx.x == 0) {
-      hdr->needed_edges = eoff[g.P];
-      hdr->overflow = eoff[g.P] > cap ? 1u : 0u;
-      hdr->frames = static_cast<unsigned>(g.frames);
+// Which frames fit the edge limit, and the call's outcome as far as it is
+// known before rasterising. Frames fit as a prefix (edge positions grow with
+// the frame); `usable` = the edges of the frames that fit. One block.
+__global__ void plan_frames(Geometry g, const unsigned* pos, const unsigned long long* eoff,
+                            unsigned long long limit, unsigned long long capacity,
+                            unsigned long long max_edges, cuda::Outcome* oc,
+                            unsigned long long* usable) {
+  __shared__ unsigned long long fit_end;
+  __shared__ unsigned failed;
+  if (threadIdx.x == 0) {
+    fit_end = 0;
+    failed = 0;
+  }
+  __syncthreads();
+  auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
+  unsigned long long my_end = 0;
+  unsigned my_failed = 0;
+  for (int f = threadIdx.x; f < g.frames; f += blockDim.x) {
+    const unsigned n0 = pos[static_cast<unsigned>(f) * g.rc];
+    const unsigned n1 = pos[static_cast<unsigned>(f + 1) * g.rc];
+    const unsigned long long e0 = eoff[n0], e1 = eoff[n1];
+    const bool fits = e1 <= limit;
+    fo[f].code = fits ? 0 : kOverflow;
+    fo[f].reserved = 0;
+    fo[f].stats.nodes = n1 - n0;
+    fo[f].stats.edges = e1 - e0;
+    fo[f].stats.filled = 0;
+    if (fits) {
+      my_end = max(my_end, e1);
+    } else {
+      ++my_failed;
     }
   }
-  if (eoff[g.P] > cap) return;  // too many edges: write nothing
+  atomicMax(&fit_end, my_end);
+  atomicAdd(&failed, my_failed);
+  __syncthreads();
+  if (threadIdx.x == 0) {
+    *usable = fit_end;
+    oc->code = failed > 0 ? kOverflow : 0;
+    oc->frames = static_cast<unsigned>(g.frames);
+    oc->frames_failed = failed;
+    oc->kind = 1;
+    oc->edges_needed = eoff[g.P];
+    oc->edge_capacity = capacity;
+    oc->max_edges = max_edges;
+    oc->total.nodes = pos[g.P];
+    oc->total.edges = eoff[g.P];
+    oc->total.filled = 0;
+  }
+}
+
+// The edges themselves, in (i, j) order, for the frames that fit: a warp
+// scan over the rows gives each lane where its row's edges start.
+__global__ void write_edges(Geometry g, EdgeParams prm, Window w, const unsigned* pos,
+                            const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
+                            const unsigned long long* eoff, const unsigned long long* usable,
+                            uint2* edges, unsigned long long* keys) {
+  const unsigned long long fit = *usable;
   const unsigned lane = threadIdx.x & 31u;
   const unsigned warps = (gridDim.x * blockDim.x) >> 5;
   const unsigned n = pos[g.P];
   for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
-    const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
     unsigned long long base = eoff[t];
-    for (int d0 = 0; d0 <= kmax; d0 += 32) {
+    // Nodes are in frame order: from the first node whose edges start at or
+    // past the limit on, no frame fits.
+    if (base >= fit) break;
+    const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
+    const int last = last_row(g, w, q);
+    for (int d0 = 0; d0 <= last; d0 += 32) {
       const int dr = d0 + static_cast<int>(lane);
-      const unsigned k = dr <= kmax ? row_edges(g, prm, kmax, pos, node_pix, node_d, node_rgb, q,
-                                                dr, [](unsigned, const EdgeTest&) {})
+      const unsigned k = dr <= last ? row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
+                                                [](unsigned, const EdgeTest&) {})
                                     : 0u;
       const unsigned incl = warp_inclusive_scan(k, lane);
       unsigned long long e = base + (incl - k);
       if (k > 0) {
-        row_edges(g, prm, kmax, pos, node_pix, node_d, node_rgb, q, dr,
+        row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
                   [&](unsigned j, const EdgeTest& te) {
                     edges[e] = make_uint2(t, j);
                     if (keys != nullptr)
@@ -284,14 +354,14 @@ constexpr unsigned kGroup = 8;
 
 // Pass 1 of the rasterisation: per pixel, the minimum rank (key or sorted
 // position) of the edges covering it.
-__global__ void raster_min(Geometry g, bool length2d, const unsigned long long* eoff,
-                           unsigned long long cap, const uint2* edges, const unsigned* node_pix,
-                           const float* node_d, const unsigned* pos,
-                           const unsigned long long* sorted, unsigned long long* owner) {
-  const unsigned long long total = eoff[g.P];
-  if (total > cap) return;
-  const unsigned gid = blockIdx.x * blockDim.x + threadIdx.x;
-  const unsigned lane = gid % kGroup;
+__global__ void raster_min(Geometry g, bool length2d, const unsigned long long* usable,
+                           const uint2* edges, const unsigned* node_pix, const float* node_d,
+                           const unsigned* pos, const unsigned long long* sorted,
+                           unsigned long long* owner) {
+  const unsigned long long total = *usable;
+  const unsigned long long gid =
+      static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
+  const unsigned lane = static_cast<unsigned>(gid % kGroup);
   const unsigned long long groups =
       static_cast<unsigned long long>(gridDim.x) * blockDim.x / kGroup;
   for (unsigned long long k = gid / kGroup; k < total; k += groups) {
@@ -305,7 +375,9 @@ __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* 
     const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
     if (sorted == nullptr) {
       EdgeTest te;
-      te.q = static_cast<std::uint32_t>(eg.dr * eg.dr + eg.dc * eg.dc);
+      // |dr|, |dc| <= 65535: the square needs 64 bits before it is narrowed.
+      te.q = static_cast<std::uint32_t>(static_cast<long long>(eg.dr) * eg.dr +
+                                        static_cast<long long>(eg.dc) * eg.dc);
       te.s = edge_s(te.q, eg.dd);
       te.pass = true;
       rank = edge_key(te, static_cast<std::uint32_t>(e), length2d);
@@ -325,24 +397,25 @@ __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* 
 }
 
 // Pass 2: every pixel once. Input hints stay, owned pixels take their
-// winning edge's value, the rest is 0. Resets the owner map behind it.
+// winning edge's value, the rest is 0; a frame that did not fit keeps its
+// sanitised input.
 __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t out_pitch,
-                         std::size_t out_stride, const unsigned long long* eoff,
-                         unsigned long long cap, const uint2* edges, const unsigned* node_pix,
+                         std::size_t out_stride, const uint2* edges, const unsigned* node_pix,
                          const float* node_d, const unsigned long long* sorted,
-                         unsigned long long* owner, DeviceFrameStats* fstats) {
-  if (eoff[g.P] > cap) return;
-  const unsigned p = blockIdx.x * blockDim.x + threadIdx.x;
-  const bool inside = p < g.P;
+                         const unsigned long long* owner, cuda::Outcome* oc) {
+  const std::uint64_t p64 = pixel_index();
+  const bool inside = p64 < g.P;
+  const unsigned p = inside ? static_cast<unsigned>(p64) : g.P - 1;
   unsigned f = 0, r = 0, c = 0;
-  split(g, inside ? p : g.P - 1, &f, &r, &c);
+  split(g, p, &f, &r, &c);
+  auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
   bool filled = false;
   if (inside) {
     const float v = *in.at(f, r, c);
     float o = 0.f;
     if (is_hint(v)) {
       o = v;
-    } else {
+    } else if (fo[f].code == 0) {
       const unsigned long long w = owner[p];
       if (w != kIdle) {
         const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
@@ -350,24 +423,42 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
         const int m = abs(eg.dr) >= abs(eg.dc) ? abs(static_cast<int>(r) - eg.ra)
                                                : abs(static_cast<int>(c) - eg.ca);
         o = line_value(eg.da, eg.dd, m, eg.n);
-        owner[p] = kIdle;
         filled = true;
       }
     }
-    *reinterpret_cast<float*>(out_base + f * out_stride + r * out_pitch + c * sizeof(float)) = o;
+    *reinterpret_cast<float*>(out_base + f * out_stride + r * out_pitch +
+                              static_cast<std::size_t>(c) * sizeof(float)) = o;
   }
   // One atomic per warp when the warp's pixels lie in one frame.
+  auto* total = reinterpret_cast<unsigned long long*>(&oc->total.filled);
   const unsigned filled_mask = __ballot_sync(0xffffffffu, filled);
   if (__all_sync(0xffffffffu, f == __shfl_sync(0xffffffffu, f, 0))) {
     if ((threadIdx.x & 31u) == 0 && filled_mask != 0) {
-      atomicAdd(&fstats[f].filled, static_cast<unsigned long long>(__popc(filled_mask)));
+      const unsigned long long k = static_cast<unsigned long long>(__popc(filled_mask));
+      atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled), k);
+      atomicAdd(total, k);
     }
   } else if (filled) {
-    atomicAdd(&fstats[f].filled, 1ull);
+    atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled), 1ull);
+    atomicAdd(total, 1ull);
   }
 }
 
-// Thrust's temporary memory, handed out from the workspace: no allocation.
+// The outcome of a call with no pixels.
+__global__ void empty_outcome(int frames, std::int32_t kind, unsigned long long capacity,
+                              unsigned long long max_edges, cuda::Outcome* oc) {
+  auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
+  for (int f = threadIdx.x; f < frames; f += blockDim.x) fo[f] = cuda::FrameOutcome{};
+  if (threadIdx.x == 0) {
+    *oc = cuda::Outcome{};
+    oc->frames = static_cast<unsigned>(frames);
+    oc->kind = static_cast<unsigned>(kind);
+    oc->edge_capacity = capacity;
+    oc->max_edges = max_edges;
+  }
+}
+
+// Thrust's temporary memory, handed out from the scratch: no allocation.
 struct ArenaAllocator {
   using value_type = char;
   char* base;
@@ -390,8 +481,14 @@ unsigned grid_for(unsigned long long items, int sms) {
 
 }  // namespace
 
-Status graph_scan_temp_bytes(std::uint64_t pixels, std::size_t* bytes) {
-  const unsigned n = static_cast<unsigned>(pixels + 1);
+Status write_empty_outcome(cuda::Outcome* oc, int frames, int kind, std::uint64_t capacity,
+                           std::uint64_t max_edges, cudaStream_t stream) {
+  return launch("empty_outcome", empty_outcome, dim3(1), dim3(256), 0, stream, frames,
+                static_cast<std::int32_t>(kind), capacity, max_edges, oc);
+}
+
+Status graph_scan_temp_bytes(std::uint64_t items, std::size_t* bytes) {
+  const unsigned n = static_cast<unsigned>(items);
   std::size_t a = 0, b = 0;
   FlagIter fi(thrust::counting_iterator<unsigned>(0), HintFlag{});
   CountIter ci(thrust::counting_iterator<unsigned>(0), EdgeCount{});
@@ -415,128 +512,110 @@ Status graph_sort_temp_bytes(std::uint64_t edges, std::size_t* bytes) {
   return Status::Ok();
 }
 
-}  // namespace detail
-
-namespace cuda {
-
-using detail::DeviceFrameStats;
-using detail::DeviceStatsHeader;
-
-Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* image, HintMapView out,
-                    const GraphOptions& options, cudaStream_t stream, RankMode mode) {
-  Status s = detail::check_graph_call(hints, image, out, options);
-  if (!s.ok()) return s;
-  Workspace::Impl& w = *ws.impl();
-  s = w.bind_device();
-  if (!s.ok()) return s;
+// The device-pointer graph expansion on a carved scratch (arguments checked).
+Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstHintMapView hints,
+                           const ImageView* image, HintMapView out, const GraphOptions& options,
+                           cuda::Outcome* outcome, cudaStream_t stream, cuda::RankMode mode) {
   const std::uint64_t pixels = static_cast<std::uint64_t>(hints.frames) * hints.rows * hints.cols;
-  s = w.ensure_pixels(pixels, hints.frames, stream);
-  if (!s.ok()) return s;
-  if (mode == RankMode::kSort) {
-    s = w.ensure_sort(w.edge_cap);
-    if (!s.ok()) return s;
-  }
-  if (!w.owner_clean) {
-    VHX_CUDA_TRY(cudaMemsetAsync(w.owner.as<void>(), 0xff, w.owner.bytes(), stream));
-    w.owner_clean = true;
-  }
-  w.graph_call = true;
-  w.last_frames = hints.frames;
-  w.last_budget = options.max_edges;
-  // The statistics stay on the device (write_edges and finalize write them);
-  // result() and stats() fetch them when asked.
-  const std::size_t sbytes = detail::stats_bytes(hints.frames);
-  auto* hdr = w.dstats.as<DeviceStatsHeader>();
-  auto* fst = reinterpret_cast<DeviceFrameStats*>(w.dstats.as<char>() + sizeof(DeviceStatsHeader));
+  const std::uint64_t capacity = plan.shape().edge_capacity;
   if (pixels == 0) {
-    VHX_CUDA_TRY(cudaMemsetAsync(hdr, 0, sbytes, stream));
-    return Status::Ok();
+    VHX_TRY(write_empty_outcome(w.outcome, hints.frames, 1, capacity, options.max_edges, stream));
+    return publish_outcome(w, outcome, hints.frames, stream);
   }
-  // From here on a failure leaves the owner map in an unknown state.
-  w.owner_clean = false;
+  int device = 0, sms = 0;
+  VHX_CUDA_TRY(cudaGetDevice(&device));
+  VHX_CUDA_TRY(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
 
-  detail::Geometry g;
+  Geometry g;
   g.rows = hints.rows;
   g.cols = hints.cols;
   g.frames = hints.frames;
   g.rc = static_cast<unsigned>(hints.rows) * static_cast<unsigned>(hints.cols);
   g.P = static_cast<unsigned>(pixels);
-  const detail::PlaneDev in{reinterpret_cast<const char*>(hints.data), hints.pitch, hints.stride()};
-  detail::EdgeParams prm = detail::edge_params(options, image);
-  detail::ImageDev img{nullptr, 0, 0, 3, false};
-  if (prm.gate)
-    img = detail::ImageDev{image->data, image->pitch, image->stride(), image->channels, true};
-  const int kmax = detail::max_offset_within(prm.r2);
-  const unsigned long long cap = std::min<std::uint64_t>(w.edge_cap, options.max_edges);
-
-  auto* pos = w.pos.as<unsigned>();
-  auto* node_pix = w.node_pix.as<unsigned>();
-  auto* node_d = w.node_d.as<float>();
-  auto* node_rgb = w.node_rgb.as<unsigned>();
-  auto* cnt = w.cnt.as<unsigned>();
-  auto* eoff = w.eoff.as<unsigned long long>();
-  auto* owner = w.owner.as<unsigned long long>();
-  auto* edges = w.edges.as<uint2>();
-  unsigned long long* keys = mode == RankMode::kSort ? w.keys.as<unsigned long long>() : nullptr;
-  std::size_t temp = w.scan_temp.bytes();
+  const PlaneDev in{reinterpret_cast<const char*>(hints.data), hints.pitch, hints.stride()};
+  EdgeParams prm = edge_params(options, image);
+  ImageDev img{nullptr, 0, 0, 3, false};
+  if (prm.gate) img = ImageDev{image->data, image->pitch, image->stride(), image->channels, true};
+  Window win;
+  win.qmax = max_q_within(prm.r2);
+  win.kmax = static_cast<int>(isqrt_u64(win.qmax));
+  const unsigned long long limit = std::min<std::uint64_t>(capacity, options.max_edges);
+  const bool sort = mode == cuda::RankMode::kSort;
+  if (sort && plan.shape().rank_mode != cuda::RankMode::kSort) {
+    return invalid("RankMode::kSort needs a plan made with rank_mode = kSort");
+  }
+  unsigned long long* keys = sort ? w.keys : nullptr;
 
   // 1. node numbers
-  detail::FlagIter flags(thrust::counting_iterator<unsigned>(0), detail::HintFlag{g, in});
-  VHX_CUDA_TRY(
-      cub::DeviceScan::ExclusiveSum(w.scan_temp.as<void>(), temp, flags, pos, g.P + 1, stream));
+  std::size_t temp = w.scan_bytes;
+  FlagIter flags(thrust::counting_iterator<unsigned>(0), HintFlag{g, in});
+  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp, temp, flags, w.pos, g.P + 1, stream));
   // 2. nodes
-  const unsigned pixel_blocks = (g.P + detail::kBlock - 1) / detail::kBlock;
-  detail::scatter_nodes<<<pixel_blocks, detail::kBlock, 0, stream>>>(g, in, img, pos, node_pix,
-                                                                     node_d, node_rgb);
-  VHX_CUDA_LAUNCHED("scatter_nodes");
-  // 3. edges: count, scan, write
-  const unsigned node_blocks = detail::grid_for(32ull * g.P, w.sms);  // a warp per node
-  detail::count_edges<<<node_blocks, detail::kBlock, 0, stream>>>(g, prm, kmax, pos, node_pix,
-                                                                  node_d, node_rgb, cnt);
-  VHX_CUDA_LAUNCHED("count_edges");
-  detail::CountIter counts(thrust::counting_iterator<unsigned>(0),
-                           detail::EdgeCount{cnt, pos + g.P});
-  temp = w.scan_temp.bytes();
-  VHX_CUDA_TRY(
-      cub::DeviceScan::ExclusiveSum(w.scan_temp.as<void>(), temp, counts, eoff, g.P + 1, stream));
-  detail::write_edges<<<node_blocks, detail::kBlock, 0, stream>>>(
-      g, prm, kmax, pos, node_pix, node_d, node_rgb, eoff, cap, edges, keys, hdr, fst);
-  VHX_CUDA_LAUNCHED("write_edges");
+  const unsigned pixel_blocks =
+      static_cast<unsigned>((static_cast<std::uint64_t>(g.P) + kBlock - 1) / kBlock);
+  VHX_TRY(launch("scatter_nodes", scatter_nodes, dim3(pixel_blocks), dim3(kBlock), 0, stream, g, in,
+                 img, w.pos, w.node_pix, w.node_d, w.node_rgb, w.owner));
+  // 3. edges: count, scan, which frames fit, write
+  const unsigned node_blocks = grid_for(32ull * g.P, sms);  // a warp per node
+  VHX_TRY(launch("count_edges", count_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
+                 win, w.pos, w.node_pix, w.node_d, w.node_rgb, w.cnt));
+  CountIter counts(thrust::counting_iterator<unsigned>(0), EdgeCount{w.cnt, w.pos + g.P});
+  temp = w.scan_bytes;
+  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp, temp, counts, w.eoff, g.P + 1, stream));
+  VHX_TRY(launch("plan_frames", plan_frames, dim3(1), dim3(256), 0, stream, g, w.pos, w.eoff, limit,
+                 static_cast<unsigned long long>(capacity),
+                 static_cast<unsigned long long>(options.max_edges), w.outcome, w.usable));
+  VHX_TRY(launch("write_edges", write_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
+                 win, w.pos, w.node_pix, w.node_d, w.node_rgb, w.eoff, w.usable, w.edges, keys));
 
   // 4. ranks
-  const unsigned edge_blocks =
-      detail::grid_for(detail::kGroup * std::max<unsigned long long>(cap, 1), w.sms);
-  if (mode == RankMode::kSort) {
-    auto* count = w.hcount.as<unsigned long long>();
-    VHX_CUDA_TRY(cudaMemcpyAsync(count, eoff + g.P, sizeof(unsigned long long),
-                                 cudaMemcpyDeviceToHost, stream));
+  const unsigned edge_blocks = grid_for(kGroup * std::max<unsigned long long>(limit, 1), sms);
+  if (sort) {
+    unsigned long long total = 0;
+    VHX_CUDA_TRY(cudaMemcpyAsync(&total, w.usable, sizeof total, cudaMemcpyDeviceToHost, stream));
     VHX_CUDA_TRY(cudaStreamSynchronize(stream));  // the one synchronisation of this mode
-    const unsigned long long total = *count;
-    if (total <= cap && total > 1) {
-      detail::ArenaAllocator arena{w.sort_temp.as<char>(), w.sort_temp.bytes()};
+    if (total > 1) {
+      ArenaAllocator arena{static_cast<char*>(w.sort_temp), w.sort_bytes};
       try {
         thrust::sort(thrust::cuda::par_nosync(arena).on(stream), keys, keys + total);
       } catch (const std::bad_alloc&) {
-        return Status(Code::kInternal,
-                      "thrust::sort asked for more temporary memory than reserved");
+        return Status(Code::kInternal, "thrust::sort asked for more temporary memory than planned");
       } catch (const std::exception& e) {
         return Status(Code::kCudaError, std::string("thrust::sort: ") + e.what());
       }
-      VHX_CUDA_LAUNCHED("thrust::sort");
     }
   }
-  detail::raster_min<<<edge_blocks, detail::kBlock, 0, stream>>>(
-      g, prm.length2d, eoff, cap, edges, node_pix, node_d, pos, keys, owner);
-  VHX_CUDA_LAUNCHED("raster_min");
-  // 5. output
-  detail::finalize<<<pixel_blocks, detail::kBlock, 0, stream>>>(
-      g, in, reinterpret_cast<char*>(out.data), out.pitch, out.stride(), eoff, cap, edges, node_pix,
-      node_d, keys, owner, fst);
-  VHX_CUDA_LAUNCHED("finalize");
-  // Every pixel an edge claimed was reset by finalize (or, on overflow, none
-  // was claimed): the owner map is clean again.
-  w.owner_clean = true;
-  return Status::Ok();
+  VHX_TRY(launch("raster_min", raster_min, dim3(edge_blocks), dim3(kBlock), 0, stream, g,
+                 prm.length2d, static_cast<const unsigned long long*>(w.usable),
+                 static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
+                 static_cast<const float*>(w.node_d), static_cast<const unsigned*>(w.pos),
+                 static_cast<const unsigned long long*>(keys), w.owner));
+  // 5. output, then the outcome
+  VHX_TRY(launch("finalize", finalize, dim3(pixel_blocks), dim3(kBlock), 0, stream, g, in,
+                 reinterpret_cast<char*>(out.data), out.pitch, out.stride(),
+                 static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
+                 static_cast<const float*>(w.node_d), static_cast<const unsigned long long*>(keys),
+                 static_cast<const unsigned long long*>(w.owner), w.outcome));
+  return publish_outcome(w, outcome, hints.frames, stream);
+}
+
+}  // namespace detail
+
+namespace cuda {
+
+Status graph_expand(const Plan& plan, Scratch scratch, ConstHintMapView hints,
+                    const ImageView* image, HintMapView out, const GraphOptions& options,
+                    Outcome* outcome, cudaStream_t stream) {
+  detail::ErrorStateGuard guard;
+  Status s = detail::check_graph_call(hints, image, out, options);
+  if (s.ok()) s = detail::check_call_fits_plan(plan, hints, true);
+  if (s.ok()) s = detail::check_outcome_pointer(outcome);
+  if (!s.ok()) return s;
+  detail::ScratchCarve w;
+  s = detail::carve_scratch(plan, scratch, &w);
+  if (!s.ok()) return s;
+  return detail::graph_expand_carved(plan, w, hints, image, out, options, outcome, stream,
+                                     plan.shape().rank_mode);
 }
 
 }  // namespace cuda

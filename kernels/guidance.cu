@@ -129,21 +129,23 @@ namespace cuda {
 
 Status downsample_hints(ConstHintMapView in, HintMapView out, int scale, guidance::Downsample mode,
                         cudaStream_t stream) {
+  detail::ErrorStateGuard guard;
   Status s = detail::check_downsample(in, out, scale);
   if (!s.ok()) return s;
   const std::uint64_t n = static_cast<std::uint64_t>(out.frames) * out.rows * out.cols;
   if (n == 0) return Status::Ok();
   s = detail::check_grid(n, "downsample_hints");
   if (!s.ok()) return s;
-  detail::downsample_kernel<<<detail::blocks_for(n), detail::kThreads, 0, stream>>>(
-      detail::plane_of(in), in.rows, in.cols, detail::plane_of(out), out.rows, out.cols, out.frames,
-      scale, mode == guidance::Downsample::kValidMean);
-  VHX_CUDA_LAUNCHED("downsample_hints");
+  VHX_TRY(detail::launch("downsample_hints", detail::downsample_kernel, dim3(detail::blocks_for(n)),
+                         dim3(detail::kThreads), 0, stream, detail::plane_of(in), in.rows, in.cols,
+                         detail::plane_of(out), out.rows, out.cols, out.frames, scale,
+                         mode == guidance::Downsample::kValidMean));
   return Status::Ok();
 }
 
 Status gsm_modulate(const float* in, float* out, const guidance::VolumeShape& shape,
                     ConstHintMapView hints, const guidance::GsmOptions& o, cudaStream_t stream) {
+  detail::ErrorStateGuard guard;
   Status s = detail::check_gsm(in, out, shape, hints, o);
   if (!s.ok()) return s;
   const std::uint64_t n =
@@ -152,40 +154,42 @@ Status gsm_modulate(const float* in, float* out, const guidance::VolumeShape& sh
   s = detail::check_grid(n, "gsm_modulate");
   if (!s.ok()) return s;
   const float two_c2 = detail::fmul(2.f, detail::fmul(o.c, o.c));
-  detail::gsm_kernel<<<detail::blocks_for(n), detail::kThreads, 0, stream>>>(
-      in, out, shape, detail::plane_of(hints), o.k, two_c2);
-  VHX_CUDA_LAUNCHED("gsm_modulate");
+  VHX_TRY(detail::launch("gsm_modulate", detail::gsm_kernel, dim3(detail::blocks_for(n)),
+                         dim3(detail::kThreads), 0, stream, in, out, shape, detail::plane_of(hints),
+                         o.k, two_c2));
   return Status::Ok();
 }
 
 Status hint_search_range(ConstHintMapView hints, float* out, const guidance::SearchRangeOptions& o,
                          cudaStream_t stream) {
+  detail::ErrorStateGuard guard;
   Status s = detail::check_search_range(hints, out, o);
   if (!s.ok()) return s;
   const std::uint64_t n = static_cast<std::uint64_t>(hints.frames) * hints.rows * hints.cols;
   if (n == 0) return Status::Ok();
   s = detail::check_grid(n, "hint_search_range");
   if (!s.ok()) return s;
-  detail::range_kernel<<<detail::blocks_for(n), detail::kThreads, 0, stream>>>(
-      detail::plane_of(hints), hints.rows, hints.cols, hints.frames, out, o.candidates,
-      detail::fsub(1.f, o.alpha), detail::fadd(1.f, o.alpha), o.dmin, o.dmax);
-  VHX_CUDA_LAUNCHED("hint_search_range");
+  VHX_TRY(detail::launch("hint_search_range", detail::range_kernel, dim3(detail::blocks_for(n)),
+                         dim3(detail::kThreads), 0, stream, detail::plane_of(hints), hints.rows,
+                         hints.cols, hints.frames, out, o.candidates, detail::fsub(1.f, o.alpha),
+                         detail::fadd(1.f, o.alpha), o.dmin, o.dmax));
   return Status::Ok();
 }
 
 Status confidence_filter(const float* fl, const float* fr, const guidance::FeatureShape& shape,
                          ConstHintMapView hints, HintMapView filtered, HintMapView confidence,
                          const guidance::ConfidenceOptions& o, cudaStream_t stream) {
+  detail::ErrorStateGuard guard;
   Status s = detail::check_confidence(fl, fr, shape, hints, filtered, confidence, o);
   if (!s.ok()) return s;
   const std::uint64_t n = static_cast<std::uint64_t>(shape.batch) * shape.height * shape.width;
   if (n == 0) return Status::Ok();
   s = detail::check_grid(n, "confidence_filter");
   if (!s.ok()) return s;
-  detail::confidence_kernel<<<detail::blocks_for(n), detail::kThreads, 0, stream>>>(
-      fl, fr, shape, detail::plane_of(hints), detail::plane_of(filtered),
-      detail::plane_of(confidence), o.tau);
-  VHX_CUDA_LAUNCHED("confidence_filter");
+  VHX_TRY(detail::launch("confidence_filter", detail::confidence_kernel,
+                         dim3(detail::blocks_for(n)), dim3(detail::kThreads), 0, stream, fl, fr,
+                         shape, detail::plane_of(hints), detail::plane_of(filtered),
+                         detail::plane_of(confidence), o.tau));
   return Status::Ok();
 }
 

@@ -1,5 +1,11 @@
-// Host-pointer conveniences over the CUDA backend: copy in, expand, copy out.
+// Host-pointer conveniences over the CUDA backend: stage through pinned
+// memory, expand on the caller's (or the workspace's own non-blocking)
+// stream, copy back.
 #include <cuda_runtime_api.h>
+
+#include <cstring>
+#include <map>
+#include <memory>
 
 #include "detail/backends.h"
 #include "detail/validate.h"
@@ -11,61 +17,70 @@ namespace cuda {
 
 namespace {
 
-// Copies a host map stack into packed device memory (and back).
-Status upload_map(ConstHintMapView h, float* d, cudaStream_t stream) {
+// Packs a host map stack into the pinned buffer, then copies it to `dev`
+// (packed rows) on the stream.
+Status upload_map(Workspace::Impl& w, ConstHintMapView h, float** dev, cudaStream_t stream) {
   const std::size_t row = static_cast<std::size_t>(h.cols) * sizeof(float);
+  const std::size_t bytes = row * h.rows * h.frames;
+  VHX_TRY(w.host_map.ensure(bytes, "the pinned staging buffer for hint maps"));
+  VHX_TRY(w.dev_in.ensure(bytes, "the device copy of the hints"));
+  VHX_TRY(w.dev_out.ensure(bytes, "the device copy of the output"));
+  char* pinned = w.host_map.as<char>();
   for (int f = 0; f < h.frames; ++f) {
-    VHX_CUDA_TRY(cudaMemcpy2DAsync(d + static_cast<std::size_t>(f) * h.rows * h.cols, row,
-                                   h.row(f, 0), h.pitch, row, h.rows, cudaMemcpyHostToDevice,
-                                   stream));
+    for (int r = 0; r < h.rows; ++r) {
+      std::memcpy(pinned + (static_cast<std::size_t>(f) * h.rows + r) * row, h.row(f, r), row);
+    }
   }
+  if (bytes > 0) {
+    VHX_CUDA_TRY(
+        cudaMemcpyAsync(w.dev_in.as<void>(), pinned, bytes, cudaMemcpyHostToDevice, stream));
+  }
+  *dev = w.dev_in.as<float>();
   return Status::Ok();
 }
 
-Status download_map(const float* d, HintMapView h, cudaStream_t stream) {
-  const std::size_t row = static_cast<std::size_t>(h.cols) * sizeof(float);
-  for (int f = 0; f < h.frames; ++f) {
-    VHX_CUDA_TRY(cudaMemcpy2DAsync(h.row(f, 0), h.pitch,
-                                   d + static_cast<std::size_t>(f) * h.rows * h.cols, row, row,
-                                   h.rows, cudaMemcpyDeviceToHost, stream));
+Status upload_image(Workspace::Impl& w, const ImageView& img, ImageView* dev, cudaStream_t stream) {
+  const std::size_t row = static_cast<std::size_t>(img.cols) * img.channels;
+  const std::size_t bytes = row * img.rows * img.frames;
+  VHX_TRY(w.host_img.ensure(bytes, "the pinned staging buffer for images"));
+  VHX_TRY(w.dev_img.ensure(bytes, "the device copy of the image"));
+  auto* pinned = w.host_img.as<std::uint8_t>();
+  for (int f = 0; f < img.frames; ++f) {
+    for (int r = 0; r < img.rows; ++r) {
+      std::memcpy(pinned + (static_cast<std::size_t>(f) * img.rows + r) * row, img.row(f, r), row);
+    }
   }
+  if (bytes > 0) {
+    VHX_CUDA_TRY(
+        cudaMemcpyAsync(w.dev_img.as<void>(), pinned, bytes, cudaMemcpyHostToDevice, stream));
+  }
+  *dev =
+      ImageView{w.dev_img.as<std::uint8_t>(), img.rows, img.cols, img.channels, row, img.frames, 0};
   return Status::Ok();
 }
 
-// Stages the hints (and image) on the device; `dev` views the staged map.
-Status stage(Workspace::Impl& w, ConstHintMapView hints, const ImageView* image, HintMapView* dev,
-             ImageView* dev_img, cudaStream_t stream) {
-  const std::size_t n = static_cast<std::size_t>(hints.frames) * hints.rows * hints.cols;
-  Status s = w.stage_map.ensure(n * sizeof(float), "stage_map");
-  if (!s.ok()) return s;
-  *dev = HintMapView{w.stage_map.as<float>(),
-                     hints.rows,
-                     hints.cols,
-                     static_cast<std::size_t>(hints.cols) * sizeof(float),
-                     hints.frames,
-                     0};
-  if (n > 0) {
-    s = upload_map(hints, dev->data, stream);
-    if (!s.ok()) return s;
+// Copies the device output back through the pinned buffer and waits.
+Status download_map(Workspace::Impl& w, HintMapView out, cudaStream_t stream) {
+  const std::size_t row = static_cast<std::size_t>(out.cols) * sizeof(float);
+  const std::size_t bytes = row * out.rows * out.frames;
+  if (bytes > 0) {
+    VHX_CUDA_TRY(cudaMemcpyAsync(w.host_map.as<void>(), w.dev_out.as<void>(), bytes,
+                                 cudaMemcpyDeviceToHost, stream));
   }
-  if (image != nullptr) {
-    const std::size_t row = static_cast<std::size_t>(image->cols) * image->channels;
-    s = w.stage_img.ensure(row * image->rows * image->frames, "stage_img");
-    if (!s.ok()) return s;
-    *dev_img = ImageView{w.stage_img.as<std::uint8_t>(),
-                         image->rows,
-                         image->cols,
-                         image->channels,
-                         row,
-                         image->frames,
-                         0};
-    for (int f = 0; f < image->frames && row > 0 && image->rows > 0; ++f) {
-      VHX_CUDA_TRY(cudaMemcpy2DAsync(w.stage_img.as<std::uint8_t>() + row * image->rows * f, row,
-                                     image->row(f, 0), image->pitch, row, image->rows,
-                                     cudaMemcpyHostToDevice, stream));
+  VHX_CUDA_TRY(cudaStreamSynchronize(stream));
+  const char* pinned = w.host_map.as<const char>();
+  for (int f = 0; f < out.frames; ++f) {
+    for (int r = 0; r < out.rows; ++r) {
+      std::memcpy(out.row(f, r), pinned + (static_cast<std::size_t>(f) * out.rows + r) * row, row);
     }
   }
   return Status::Ok();
+}
+
+HintMapView packed(float* data, ConstHintMapView like) {
+  return HintMapView{data,        like.rows,
+                     like.cols,   static_cast<std::size_t>(like.cols) * sizeof(float),
+                     like.frames, 0};
 }
 
 }  // namespace
@@ -73,80 +88,76 @@ Status stage(Workspace::Impl& w, ConstHintMapView hints, const ImageView* image,
 Status graph_expand_host(Workspace& ws, ConstHintMapView hints, const ImageView* image,
                          HintMapView out, const GraphOptions& options, ExpandStats* stats,
                          cudaStream_t stream) {
-  Status s = detail::check_graph_call(hints, image, out, options);
-  if (!s.ok()) return s;
+  detail::ErrorStateGuard guard;
+  VHX_TRY(detail::check_graph_call(hints, image, out, options));
   Workspace::Impl& w = *ws.impl();
-  s = w.bind_device();
-  if (!s.ok()) return s;
-  HintMapView dev;
-  ImageView dev_img;
-  s = stage(w, hints, image, &dev, &dev_img, stream);
-  if (!s.ok()) return s;
+  VHX_TRY(w.bind_device());
+  if (stream == nullptr) VHX_TRY(w.stream(&stream));
+  float* d_in = nullptr;
+  VHX_TRY(upload_map(w, hints, &d_in, stream));
+  ImageView d_img;
+  if (image != nullptr) VHX_TRY(upload_image(w, *image, &d_img, stream));
+  const ConstHintMapView din = packed(d_in, hints);
+  const HintMapView dout = packed(w.dev_out.as<float>(), hints);
   for (int attempt = 0; attempt < 2; ++attempt) {
-    // In place on the staged copy: on overflow nothing is written, so a retry
-    // starts from the same hints.
-    s = graph_expand(ws, dev, image ? &dev_img : nullptr, dev, options, stream);
-    if (!s.ok()) return s;
+    // Out of place: frames that fit are expanded even when others overflow,
+    // so a retry must start from the staged input again.
+    VHX_TRY(graph_expand(ws, din, image ? &d_img : nullptr, dout, options, stream));
     VHX_CUDA_TRY(cudaStreamSynchronize(stream));
-    s = ws.result();
-    if (s.ok()) break;
-    if (s.code() != Code::kCapacityExceeded || s.needed() > options.max_edges || attempt == 1)
-      return s;
-    s = w.ensure_edges(s.needed());
-    if (!s.ok()) return s;
+    Status r = outcome_status(ws.graph_outcome());
+    if (r.ok()) break;
+    if (r.code() != Code::kCapacityExceeded || r.needed() > options.max_edges || attempt == 1)
+      return r;
+    VHX_TRY(w.ensure(din, r.needed(), RankMode::kKey, nullptr, stream));
   }
-  s = download_map(dev.data, out, stream);
-  if (!s.ok()) return s;
-  VHX_CUDA_TRY(cudaStreamSynchronize(stream));
-  if (stats != nullptr) *stats = ws.stats();
+  VHX_TRY(download_map(w, out, stream));
+  if (stats != nullptr) *stats = ws.graph_outcome().total;
   return Status::Ok();
 }
 
 Status linear_expand_host(Workspace& ws, ConstHintMapView hints, HintMapView out,
                           const LinearOptions& options, ExpandStats* stats, cudaStream_t stream) {
-  Status s = detail::check_linear_call(hints, out, options);
-  if (!s.ok()) return s;
+  detail::ErrorStateGuard guard;
+  VHX_TRY(detail::check_linear_call(hints, out, options));
   Workspace::Impl& w = *ws.impl();
-  s = w.bind_device();
-  if (!s.ok()) return s;
-  HintMapView dev;
-  ImageView unused;
-  s = stage(w, hints, nullptr, &dev, &unused, stream);
-  if (!s.ok()) return s;
-  s = linear_expand(ws, dev, dev, options, stream);
-  if (!s.ok()) return s;
-  s = download_map(dev.data, out, stream);
-  if (!s.ok()) return s;
-  VHX_CUDA_TRY(cudaStreamSynchronize(stream));
-  if (stats != nullptr) *stats = ws.stats();
+  VHX_TRY(w.bind_device());
+  if (stream == nullptr) VHX_TRY(w.stream(&stream));
+  float* d_in = nullptr;
+  VHX_TRY(upload_map(w, hints, &d_in, stream));
+  VHX_TRY(linear_expand(ws, packed(d_in, hints), packed(w.dev_out.as<float>(), hints), options,
+                        stream));
+  VHX_TRY(download_map(w, out, stream));
+  if (stats != nullptr) *stats = ws.linear_outcome().total;
   return Status::Ok();
+}
+
+Workspace& thread_workspace() {
+  // One per host thread and device: a workspace belongs to one device, and
+  // threads never share one.
+  thread_local std::map<int, std::unique_ptr<Workspace>> per_device;
+  int device = 0;
+  if (cudaGetDevice(&device) != cudaSuccess) device = 0;
+  std::unique_ptr<Workspace>& ws = per_device[device];
+  if (!ws) ws = std::make_unique<Workspace>();
+  return *ws;
 }
 
 }  // namespace cuda
 
 namespace detail {
 
-namespace {
-// The workspace behind vhx::graph_expand(..., Backend::kCuda): one per thread,
-// kept so that repeated calls do not allocate.
-cuda::Workspace& thread_workspace() {
-  thread_local cuda::Workspace ws;
-  return ws;
-}
-}  // namespace
-
 Status cuda_graph_expand_host(ConstHintMapView hints, const ImageView* image, HintMapView out,
                               const GraphOptions& options, ExpandStats* stats) {
-  Status s = cuda_runtime_status();
-  if (!s.ok()) return s;
-  return cuda::graph_expand_host(thread_workspace(), hints, image, out, options, stats);
+  ErrorStateGuard guard;
+  VHX_TRY(cuda_runtime_status());
+  return cuda::graph_expand_host(cuda::thread_workspace(), hints, image, out, options, stats);
 }
 
 Status cuda_linear_expand_host(ConstHintMapView hints, HintMapView out,
                                const LinearOptions& options, ExpandStats* stats) {
-  Status s = cuda_runtime_status();
-  if (!s.ok()) return s;
-  return cuda::linear_expand_host(thread_workspace(), hints, out, options, stats);
+  ErrorStateGuard guard;
+  VHX_TRY(cuda_runtime_status());
+  return cuda::linear_expand_host(cuda::thread_workspace(), hints, out, options, stats);
 }
 
 }  // namespace detail

@@ -1,17 +1,23 @@
 // CUDA tile-wise linear expansion (spec section 2), bit for bit equal to
-// cpu/linear_expand.cpp: one thread block per tile, the tile in shared memory,
-// rows then columns, twice; one launch per tile size, every frame of a batch
-// in the same launch (grid.z).
+// cpu/linear_expand.cpp: one thread block per tile (grid-stride over the
+// tiles, so no grid limit caps the map or the batch), the tile in shared
+// memory, rows then columns, twice; one launch per tile size, every frame of
+// a batch in the same launch. Each block writes its tile's counts to a slot
+// of its own; a reduction per frame turns them into the call's outcome.
 #include <algorithm>
 #include <vector>
 
 #include "detail/expansion_math.h"
 #include "detail/validate.h"
-#include "kernels/workspace_impl.h"
+#include "kernels/cuda_util.h"
+#include "kernels/scratch.h"
 #include "vhx/cuda.h"
 
 namespace vhx {
 namespace detail {
+
+Status write_empty_outcome(cuda::Outcome* oc, int frames, int kind, std::uint64_t capacity,
+                           std::uint64_t max_edges, cudaStream_t stream);
 
 namespace {
 
@@ -21,8 +27,10 @@ struct TilePass {
   char* dst;
   std::size_t dst_pitch, dst_stride;
   int rows, cols, tile;
-  bool first;    // reads the input: sanitises it and counts its hints
-  bool process;  // false: only copy (no tile sizes at all)
+  unsigned tiles_x, tiles_y;
+  unsigned long long tiles;  // tiles_x * tiles_y * frames
+  bool first;                // reads the input: sanitises it and counts its hints
+  bool process;              // false: only copy (no tile sizes at all)
   bool extrapolate;
   bool border_tiles;
   bool in_shared;  // the tile lives in shared memory (else in place in dst)
@@ -32,9 +40,9 @@ struct TilePass {
 // interp() of the spec on one line, in place: walking left to right, every
 // write goes behind the reading position, so each read sees the line as it
 // was (the CPU reference keeps P and Q apart instead).
-__device__ void interp_in_place(float* line, int step, int n, bool extrapolate) {
+__device__ void interp_in_place(float* line, long long step, int n, bool extrapolate) {
   int hints = 0;
-  for (int x = 0; x < n; ++x) hints += line[x * step] > 0.f;
+  for (int x = 0; x < n && hints < 2; ++x) hints += line[x * step] > 0.f;
   if (hints < 2) return;
   int first = -1, prev = -1;
   float fprev = 0.f;
@@ -58,177 +66,261 @@ __device__ void interp_in_place(float* line, int step, int n, bool extrapolate) 
 
 __global__ void tile_pass(TilePass t) {
   extern __shared__ float smem[];
-  __shared__ int counts[2];
-  const int f = blockIdx.z;
-  const int y0 = blockIdx.y * t.tile, x0 = blockIdx.x * t.tile;
-  const int h = min(t.tile, t.rows - y0), w = min(t.tile, t.cols - x0);
-  const bool whole = h == t.tile && w == t.tile;
-  const bool process = t.process && (whole || t.border_tiles);
-  uint2* slot =
-      t.slots + (static_cast<std::size_t>(f) * gridDim.y + blockIdx.y) * gridDim.x + blockIdx.x;
-  if (!process && !t.first) {  // later passes leave partial tiles as they are
-    if (threadIdx.x == 0) *slot = make_uint2(0u, 0u);
-    return;
-  }
+  __shared__ unsigned counts[2];
+  for (unsigned long long b = blockIdx.x; b < t.tiles; b += gridDim.x) {
+    const unsigned bx = static_cast<unsigned>(b % t.tiles_x);
+    const unsigned long long fy = b / t.tiles_x;
+    const unsigned by = static_cast<unsigned>(fy % t.tiles_y);
+    const unsigned f = static_cast<unsigned>(fy / t.tiles_y);
+    const int y0 = static_cast<int>(by) * t.tile, x0 = static_cast<int>(bx) * t.tile;
+    const int h = min(t.tile, t.rows - y0), w = min(t.tile, t.cols - x0);
+    const bool whole = h == t.tile && w == t.tile;
+    const bool process = t.process && (whole || t.border_tiles);
+    uint2* slot = t.slots + b;
+    if (!process && !t.first) {  // later passes leave partial tiles as they are
+      if (threadIdx.x == 0) *slot = make_uint2(0u, 0u);
+      continue;
+    }
 
-  char* dtile =
-      t.dst + f * t.dst_stride + static_cast<std::size_t>(y0) * t.dst_pitch + x0 * sizeof(float);
-  float* tile;
-  int tp;  // the tile's pitch, in floats
-  if (t.in_shared) {
-    tile = smem;
-    tp = w + 1;  // odd: a warp walking rows touches 32 different banks
-  } else {
-    tile = reinterpret_cast<float*>(dtile);
-    tp = static_cast<int>(t.dst_pitch / sizeof(float));
-  }
-  if (threadIdx.x < 2) counts[threadIdx.x] = 0;
-  __syncthreads();
+    char* dtile = t.dst + f * t.dst_stride + static_cast<std::size_t>(y0) * t.dst_pitch +
+                  static_cast<std::size_t>(x0) * sizeof(float);
+    float* tile;
+    long long tp;  // the tile's pitch, in floats
+    if (t.in_shared) {
+      tile = smem;
+      tp = w + 1;  // odd: a warp walking rows touches 32 different banks
+    } else {
+      tile = reinterpret_cast<float*>(dtile);
+      tp = static_cast<long long>(t.dst_pitch / sizeof(float));
+    }
+    if (threadIdx.x < 2) counts[threadIdx.x] = 0;
+    __syncthreads();
 
-  const char* stile =
-      t.src + f * t.src_stride + static_cast<std::size_t>(y0) * t.src_pitch + x0 * sizeof(float);
-  // Each thread issues all its loads of a batch before any store: the tile
-  // may alias the source (in place, in global memory), so the compiler would
-  // otherwise wait out a memory latency per element.
-  constexpr int kBatch = 8;
-  const int n = h * w;
-  int before = 0;
-  for (int base = threadIdx.x; base < n; base += kBatch * static_cast<int>(blockDim.x)) {
-    float vals[kBatch];
+    const char* stile = t.src + f * t.src_stride + static_cast<std::size_t>(y0) * t.src_pitch +
+                        static_cast<std::size_t>(x0) * sizeof(float);
+    // Each thread issues all its loads of a batch before any store: the tile
+    // may alias the source (in place, in global memory), so the compiler would
+    // otherwise wait out a memory latency per element.
+    constexpr int kBatch = 8;
+    const long long n = static_cast<long long>(h) * w;
+    const long long nt = static_cast<long long>(blockDim.x);
+    unsigned before = 0;
+    for (long long base = threadIdx.x; base < n; base += kBatch * nt) {
+      float vals[kBatch];
 #pragma unroll
-    for (int k = 0; k < kBatch; ++k) {
-      const int i = base + k * static_cast<int>(blockDim.x);
-      vals[k] = 0.f;
-      if (i < n) {
-        const int u = i / w, v = i - u * w;
-        vals[k] =
-            reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.src_pitch)[v];
+      for (int k = 0; k < kBatch; ++k) {
+        const long long i = base + k * nt;
+        vals[k] = 0.f;
+        if (i < n) {
+          const long long u = i / w, v = i - u * w;
+          vals[k] =
+              reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.src_pitch)[v];
+        }
+      }
+#pragma unroll
+      for (int k = 0; k < kBatch; ++k) {
+        const long long i = base + k * nt;
+        if (i < n) {
+          const long long u = i / w, v = i - u * w;
+          const float val = t.first ? sanitize(vals[k]) : vals[k];
+          tile[u * tp + v] = val;
+          before += val > 0.f;
+        }
       }
     }
-#pragma unroll
-    for (int k = 0; k < kBatch; ++k) {
-      const int i = base + k * static_cast<int>(blockDim.x);
-      if (i < n) {
-        const int u = i / w, v = i - u * w;
-        const float val = t.first ? sanitize(vals[k]) : vals[k];
-        tile[u * tp + v] = val;
-        before += val > 0.f;
+    atomicAdd(&counts[0], before);
+    __syncthreads();
+    const unsigned hints_before = counts[0];
+
+    if (process && hints_before >= 3) {
+      // dense(dense(P)): the second dense() sees at least as many hints.
+      for (int rep = 0; rep < 2; ++rep) {
+        for (int u = threadIdx.x; u < h; u += blockDim.x)
+          interp_in_place(tile + u * tp, 1, w, t.extrapolate);
+        __syncthreads();
+        for (int v = threadIdx.x; v < w; v += blockDim.x)
+          interp_in_place(tile + v, tp, h, t.extrapolate);
+        __syncthreads();
       }
     }
-  }
-  atomicAdd(&counts[0], before);
-  __syncthreads();
-  const int hints_before = counts[0];
 
-  if (process && hints_before >= 3) {
-    // dense(dense(P)): the second dense() sees at least as many hints.
-    for (int rep = 0; rep < 2; ++rep) {
-      for (int u = threadIdx.x; u < h; u += blockDim.x)
-        interp_in_place(tile + u * tp, 1, w, t.extrapolate);
-      __syncthreads();
-      for (int v = threadIdx.x; v < w; v += blockDim.x)
-        interp_in_place(tile + v, tp, h, t.extrapolate);
-      __syncthreads();
+    unsigned after = 0;
+    for (long long i = threadIdx.x; i < n; i += nt) {
+      const long long u = i / w, v = i - u * w;
+      const float val = tile[u * tp + v];
+      after += val > 0.f;
+      if (t.in_shared)
+        reinterpret_cast<float*>(dtile + static_cast<std::size_t>(u) * t.dst_pitch)[v] = val;
     }
+    atomicAdd(&counts[1], after);
+    __syncthreads();
+    // Every block writes its own slot: no atomics, no zeroing between calls.
+    if (threadIdx.x == 0) *slot = make_uint2(hints_before, counts[1] - hints_before);
+    __syncthreads();  // counts and the shared tile are reused by the next tile
   }
+}
 
-  int after = 0;
-  for (int i = threadIdx.x; i < h * w; i += blockDim.x) {
-    const int u = i / w, v = i - (i / w) * w;
-    const float val = tile[u * tp + v];
-    after += val > 0.f;
-    if (t.in_shared)
-      reinterpret_cast<float*>(dtile + static_cast<std::size_t>(u) * t.dst_pitch)[v] = val;
-  }
-  atomicAdd(&counts[1], after);
+// Up to this many passes per reduction launch.
+constexpr int kPassesPerReduce = 8;
+struct PassTable {
+  int passes;
+  bool first_group;  // includes pass 0: counts the hints and starts the sums
+  unsigned long long offset[kPassesPerReduce];  // first slot of the pass
+  unsigned long long per_frame[kPassesPerReduce];
+};
+
+__device__ __forceinline__ unsigned long long block_sum(unsigned long long v,
+                                                        unsigned long long* shared) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
+  const unsigned warp = threadIdx.x >> 5, lane = threadIdx.x & 31u;
+  if (lane == 0) shared[warp] = v;
   __syncthreads();
-  // Every block writes its own slot: no atomics, no zeroing between calls.
+  unsigned long long s = 0;
   if (threadIdx.x == 0) {
-    *slot = make_uint2(static_cast<unsigned>(hints_before),
-                       static_cast<unsigned>(counts[1] - hints_before));
+    for (unsigned k = 0; k < (blockDim.x + 31) / 32; ++k) s += shared[k];
+  }
+  __syncthreads();
+  return s;
+}
+
+// Per frame (grid-stride over frames, one block each): the hints of pass 0
+// and the pixels every pass filled.
+__global__ void reduce_slots(PassTable pt, int frames, const uint2* slots, cuda::Outcome* oc) {
+  __shared__ unsigned long long part[32];
+  auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
+  for (int f = blockIdx.x; f < frames; f += gridDim.x) {
+    unsigned long long nodes = 0, filled = 0;
+    for (int k = 0; k < pt.passes; ++k) {
+      const uint2* s = slots + pt.offset[k] + static_cast<unsigned long long>(f) * pt.per_frame[k];
+      for (unsigned long long i = threadIdx.x; i < pt.per_frame[k]; i += blockDim.x) {
+        const uint2 v = s[i];
+        if (k == 0 && pt.first_group) nodes += v.x;
+        filled += v.y;
+      }
+    }
+    nodes = block_sum(nodes, part);
+    filled = block_sum(filled, part);
+    if (threadIdx.x == 0) {
+      if (pt.first_group) {
+        fo[f] = cuda::FrameOutcome{};
+        fo[f].stats.nodes = nodes;
+      }
+      fo[f].stats.filled += filled;
+    }
+  }
+}
+
+// The call's totals from its frames. One block.
+__global__ void linear_header(int frames, cuda::Outcome* oc) {
+  __shared__ unsigned long long part[32];
+  const auto* fo = reinterpret_cast<const cuda::FrameOutcome*>(oc + 1);
+  unsigned long long nodes = 0, filled = 0;
+  for (int f = threadIdx.x; f < frames; f += blockDim.x) {
+    nodes += fo[f].stats.nodes;
+    filled += fo[f].stats.filled;
+  }
+  nodes = block_sum(nodes, part);
+  filled = block_sum(filled, part);
+  if (threadIdx.x == 0) {
+    *oc = cuda::Outcome{};
+    oc->frames = static_cast<unsigned>(frames);
+    oc->kind = 2;
+    oc->total.nodes = nodes;
+    oc->total.filled = filled;
   }
 }
 
 }  // namespace
+
+Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstHintMapView hints,
+                            HintMapView out, const LinearOptions& options, cuda::Outcome* outcome,
+                            cudaStream_t stream) {
+  (void)plan;
+  if (hints.rows == 0 || hints.cols == 0) {
+    VHX_TRY(write_empty_outcome(w.outcome, hints.frames, 2, 0, 0, stream));
+    return publish_outcome(w, outcome, hints.frames, stream);
+  }
+  int device = 0, optin = 0;
+  VHX_CUDA_TRY(cudaGetDevice(&device));
+  VHX_CUDA_TRY(cudaDeviceGetAttribute(&optin, cudaDevAttrMaxSharedMemoryPerBlockOptin, device));
+  std::vector<int> tiles = options.tiles;
+  const bool copy_only = tiles.empty();
+  if (copy_only) tiles.push_back(32);
+
+  std::vector<unsigned long long> offsets, per_frame;
+  unsigned long long slot = 0;
+  for (std::size_t k = 0; k < tiles.size(); ++k) {
+    TilePass t;
+    t.first = k == 0;
+    t.src = reinterpret_cast<const char*>(t.first ? hints.data : out.data);
+    t.src_pitch = t.first ? hints.pitch : out.pitch;
+    t.src_stride = t.first ? hints.stride() : out.stride();
+    t.dst = reinterpret_cast<char*>(out.data);
+    t.dst_pitch = out.pitch;
+    t.dst_stride = out.stride();
+    t.rows = hints.rows;
+    t.cols = hints.cols;
+    t.tile = tiles[k];  // as given: a tile larger than the map is a partial tile
+    t.tiles_x = static_cast<unsigned>((static_cast<long long>(hints.cols) + t.tile - 1) / t.tile);
+    t.tiles_y = static_cast<unsigned>((static_cast<long long>(hints.rows) + t.tile - 1) / t.tile);
+    t.tiles = static_cast<unsigned long long>(t.tiles_x) * t.tiles_y * hints.frames;
+    t.process = !copy_only;
+    t.extrapolate = options.extrapolate;
+    t.border_tiles = options.border_tiles;
+    t.slots = w.slots + slot;
+    // The largest tile that actually occurs, with the padded pitch.
+    const int th = std::min(t.tile, hints.rows), tw = std::min(t.tile, hints.cols);
+    const int span = std::max(th, tw);
+    const std::size_t smem =
+        static_cast<std::size_t>(th) * (static_cast<std::size_t>(tw) + 1) * sizeof(float);
+    t.in_shared = smem <= static_cast<std::size_t>(optin);
+    if (t.in_shared && smem > 48 * 1024) {
+      VHX_CUDA_TRY(cudaFuncSetAttribute(tile_pass, cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                        static_cast<int>(smem)));
+    }
+    const unsigned threads =
+        static_cast<unsigned>(std::min(256, std::max(32, ((span + 31) / 32) * 32)));
+    const unsigned grid =
+        static_cast<unsigned>(std::min<unsigned long long>(t.tiles, 0x7fffffffull));
+    VHX_TRY(launch("tile_pass", tile_pass, dim3(grid), dim3(threads), t.in_shared ? smem : 0,
+                   stream, t));
+    offsets.push_back(slot);
+    per_frame.push_back(static_cast<unsigned long long>(t.tiles_x) * t.tiles_y);
+    slot += t.tiles;
+  }
+  // Per-frame statistics, then the totals.
+  const unsigned fgrid = static_cast<unsigned>(std::min(hints.frames, 65535));
+  for (std::size_t k0 = 0; k0 < tiles.size(); k0 += kPassesPerReduce) {
+    PassTable pt{};
+    pt.first_group = k0 == 0;
+    pt.passes = static_cast<int>(std::min<std::size_t>(kPassesPerReduce, tiles.size() - k0));
+    for (int k = 0; k < pt.passes; ++k) {
+      pt.offset[k] = offsets[k0 + k];
+      pt.per_frame[k] = per_frame[k0 + k];
+    }
+    VHX_TRY(launch("reduce_slots", reduce_slots, dim3(fgrid), dim3(256), 0, stream, pt,
+                   hints.frames, static_cast<const uint2*>(w.slots), w.outcome));
+  }
+  VHX_TRY(launch("linear_header", linear_header, dim3(1), dim3(256), 0, stream, hints.frames,
+                 w.outcome));
+  return publish_outcome(w, outcome, hints.frames, stream);
+}
+
 }  // namespace detail
 
 namespace cuda {
 
-Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
-                     const LinearOptions& options, cudaStream_t stream) {
+Status linear_expand(const Plan& plan, Scratch scratch, ConstHintMapView hints, HintMapView out,
+                     const LinearOptions& options, Outcome* outcome, cudaStream_t stream) {
+  detail::ErrorStateGuard guard;
   Status s = detail::check_linear_call(hints, out, options);
+  if (s.ok()) s = detail::check_call_fits_plan(plan, hints, false, &options);
+  if (s.ok()) s = detail::check_outcome_pointer(outcome);
   if (!s.ok()) return s;
-  Workspace::Impl& w = *ws.impl();
-  s = w.bind_device();
+  detail::ScratchCarve w;
+  s = detail::carve_scratch(plan, scratch, &w);
   if (!s.ok()) return s;
-  std::vector<int> tiles = options.tiles;
-  const bool copy_only = tiles.empty();
-  if (copy_only) tiles.push_back(32);
-  // One (hints before, pixels filled) slot per tile and pass.
-  std::size_t nslots = 0;
-  for (int tile : tiles) {
-    nslots += static_cast<std::size_t>((hints.rows + tile - 1) / tile) *
-              ((hints.cols + tile - 1) / tile) * hints.frames;
-  }
-  if (w.slots.bytes() < nslots * sizeof(uint2)) {
-    cudaStreamCaptureStatus cs = cudaStreamCaptureStatusNone;
-    VHX_CUDA_TRY(cudaStreamIsCapturing(stream, &cs));
-    if (cs != cudaStreamCaptureStatusNone) {
-      return Status(Code::kCapacityExceeded,
-                    "the workspace's Lin 3D statistics are smaller than this call needs; run the "
-                    "same call once before capturing a graph");
-    }
-    s = w.slots.ensure(nslots * sizeof(uint2), "slots");
-    if (!s.ok()) return s;
-  }
-  w.graph_call = false;
-  w.last_frames = hints.frames;
-  w.last_linear.rows = hints.rows;
-  w.last_linear.cols = hints.cols;
-  w.last_linear.frames = hints.frames;
-  w.last_linear.tiles = (hints.rows > 0 && hints.cols > 0) ? tiles : std::vector<int>{};
-  uint2* slot = w.slots.as<uint2>();
-  if (hints.rows > 0 && hints.cols > 0) {
-    for (std::size_t k = 0; k < tiles.size(); ++k) {
-      detail::TilePass t;
-      t.first = k == 0;
-      t.src = reinterpret_cast<const char*>(t.first ? hints.data : out.data);
-      t.src_pitch = t.first ? hints.pitch : out.pitch;
-      t.src_stride = t.first ? hints.stride() : out.stride();
-      t.dst = reinterpret_cast<char*>(out.data);
-      t.dst_pitch = out.pitch;
-      t.dst_stride = out.stride();
-      t.rows = hints.rows;
-      t.cols = hints.cols;
-      t.tile = tiles[k];  // as given: a tile larger than the map is a partial tile
-      t.process = !copy_only;
-      t.extrapolate = options.extrapolate;
-      t.border_tiles = options.border_tiles;
-      t.slots = slot;
-      // The largest tile that actually occurs, with the padded pitch.
-      const int th = std::min(t.tile, hints.rows), tw = std::min(t.tile, hints.cols);
-      const int span = std::max(th, tw);
-      const std::size_t smem = static_cast<std::size_t>(th) * (tw + 1) * sizeof(float);
-      t.in_shared = smem <= w.smem_optin;
-      if (t.in_shared && smem > 48 * 1024) {
-        VHX_CUDA_TRY(cudaFuncSetAttribute(detail::tile_pass,
-                                          cudaFuncAttributeMaxDynamicSharedMemorySize,
-                                          static_cast<int>(smem)));
-      }
-      const dim3 grid((hints.cols + t.tile - 1) / t.tile, (hints.rows + t.tile - 1) / t.tile,
-                      hints.frames);
-      if (grid.y > 65535u || grid.z > 65535u) {
-        return Status(Code::kInvalidArgument,
-                      "linear_expand: too many tiles or frames for one launch (tile " +
-                          std::to_string(t.tile) + ")");
-      }
-      const int threads = std::min(256, std::max(32, ((span + 31) / 32) * 32));
-      detail::tile_pass<<<grid, threads, t.in_shared ? smem : 0, stream>>>(t);
-      VHX_CUDA_LAUNCHED("tile_pass");
-      slot += static_cast<std::size_t>(grid.x) * grid.y * grid.z;
-    }
-  }
-  return Status::Ok();
+  return detail::linear_expand_carved(plan, w, hints, out, options, outcome, stream);
 }
 
 }  // namespace cuda

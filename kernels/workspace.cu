@@ -1,28 +1,33 @@
-// The CUDA workspace: device memory sized once, grown only for bigger frames.
+// The CUDA workspace: the easy path over Plan + Scratch. It owns a scratch
+// sized by a plan, grows it for bigger calls (outside graph capture) and
+// keeps each call's outcome in mapped pinned memory.
 #include <cuda_runtime_api.h>
 
 #include <algorithm>
+#include <cstring>
 
+#include "detail/validate.h"
 #include "kernels/workspace_impl.h"
 
 namespace vhx {
-namespace detail {
-// Defined with the kernels that use them (kernels/graph_expand.cu).
-Status graph_scan_temp_bytes(std::uint64_t pixels, std::size_t* bytes);
-Status graph_sort_temp_bytes(std::uint64_t edges, std::size_t* bytes);
-}  // namespace detail
-
 namespace cuda {
 
-Workspace::Impl::~Impl() {
-  if (aux != nullptr) cudaStreamDestroy(aux);
+namespace {
+
+const Outcome& empty_outcome_ref() {
+  static const Outcome none{};
+  return none;
 }
 
-Status Workspace::Impl::fetch(void* dst, const void* src, std::size_t bytes) {
-  if (bytes == 0) return Status::Ok();
-  VHX_CUDA_TRY(cudaMemcpyAsync(dst, src, bytes, cudaMemcpyDeviceToHost, aux));
-  VHX_CUDA_TRY(cudaStreamSynchronize(aux));
-  return Status::Ok();
+std::uint64_t default_edges(std::uint64_t pixels) {
+  return std::min<std::uint64_t>(0xffffffffull,
+                                 std::max<std::uint64_t>(std::uint64_t{1} << 16, 2 * pixels));
+}
+
+}  // namespace
+
+Workspace::Impl::~Impl() {
+  if (own_stream != nullptr) cudaStreamDestroy(own_stream);
 }
 
 Status Workspace::Impl::bind_device() {
@@ -30,11 +35,6 @@ Status Workspace::Impl::bind_device() {
   VHX_CUDA_TRY(cudaGetDevice(&current));
   if (device < 0) {
     device = current;
-    VHX_CUDA_TRY(cudaStreamCreateWithFlags(&aux, cudaStreamNonBlocking));
-    VHX_CUDA_TRY(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
-    int optin = 0;
-    VHX_CUDA_TRY(cudaDeviceGetAttribute(&optin, cudaDevAttrMaxSharedMemoryPerBlockOptin, device));
-    smem_optin = static_cast<std::size_t>(optin);
     return Status::Ok();
   }
   if (current != device) {
@@ -45,85 +45,79 @@ Status Workspace::Impl::bind_device() {
   return Status::Ok();
 }
 
-static bool capturing(cudaStream_t stream) {
-  cudaStreamCaptureStatus st = cudaStreamCaptureStatusNone;
-  if (cudaStreamIsCapturing(stream, &st) != cudaSuccess) {
-    cudaGetLastError();
-    return false;
+Status Workspace::Impl::stream(cudaStream_t* s) {
+  if (own_stream == nullptr) {
+    VHX_CUDA_TRY(cudaStreamCreateWithFlags(&own_stream, cudaStreamNonBlocking));
   }
-  return st != cudaStreamCaptureStatusNone;
+  *s = own_stream;
+  return Status::Ok();
 }
 
-Status Workspace::Impl::ensure_pixels(std::uint64_t pixels, int frames, cudaStream_t stream) {
-  if (pixels <= pixel_cap && frames <= frame_cap && dstats.bytes() >= detail::stats_bytes(frames)) {
-    return Status::Ok();
-  }
-  if (capturing(stream)) {
+Status Workspace::Impl::replan(const PlanShape& shape, cudaStream_t stream) {
+  if (detail::stream_capturing(stream)) {
     return Status(Code::kCapacityExceeded,
-                  "the workspace holds " + std::to_string(pixel_cap) + " pixels and " +
-                      std::to_string(frame_cap) + " frames but this call needs " +
-                      std::to_string(pixels) + " and " + std::to_string(frames) +
-                      "; call reserve() before capturing a graph",
-                  pixels);
+                  "the workspace holds " + std::to_string(plan.pixels()) + " pixels, " +
+                      std::to_string(plan.shape().frames) + " frame(s) and " +
+                      std::to_string(plan.shape().edge_capacity) +
+                      " edges, less than this call needs; call reserve() before capturing a graph",
+                  static_cast<std::uint64_t>(shape.frames) * shape.rows * shape.cols);
   }
-  const std::uint64_t p = std::max(pixels, pixel_cap);
-  const int f = std::max(frames, frame_cap);
-  std::size_t scan = 0;
-  Status s = detail::graph_scan_temp_bytes(p, &scan);
-  if (!s.ok()) return s;
-  // The owner map must be all ones; growing loses it.
-  if (p > pixel_cap) owner_clean = false;
-  if (s.ok()) s = pos.ensure((p + 1) * 4, "pos");
-  if (s.ok()) s = node_pix.ensure(p * 4, "node_pix");
-  if (s.ok()) s = node_d.ensure(p * 4, "node_d");
-  if (s.ok()) s = node_rgb.ensure(p * 4, "node_rgb");
-  if (s.ok()) s = cnt.ensure(p * 4, "cnt");
-  if (s.ok()) s = eoff.ensure((p + 1) * 8, "eoff");
-  if (s.ok()) s = owner.ensure(p * 8, "owner");
-  if (s.ok()) s = scan_temp.ensure(scan, "scan_temp");
-  if (s.ok()) s = dstats.ensure(detail::stats_bytes(f), "stats");
-  if (s.ok()) s = hstats.ensure(detail::stats_bytes(f));
-  if (s.ok()) s = hcount.ensure(16);
-  if (!s.ok()) {
-    pixel_cap = 0;
-    frame_cap = 0;
-    return s;
+  Plan p;
+  VHX_TRY(Plan::create(shape, &p));
+  // Growing frees the old buffers: cudaFree and cudaFreeHost wait for the
+  // work that may still use them.
+  plan = Plan();
+  VHX_TRY(scratch.ensure(p.scratch_bytes(), "the workspace's scratch"));
+  const std::size_t ob = outcome_bytes(shape.frames);
+  if (graph_oc.bytes() < ob) {
+    VHX_TRY(graph_oc.ensure(ob, "the workspace's graph outcome", true));
+    std::memset(graph_oc.as<void>(), 0, ob);
   }
-  pixel_cap = p;
-  frame_cap = f;
-  if (edge_cap == 0) {
-    s = ensure_edges(std::max<std::uint64_t>(std::uint64_t{1} << 16, 2 * p));
-    if (!s.ok()) return s;
+  if (linear_oc.bytes() < ob) {
+    VHX_TRY(linear_oc.ensure(ob, "the workspace's Lin 3D outcome", true));
+    std::memset(linear_oc.as<void>(), 0, ob);
   }
+  plan = p;
   return Status::Ok();
 }
 
-Status Workspace::Impl::ensure_edges(std::uint64_t n) {
-  if (n <= edge_cap) return Status::Ok();
-  Status s = edges.ensure(n * 8, "edges");
-  if (!s.ok()) {
-    edge_cap = 0;
-    return s;
+Status Workspace::Impl::ensure(ConstHintMapView hints, std::uint64_t edges, RankMode mode,
+                               const std::vector<int>* tiles, cudaStream_t stream) {
+  const bool have = plan.scratch_bytes() > 0;
+  const PlanShape& cur = plan.shape();
+  const std::uint64_t pixels = static_cast<std::uint64_t>(hints.frames) * hints.rows * hints.cols;
+  bool fits = have && pixels <= plan.pixels() && hints.frames <= cur.frames &&
+              edges <= cur.edge_capacity &&
+              (mode == RankMode::kKey || cur.rank_mode == RankMode::kSort);
+  if (fits && tiles != nullptr) {
+    fits = detail::linear_slots(hints.rows, hints.cols, hints.frames, *tiles) <= plan.tile_slots();
   }
-  edge_cap = n;
-  sort_ready = false;
-  return Status::Ok();
-}
-
-Status Workspace::Impl::ensure_sort(std::uint64_t n) {
-  if (sort_ready && keys.bytes() >= n * 8) return Status::Ok();
-  std::size_t temp = 0;
-  Status s = detail::graph_sort_temp_bytes(n, &temp);
-  if (s.ok()) s = keys.ensure(n * 8, "keys");
-  if (s.ok()) s = sort_temp.ensure(temp, "sort_temp");
-  sort_ready = s.ok();
-  return s;
+  if (fits) return Status::Ok();
+  PlanShape s;
+  s.rows = have ? std::max(cur.rows, hints.rows) : hints.rows;
+  s.cols = have ? std::max(cur.cols, hints.cols) : hints.cols;
+  s.frames = have ? std::max(cur.frames, hints.frames) : hints.frames;
+  std::uint64_t p = 0;
+  VHX_TRY(detail::check_pixel_count("workspace", s.rows, s.cols, s.frames, &p));
+  s.edge_capacity = std::max(edges, have ? cur.edge_capacity : default_edges(p));
+  s.rank_mode = (mode == RankMode::kSort || (have && cur.rank_mode == RankMode::kSort))
+                    ? RankMode::kSort
+                    : RankMode::kKey;
+  // Lin 3D slots for the finer of the tilings seen, and at least pixels / 16.
+  s.tiles = {4};
+  if (have && detail::linear_slots(s.rows, s.cols, s.frames, cur.tiles) >
+                  detail::linear_slots(s.rows, s.cols, s.frames, s.tiles)) {
+    s.tiles = cur.tiles;
+  }
+  if (tiles != nullptr && detail::linear_slots(s.rows, s.cols, s.frames, *tiles) >
+                              detail::linear_slots(s.rows, s.cols, s.frames, s.tiles)) {
+    s.tiles = *tiles;
+  }
+  return replan(s, stream);
 }
 
 std::size_t Workspace::Impl::bytes() const {
-  return pos.bytes() + node_pix.bytes() + node_d.bytes() + node_rgb.bytes() + cnt.bytes() +
-         eoff.bytes() + owner.bytes() + scan_temp.bytes() + edges.bytes() + keys.bytes() +
-         sort_temp.bytes() + dstats.bytes();
+  return scratch.bytes() + dev_in.bytes() + dev_out.bytes() + dev_img.bytes();
 }
 
 Workspace::Workspace() : impl_(std::make_unique<Impl>()) {}
@@ -132,91 +126,84 @@ Workspace::Workspace(Workspace&&) noexcept = default;
 Workspace& Workspace::operator=(Workspace&&) noexcept = default;
 
 Status Workspace::reserve(int rows, int cols, int frames, std::uint64_t edge_capacity) {
+  detail::ErrorStateGuard guard;
   if (rows < 0 || cols < 0 || frames < 1) {
     return Status(Code::kInvalidArgument, "reserve: rows, cols >= 0 and frames >= 1 expected");
   }
   if (edge_capacity > 0xffffffffull) {
     return Status(Code::kInvalidArgument, "reserve: at most 2^32 - 1 edges");
   }
-  Status s = impl_->bind_device();
-  if (!s.ok()) return s;
-  const std::uint64_t pixels = static_cast<std::uint64_t>(rows) * cols * frames;
-  // An explicit capacity first, so that the default one is not taken.
-  if (edge_capacity > 0) s = impl_->ensure_edges(edge_capacity);
-  if (s.ok()) s = impl_->ensure_pixels(pixels, frames, nullptr);
-  // Lin 3D's per-tile statistics, for tilings of up to pixels / 16 tiles in
-  // all (the default 8,16 needs pixels / 51), so that such calls can be
-  // captured in a graph right after reserve().
-  if (s.ok())
-    s = impl_->slots.ensure(std::max<std::uint64_t>(64, pixels / 16) * sizeof(uint2), "slots");
-  if (s.ok() && !impl_->owner_clean) {
-    VHX_CUDA_TRY(cudaMemset(impl_->owner.as<void>(), 0xff, impl_->owner.bytes()));
-    impl_->owner_clean = true;
-  }
-  return s;
+  std::uint64_t pixels = 0;
+  VHX_TRY(detail::check_pixel_count("reserve", rows, cols, frames, &pixels));
+  VHX_TRY(impl_->bind_device());
+  const HintMapView shape{reinterpret_cast<float*>(16), rows, cols,
+                          static_cast<std::size_t>(cols) * 4, frames};
+  const std::uint64_t edges = edge_capacity > 0 ? edge_capacity : default_edges(pixels);
+  const std::vector<int> fine{4};
+  return impl_->ensure(shape, edges, RankMode::kKey, &fine, nullptr);
 }
 
-std::uint64_t Workspace::edge_capacity() const { return impl_->edge_cap; }
+std::uint64_t Workspace::edge_capacity() const { return impl_->plan.shape().edge_capacity; }
 std::size_t Workspace::device_bytes() const { return impl_->bytes(); }
+const Plan& Workspace::plan() const { return impl_->plan; }
+
+const Outcome& Workspace::graph_outcome() const {
+  if (impl_->graph_oc.bytes() == 0) return empty_outcome_ref();
+  return *impl_->graph_oc.as<const Outcome>();
+}
+const Outcome& Workspace::linear_outcome() const {
+  if (impl_->linear_oc.bytes() == 0) return empty_outcome_ref();
+  return *impl_->linear_oc.as<const Outcome>();
+}
 
 Status Workspace::result() const {
-  Impl& m = *impl_;
-  if (m.last_frames == 0 || !m.graph_call) return Status::Ok();
-  Status s = m.fetch(m.hstats.as<void>(), m.dstats.as<void>(), sizeof(detail::DeviceStatsHeader));
-  if (!s.ok()) return s;
-  const auto* h = m.hstats.as<detail::DeviceStatsHeader>();
-  if (h->overflow == 0) return Status::Ok();
-  if (h->needed_edges > m.last_budget) {
-    return Status(Code::kCapacityExceeded,
-                  "graph expansion needs " + std::to_string(h->needed_edges) +
-                      " edges but the edge budget (max_edges) is " + std::to_string(m.last_budget),
-                  h->needed_edges);
+  const Outcome& g = graph_outcome();
+  if (g.kind == 1) {
+    Status s = outcome_status(g);
+    if (!s.ok()) return s;
   }
-  return Status(Code::kCapacityExceeded,
-                "graph expansion needs " + std::to_string(h->needed_edges) +
-                    " edges but the workspace holds " + std::to_string(m.edge_cap) +
-                    "; reserve() more edges and run it again",
-                h->needed_edges);
+  const Outcome& l = linear_outcome();
+  if (l.kind == 2) return outcome_status(l);
+  return Status::Ok();
 }
 
 ExpandStats Workspace::stats(int frame) const {
-  Impl& m = *impl_;
-  ExpandStats sum;
-  if (m.last_frames == 0) return sum;
-  if (m.graph_call) {
-    if (!m.fetch(m.hstats.as<void>(), m.dstats.as<void>(), detail::stats_bytes(m.last_frames)).ok())
-      return sum;
-    const auto* f = reinterpret_cast<const detail::DeviceFrameStats*>(
-        m.hstats.as<char>() + sizeof(detail::DeviceStatsHeader));
-    for (int k = 0; k < m.last_frames; ++k) {
-      if (frame >= 0 && k != frame) continue;
-      sum.nodes += f[k].nodes;
-      sum.edges += f[k].edges;
-      sum.filled += f[k].filled;
-    }
-    return sum;
+  if (impl_->last_kind == 0) return ExpandStats{};
+  const Outcome& o = impl_->last_kind == 1 ? graph_outcome() : linear_outcome();
+  if (frame < 0) return o.total;
+  if (static_cast<std::uint32_t>(frame) >= o.frames) return ExpandStats{};
+  return o.frame(frame).stats;
+}
+
+Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* image, HintMapView out,
+                    const GraphOptions& options, cudaStream_t stream, RankMode mode) {
+  detail::ErrorStateGuard guard;
+  VHX_TRY(detail::check_graph_call(hints, image, out, options));
+  if (mode != RankMode::kKey && mode != RankMode::kSort) {
+    return detail::invalid("rank mode must be kKey or kSort");
   }
-  // Lin 3D: sum the per-tile slots of every pass.
-  const Impl::LinearLayout& L = m.last_linear;
-  std::size_t count = 0;
-  for (int t : L.tiles) {
-    count += static_cast<std::size_t>((L.rows + t - 1) / t) * ((L.cols + t - 1) / t) * L.frames;
-  }
-  if (!m.hslots.ensure(count * sizeof(uint2)).ok()) return sum;
-  if (!m.fetch(m.hslots.as<void>(), m.slots.as<void>(), count * sizeof(uint2)).ok()) return sum;
-  const uint2* slot = m.hslots.as<uint2>();
-  for (std::size_t k = 0; k < L.tiles.size(); ++k) {
-    const std::size_t per_frame = static_cast<std::size_t>((L.rows + L.tiles[k] - 1) / L.tiles[k]) *
-                                  ((L.cols + L.tiles[k] - 1) / L.tiles[k]);
-    for (int f = 0; f < L.frames; ++f, slot += per_frame) {
-      if (frame >= 0 && f != frame) continue;
-      for (std::size_t i = 0; i < per_frame; ++i) {
-        if (k == 0) sum.nodes += slot[i].x;
-        sum.filled += slot[i].y;
-      }
-    }
-  }
-  return sum;
+  Workspace::Impl& w = *ws.impl();
+  VHX_TRY(w.bind_device());
+  VHX_TRY(w.ensure(hints, 0, mode, nullptr, stream));
+  detail::ScratchCarve c;
+  VHX_TRY(detail::carve_scratch(w.plan, w.view(), &c));
+  w.last_kind = 1;
+  return detail::graph_expand_carved(w.plan, c, hints, image, out, options,
+                                     w.graph_oc.as<Outcome>(), stream, mode);
+}
+
+Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
+                     const LinearOptions& options, cudaStream_t stream) {
+  detail::ErrorStateGuard guard;
+  VHX_TRY(detail::check_linear_call(hints, out, options));
+  Workspace::Impl& w = *ws.impl();
+  VHX_TRY(w.bind_device());
+  VHX_TRY(w.ensure(hints, 0, RankMode::kKey, &options.tiles, stream));
+  detail::ScratchCarve c;
+  VHX_TRY(detail::carve_scratch(w.plan, w.view(), &c));
+  w.last_kind = 2;
+  return detail::linear_expand_carved(w.plan, c, hints, out, options, w.linear_oc.as<Outcome>(),
+                                      stream);
 }
 
 }  // namespace cuda

@@ -5,8 +5,11 @@
 #include <cuda_runtime_api.h>
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
 #include <cstring>
 #include <random>
+#include <thread>
 
 #include "test_util.h"
 #include "vhx/cuda.h"
@@ -63,6 +66,15 @@ struct DevMaps {
     return v;
   }
 };
+
+HintMap sanitized(const HintMap& h) {
+  HintMap o(h.rows(), h.cols());
+  for (std::size_t k = 0; k < h.values().size(); ++k) {
+    const float v = h.values()[k];
+    o.values()[k] = (v > 0.f && std::isfinite(v)) ? v : 0.f;
+  }
+  return o;
+}
 
 struct DevImage {
   std::uint8_t* base = nullptr;
@@ -151,7 +163,12 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream,
   ASSERT_TRUE(first.ok()) << first.to_string();
   ASSERT_EQ(cudaStreamSynchronize(stream), cudaSuccess);
   if (ws.result().code() == vhx::Code::kCapacityExceeded) {  // grow, as a caller would
-    ASSERT_EQ(d_out.raw(), before) << "an overflowing call wrote its output";
+    // A frame that did not fit comes back as its sanitised input.
+    const int f0 = static_cast<int>(ws.graph_outcome().frames - ws.graph_outcome().frames_failed);
+    for (int f = f0; f < c.frames; ++f) {
+      ASSERT_EQ(ws.graph_outcome().frame(f).code, static_cast<int>(vhx::Code::kCapacityExceeded));
+      ASSERT_TRUE(vhx_test::SameBits(d_out.download(f).view(), sanitized(in[f]).view()));
+    }
     ASSERT_TRUE(ws.reserve(c.rows, c.cols, c.frames, ws.result().needed()).ok());
     ASSERT_TRUE(vhx::cuda::graph_expand(ws, d_in.view(), gimg, d_out.view(), o, stream, mode).ok());
     ASSERT_EQ(cudaStreamSynchronize(stream), cudaSuccess);
@@ -213,7 +230,7 @@ TEST_F(CudaTest, DenseMapsAndLargeRadii) {
   }
 }
 
-TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndWritesNothing) {
+TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndLeavesTheSanitisedInput) {
   std::mt19937 rng(17);
   HintMap h = vhx_test::random_hints(rng, 50, 60, 0.3);
   HintMap want(50, 60);
@@ -224,7 +241,6 @@ TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndWritesNothing) {
   ASSERT_TRUE(ws.reserve(50, 60, 1, st.edges - 1).ok());
   DevMaps d_in(50, 60, 1, 0, 0), d_out(50, 60, 1, 0, 0);
   d_in.upload(0, h);
-  const std::vector<unsigned char> before = d_out.raw();
   ASSERT_TRUE(
       vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_)
           .ok());
@@ -233,7 +249,10 @@ TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndWritesNothing) {
   EXPECT_EQ(r.code(), vhx::Code::kCapacityExceeded);
   EXPECT_EQ(r.needed(), st.edges);
   EXPECT_NE(r.message().find("reserve()"), std::string::npos) << r.message();
-  EXPECT_EQ(d_out.raw(), before) << "the output was written";
+  EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), sanitized(h).view()))
+      << "an overflowing frame must come back as its sanitised input";
+  EXPECT_EQ(ws.stats().filled, 0u);
+  EXPECT_EQ(ws.stats().edges, st.edges);
   // The budget, when it is the limit, is named as such.
   GraphOptions tight;
   tight.max_edges = 10;
@@ -241,7 +260,7 @@ TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndWritesNothing) {
   CUDA_OK(cudaStreamSynchronize(stream_));
   r = ws.result();
   EXPECT_NE(r.message().find("edge budget (max_edges) is 10"), std::string::npos) << r.message();
-  EXPECT_EQ(d_out.raw(), before);
+  EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), sanitized(h).view()));
   // Enough edges: the same call succeeds, and the owner map was left clean.
   ASSERT_TRUE(ws.reserve(50, 60, 1, st.edges).ok());
   ASSERT_TRUE(
@@ -414,6 +433,438 @@ TEST_F(CudaTest, BadArgumentsAreRefusedBeforeAnyWork) {
   const vhx::Status s = vhx::cuda::graph_expand(ws, d.view(), nullptr, d.view(), o, stream_);
   EXPECT_EQ(s.code(), vhx::Code::kInvalidArgument);
   EXPECT_EQ(ws.device_bytes(), 0u);
+}
+
+// ---- plan + caller scratch, stream-ordered outcomes (issue 8) -------------------
+
+// Pinned host memory for outcomes, mapped into the device's address space.
+struct PinnedOutcome {
+  vhx::cuda::Outcome* p = nullptr;
+  explicit PinnedOutcome(int frames) {
+    EXPECT_EQ(cudaHostAlloc(reinterpret_cast<void**>(&p), vhx::cuda::outcome_bytes(frames),
+                            cudaHostAllocMapped),
+              cudaSuccess);
+    std::memset(static_cast<void*>(p), 0x5a, vhx::cuda::outcome_bytes(frames));
+  }
+  ~PinnedOutcome() { cudaFreeHost(p); }
+};
+
+// Shapes vhx cannot hold are refused by Plan::create before it touches the
+// GPU (this runs, and passes, without one).
+TEST(CudaPlan, ShapesBeyondTheLimitsAreRefusedWithoutAllocating) {
+  vhx::cuda::Plan plan;
+  vhx::cuda::PlanShape s;
+  s.rows = 65536;
+  s.cols = 65536;
+  vhx::Status st = vhx::cuda::Plan::create(s, &plan);
+  EXPECT_EQ(st.code(), vhx::Code::kInvalidArgument);
+  EXPECT_NE(st.message().find("2^32 - 1"), std::string::npos) << st.message();
+  s.rows = 1000;
+  s.cols = 1000;
+  s.frames = 5000;  // 5e9 pixels
+  EXPECT_EQ(vhx::cuda::Plan::create(s, &plan).code(), vhx::Code::kInvalidArgument);
+  s.frames = 1;
+  s.edge_capacity = std::uint64_t{1} << 32;
+  st = vhx::cuda::Plan::create(s, &plan);
+  EXPECT_EQ(st.code(), vhx::Code::kInvalidArgument);
+  EXPECT_NE(st.message().find("edge_capacity"), std::string::npos) << st.message();
+  s.edge_capacity = 100;
+  s.tiles = {8, 0};
+  EXPECT_EQ(vhx::cuda::Plan::create(s, &plan).code(), vhx::Code::kInvalidArgument);
+  EXPECT_EQ(plan.scratch_bytes(), 0u);
+}
+
+// The CUB-style path: the caller sizes and owns the scratch (poisoned before
+// every call: nothing may be kept in it), the outcome lands in device memory
+// or in mapped pinned memory, and everything equals the CPU.
+TEST_F(CudaTest, PlanWithCallerScratchEqualsTheCpu) {
+  std::mt19937 rng(808);
+  for (int k = 0; k < vhx_test::cases(60); ++k) {
+    const int rows = 1 + static_cast<int>(rng() % 80), cols = 1 + static_cast<int>(rng() % 120);
+    const int frames = 1 + static_cast<int>(rng() % 4);
+    vhx::cuda::PlanShape shape;
+    shape.rows = rows + static_cast<int>(rng() % 5);  // calls may be smaller than the plan
+    shape.cols = cols;
+    shape.frames = frames + static_cast<int>(rng() % 2);
+    shape.edge_capacity = 1 << 18;
+    shape.rank_mode = rng() % 4 == 0 ? vhx::cuda::RankMode::kSort : vhx::cuda::RankMode::kKey;
+    vhx::cuda::Plan plan;
+    ASSERT_TRUE(vhx::cuda::Plan::create(shape, &plan).ok());
+    char* raw = nullptr;
+    const std::size_t offset = rng() % 64;  // any alignment
+    CUDA_OK(cudaMalloc(reinterpret_cast<void**>(&raw), plan.scratch_bytes() + offset));
+    const vhx::cuda::Scratch scratch{raw + offset, plan.scratch_bytes()};
+    // Too small a scratch is refused before any work.
+    EXPECT_EQ(vhx::cuda::graph_expand(plan, {scratch.data, scratch.bytes - 1}, vhx::HintMapView{},
+                                      nullptr, vhx::HintMapView{}, GraphOptions{}, nullptr, stream_)
+                  .code(),
+              vhx::Code::kInvalidArgument);
+
+    GraphOptions go;
+    go.radius = std::array<float, 4>{2.f, 5.f, 8.f, 20.f}[rng() % 4];
+    LinearOptions lo;
+    std::vector<HintMap> in;
+    std::vector<vhx::Image> img;
+    DevMaps d_in(rows, cols, frames, static_cast<int>(rng() % 3), 1);
+    DevMaps d_g(rows, cols, frames, 1, 0), d_l(rows, cols, frames, 0, 1);
+    for (int f = 0; f < frames; ++f) {
+      in.push_back(vhx_test::random_hints(rng, rows, cols, 0.05 + 0.1 * (rng() % 4)));
+      img.push_back(vhx_test::random_image(rng, rows, cols, 3));
+      d_in.upload(f, in[f]);
+    }
+    DevImage d_img(img, 2);
+    PinnedOutcome pinned(frames);
+    vhx::cuda::Outcome* dev_oc = nullptr;
+    CUDA_OK(cudaMalloc(reinterpret_cast<void**>(&dev_oc), vhx::cuda::outcome_bytes(frames)));
+    CUDA_OK(cudaMemset(raw, 0xA5, plan.scratch_bytes() + offset));
+    ASSERT_TRUE(vhx::cuda::graph_expand(plan, scratch, d_in.view(), &d_img.view, d_g.view(), go,
+                                        pinned.p, stream_)
+                    .ok());
+    CUDA_OK(cudaMemsetAsync(raw, 0x5A, plan.scratch_bytes() + offset, stream_));
+    ASSERT_TRUE(
+        vhx::cuda::linear_expand(plan, scratch, d_g.view(), d_l.view(), lo, dev_oc, stream_).ok());
+    CUDA_OK(cudaStreamSynchronize(stream_));
+    std::vector<unsigned char> lin_oc(vhx::cuda::outcome_bytes(frames));
+    CUDA_OK(cudaMemcpy(lin_oc.data(), dev_oc, lin_oc.size(), cudaMemcpyDeviceToHost));
+    const auto* loc = reinterpret_cast<const vhx::cuda::Outcome*>(lin_oc.data());
+    ASSERT_TRUE(vhx::cuda::outcome_status(*pinned.p).ok());
+    EXPECT_EQ(pinned.p->kind, 1u);
+    EXPECT_EQ(loc->kind, 2u);
+    ASSERT_EQ(pinned.p->frames, static_cast<unsigned>(frames));
+    ExpandStats gsum, lsum;
+    for (int f = 0; f < frames; ++f) {
+      HintMap g(rows, cols), l(rows, cols);
+      ExpandStats gst, lst;
+      const vhx::ImageView iv = img[f].view();
+      ASSERT_TRUE(vhx::graph_expand(in[f].view(), &iv, g.view(), go, &gst).ok());
+      ASSERT_TRUE(vhx::linear_expand(g.view(), l.view(), lo, &lst).ok());
+      ASSERT_TRUE(vhx_test::SameBits(d_g.download(f).view(), g.view())) << "case " << k;
+      ASSERT_TRUE(vhx_test::SameBits(d_l.download(f).view(), l.view())) << "case " << k;
+      EXPECT_EQ(pinned.p->frame(f).stats, gst);
+      EXPECT_EQ(pinned.p->frame(f).code, 0);
+      EXPECT_EQ(loc->frame(f).stats, lst);
+      gsum += gst;
+      lsum += lst;
+    }
+    EXPECT_EQ(pinned.p->total, gsum);
+    EXPECT_EQ(loc->total, lsum);
+    cudaFree(dev_oc);
+    cudaFree(raw);
+  }
+}
+
+// Pageable host memory cannot be written by the stream without a sync.
+TEST_F(CudaTest, PageableOutcomeMemoryIsRefused) {
+  vhx::cuda::PlanShape shape;
+  shape.rows = 8;
+  shape.cols = 8;
+  vhx::cuda::Plan plan;
+  ASSERT_TRUE(vhx::cuda::Plan::create(shape, &plan).ok());
+  void* scratch = nullptr;
+  CUDA_OK(cudaMalloc(&scratch, plan.scratch_bytes()));
+  DevMaps d(8, 8, 1, 0, 0);
+  std::vector<std::uint64_t> host(vhx::cuda::outcome_bytes(1) / 8);
+  const vhx::Status s = vhx::cuda::graph_expand(
+      plan, {scratch, plan.scratch_bytes()}, d.view(), nullptr, d.view(), GraphOptions{},
+      reinterpret_cast<vhx::cuda::Outcome*>(host.data()), stream_);
+  EXPECT_EQ(s.code(), vhx::Code::kInvalidArgument);
+  EXPECT_NE(s.message().find("pageable"), std::string::npos) << s.message();
+  cudaFree(scratch);
+}
+
+// The README's chain, graph_expand -> linear_expand on one workspace, with a
+// graph call that overflows: the overflow is still reported after the linear
+// call, the graph output is the sanitised input, and Lin 3D ran on exactly
+// that. Then the same chain captured in a CUDA graph and replayed with inputs
+// that overflow and that fit: each replay's outcome is read from mapped
+// memory after an event, with no copy and no sync of the stream.
+TEST_F(CudaTest, TheChainCannotSwallowAnOverflowEvenInAReplayedGraph) {
+  const int rows = 48, cols = 64, frames = 3;
+  std::mt19937 rng(3003);
+  std::vector<HintMap> sparse, dense;
+  for (int f = 0; f < frames; ++f) {
+    sparse.push_back(vhx_test::random_hints(rng, rows, cols, 0.01));
+    dense.push_back(vhx_test::random_hints(rng, rows, cols, 0.5));
+  }
+  ExpandStats sparse_st;
+  for (const HintMap& h : sparse) {
+    ExpandStats st;
+    HintMap o(rows, cols);
+    ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, o.view(), GraphOptions{}, &st).ok());
+    sparse_st += st;
+  }
+  vhx::cuda::Workspace ws;
+  ASSERT_TRUE(ws.reserve(rows, cols, frames, sparse_st.edges + 10).ok());
+  DevMaps d_in(rows, cols, frames, 0, 0), d_g(rows, cols, frames, 0, 0),
+      d_l(rows, cols, frames, 0, 0);
+
+  auto check = [&](const std::vector<HintMap>& in, bool overflow) {
+    for (int f = 0; f < frames; ++f) {
+      const bool fits = ws.graph_outcome().frame(f).code == 0;
+      if (overflow && f == frames - 1) {
+        EXPECT_FALSE(fits);
+      }
+      HintMap g(rows, cols), l(rows, cols);
+      if (fits) {
+        ASSERT_TRUE(
+            vhx::graph_expand(in[f].view(), nullptr, g.view(), GraphOptions{}, nullptr).ok());
+      } else {
+        g = sanitized(in[f]);
+      }
+      ASSERT_TRUE(vhx::linear_expand(g.view(), l.view(), LinearOptions{}, nullptr).ok());
+      EXPECT_TRUE(vhx_test::SameBits(d_g.download(f).view(), g.view())) << "frame " << f;
+      EXPECT_TRUE(vhx_test::SameBits(d_l.download(f).view(), l.view())) << "frame " << f;
+    }
+    const vhx::Status r = ws.result();
+    if (overflow) {
+      EXPECT_EQ(r.code(), vhx::Code::kCapacityExceeded) << r.to_string();
+      EXPECT_GT(r.needed(), ws.edge_capacity());
+      EXPECT_GT(ws.graph_outcome().frames_failed, 0u);
+    } else {
+      EXPECT_TRUE(r.ok()) << r.to_string();
+    }
+  };
+
+  // Eager.
+  for (int f = 0; f < frames; ++f) d_in.upload(f, dense[f]);
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_g.view(), GraphOptions{}, stream_).ok());
+  ASSERT_TRUE(vhx::cuda::linear_expand(ws, d_g.view(), d_l.view(), LinearOptions{}, stream_).ok());
+  CUDA_OK(cudaStreamSynchronize(stream_));
+  check(dense, true);
+  if (HasFatalFailure()) return;
+
+  // Captured once, replayed on new inputs.
+  cudaGraph_t graph;
+  CUDA_OK(cudaStreamBeginCapture(stream_, cudaStreamCaptureModeThreadLocal));
+  const vhx::Status a =
+      vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_g.view(), GraphOptions{}, stream_);
+  const vhx::Status b =
+      vhx::cuda::linear_expand(ws, d_g.view(), d_l.view(), LinearOptions{}, stream_);
+  CUDA_OK(cudaStreamEndCapture(stream_, &graph));
+  ASSERT_TRUE(a.ok()) << a.to_string();
+  ASSERT_TRUE(b.ok()) << b.to_string();
+  cudaGraphExec_t exec;
+  CUDA_OK(cudaGraphInstantiate(&exec, graph, 0));
+  cudaEvent_t done;
+  CUDA_OK(cudaEventCreateWithFlags(&done, cudaEventDisableTiming));
+  for (int replay = 0; replay < 4; ++replay) {
+    const bool overflow = replay % 2 == 0;
+    const std::vector<HintMap>& in = overflow ? dense : sparse;
+    for (int f = 0; f < frames; ++f) d_in.upload(f, in[f]);
+    CUDA_OK(cudaGraphLaunch(exec, stream_));
+    CUDA_OK(cudaEventRecord(done, stream_));
+    CUDA_OK(cudaEventSynchronize(done));  // the plugin's own event; no stream sync
+    check(in, overflow);
+    if (HasFatalFailure()) break;
+  }
+  cudaEventDestroy(done);
+  cudaGraphExecDestroy(exec);
+  cudaGraphDestroy(graph);
+}
+
+// Frames that fit are expanded even when a later frame of the batch does not.
+TEST_F(CudaTest, FramesBeforeTheOverflowAreExpanded) {
+  const int rows = 40, cols = 50;
+  std::mt19937 rng(77);
+  std::vector<HintMap> in{vhx_test::random_hints(rng, rows, cols, 0.02),
+                          vhx_test::random_hints(rng, rows, cols, 0.6),
+                          vhx_test::random_hints(rng, rows, cols, 0.02)};
+  std::vector<ExpandStats> st(3);
+  std::vector<HintMap> want;
+  for (int f = 0; f < 3; ++f) {
+    want.emplace_back(rows, cols);
+    ASSERT_TRUE(
+        vhx::graph_expand(in[f].view(), nullptr, want[f].view(), GraphOptions{}, &st[f]).ok());
+  }
+  vhx::cuda::Workspace ws;
+  ASSERT_TRUE(ws.reserve(rows, cols, 3, st[0].edges + st[1].edges / 2).ok());
+  DevMaps d_in(rows, cols, 3, 0, 0), d_out(rows, cols, 3, 0, 0);
+  for (int f = 0; f < 3; ++f) d_in.upload(f, in[f]);
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_)
+          .ok());
+  CUDA_OK(cudaStreamSynchronize(stream_));
+  const vhx::cuda::Outcome& oc = ws.graph_outcome();
+  EXPECT_EQ(oc.frames_failed, 2u);
+  EXPECT_EQ(oc.edges_needed, st[0].edges + st[1].edges + st[2].edges);
+  EXPECT_EQ(oc.frame(0).code, 0);
+  EXPECT_EQ(oc.frame(1).code, static_cast<int>(vhx::Code::kCapacityExceeded));
+  EXPECT_EQ(oc.frame(2).code, static_cast<int>(vhx::Code::kCapacityExceeded));
+  EXPECT_EQ(oc.frame(0).stats, st[0]);
+  EXPECT_EQ(oc.frame(1).stats.edges, st[1].edges);
+  EXPECT_EQ(oc.frame(1).stats.filled, 0u);
+  EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), want[0].view()));
+  EXPECT_TRUE(vhx_test::SameBits(d_out.download(1).view(), sanitized(in[1]).view()));
+  EXPECT_TRUE(vhx_test::SameBits(d_out.download(2).view(), sanitized(in[2]).view()));
+}
+
+// An error the application left pending is neither cleared nor taken for
+// vhx's; vhx leaves none of its own behind.
+TEST_F(CudaTest, TheApplicationsPendingErrorIsLeftAlone) {
+  DevMaps d(20, 30, 1, 0, 0);
+  std::mt19937 rng(5);
+  d.upload(0, vhx_test::random_hints(rng, 20, 30, 0.1));
+  vhx::cuda::Workspace ws;
+  ASSERT_EQ(cudaPeekAtLastError(), cudaSuccess);
+  // Plant a (non-sticky) error, as an application's failed call would.
+  ASSERT_NE(cudaFree(reinterpret_cast<void*>(0x10)), cudaSuccess);
+  const cudaError_t planted = cudaPeekAtLastError();
+  ASSERT_NE(planted, cudaSuccess);
+  EXPECT_TRUE(
+      vhx::cuda::graph_expand(ws, d.view(), nullptr, d.view(), GraphOptions{}, stream_).ok());
+  EXPECT_TRUE(vhx::cuda::linear_expand(ws, d.view(), d.view(), LinearOptions{}, stream_).ok());
+  EXPECT_EQ(cudaPeekAtLastError(), planted) << "vhx cleared or replaced the application's error";
+  EXPECT_EQ(cudaGetLastError(), planted);
+  CUDA_OK(cudaStreamSynchronize(stream_));
+  // A vhx call that fails inside CUDA (here: far too much memory) reports it
+  // as a Status naming the buffer and the bytes, and leaves no error behind.
+  vhx::cuda::Workspace big;
+  const vhx::Status s = big.reserve(46000, 46000, 2, 0xffffffffull);
+  EXPECT_EQ(s.code(), vhx::Code::kOutOfMemory) << s.to_string();
+  EXPECT_NE(s.message().find("scratch"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("bytes"), std::string::npos) << s.message();
+  EXPECT_EQ(cudaPeekAtLastError(), cudaSuccess);
+}
+
+// Two streams with their own scratch, and several host threads with their
+// own workspaces (and the per-thread, per-device one behind Backend::kCuda),
+// all at once: every result equals the CPU.
+TEST_F(CudaTest, StreamsAndThreadsRunConcurrently) {
+  const int rows = 120, cols = 160, frames = 2;
+  std::mt19937 rng(1234);
+  std::vector<HintMap> in;
+  std::vector<HintMap> want;
+  for (int k = 0; k < 8; ++k) {
+    in.push_back(vhx_test::random_hints(rng, rows, cols, 0.03 + 0.02 * k));
+    want.emplace_back(rows, cols);
+    ASSERT_TRUE(
+        vhx::graph_expand(in[k].view(), nullptr, want[k].view(), GraphOptions{}, nullptr).ok());
+  }
+  // Two streams, two scratches, one plan.
+  vhx::cuda::PlanShape shape;
+  shape.rows = rows;
+  shape.cols = cols;
+  shape.frames = frames;
+  vhx::cuda::Plan plan;
+  ASSERT_TRUE(vhx::cuda::Plan::create(shape, &plan).ok());
+  cudaStream_t s2;
+  CUDA_OK(cudaStreamCreateWithFlags(&s2, cudaStreamNonBlocking));
+  void *a = nullptr, *b = nullptr;
+  CUDA_OK(cudaMalloc(&a, plan.scratch_bytes()));
+  CUDA_OK(cudaMalloc(&b, plan.scratch_bytes()));
+  DevMaps ia(rows, cols, frames, 0, 0), ib(rows, cols, frames, 0, 0);
+  DevMaps oa(rows, cols, frames, 0, 0), ob(rows, cols, frames, 0, 0);
+  for (int f = 0; f < frames; ++f) {
+    ia.upload(f, in[f]);
+    ib.upload(f, in[2 + f]);
+  }
+  for (int rep = 0; rep < 20; ++rep) {
+    ASSERT_TRUE(vhx::cuda::graph_expand(plan, {a, plan.scratch_bytes()}, ia.view(), nullptr,
+                                        oa.view(), GraphOptions{}, nullptr, stream_)
+                    .ok());
+    ASSERT_TRUE(vhx::cuda::graph_expand(plan, {b, plan.scratch_bytes()}, ib.view(), nullptr,
+                                        ob.view(), GraphOptions{}, nullptr, s2)
+                    .ok());
+  }
+  CUDA_OK(cudaStreamSynchronize(stream_));
+  CUDA_OK(cudaStreamSynchronize(s2));
+  for (int f = 0; f < frames; ++f) {
+    EXPECT_TRUE(vhx_test::SameBits(oa.download(f).view(), want[f].view()));
+    EXPECT_TRUE(vhx_test::SameBits(ob.download(f).view(), want[2 + f].view()));
+  }
+  cudaFree(a);
+  cudaFree(b);
+  cudaStreamDestroy(s2);
+  // Host threads.
+  std::vector<std::thread> threads;
+  std::vector<int> ok(8, 0);
+  for (int t = 0; t < 8; ++t) {
+    threads.emplace_back([&, t] {
+      bool good = true;
+      for (int rep = 0; rep < 10 && good; ++rep) {
+        HintMap out(rows, cols);
+        vhx::Status s;
+        if (t % 2 == 0) {
+          s = vhx::graph_expand(in[t].view(), nullptr, out.view(), GraphOptions{}, nullptr,
+                                vhx::Backend::kCuda);
+        } else {
+          thread_local vhx::cuda::Workspace own;
+          s = vhx::cuda::graph_expand_host(own, in[t].view(), nullptr, out.view(), GraphOptions{},
+                                           nullptr);
+        }
+        good = s.ok() && vhx_test::SameBits(out.view(), want[t].view());
+      }
+      ok[t] = good ? 1 : 0;
+    });
+  }
+  for (std::thread& th : threads) th.join();
+  for (int t = 0; t < 8; ++t) EXPECT_EQ(ok[t], 1) << "thread " << t;
+}
+
+// One batch of more than 2^31 bytes (1200 KITTI-sized frames, 2.2 GB in and
+// 2.2 GB out): byte offsets past 2^31 are computed in 64 bits.
+TEST_F(CudaTest, ABatchOfMoreThanTwoGigabytes) {
+  const int rows = 375, cols = 1242, frames = 1200;
+  const std::size_t frame_bytes = static_cast<std::size_t>(rows) * cols * 4;
+  ASSERT_GT(frame_bytes * frames, std::size_t{1} << 31);
+  std::mt19937 rng(2031);
+  std::vector<HintMap> kinds;
+  for (int k = 0; k < 3; ++k)
+    kinds.push_back(vhx_test::random_hints(rng, rows, cols, 0.002 * (k + 1)));
+  float *d_in = nullptr, *d_out = nullptr;
+  if (cudaMalloc(reinterpret_cast<void**>(&d_in), frame_bytes * frames) != cudaSuccess ||
+      cudaMalloc(reinterpret_cast<void**>(&d_out), frame_bytes * frames) != cudaSuccess) {
+    cudaFree(d_in);
+    (void)cudaGetLastError();
+    GTEST_SKIP() << "not enough GPU memory for a 4.4 GB test";
+  }
+  for (int f = 0; f < frames; ++f) {
+    CUDA_OK(cudaMemcpy(reinterpret_cast<char*>(d_in) + frame_bytes * f, kinds[f % 3].data(),
+                       frame_bytes, cudaMemcpyHostToDevice));
+  }
+  const vhx::ConstHintMapView in{d_in, rows, cols, static_cast<std::size_t>(cols) * 4, frames};
+  const vhx::HintMapView out{d_out, rows, cols, static_cast<std::size_t>(cols) * 4, frames};
+  std::vector<HintMap> g(3, HintMap(rows, cols)), l(3, HintMap(rows, cols));
+  std::vector<ExpandStats> gst(3), lst(3);
+  GraphOptions go;
+  go.radius = 20.f;
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(vhx::graph_expand(kinds[k].view(), nullptr, g[k].view(), go, &gst[k]).ok());
+    ASSERT_TRUE(vhx::linear_expand(kinds[k].view(), l[k].view(), LinearOptions{}, &lst[k]).ok());
+  }
+  std::uint64_t edges = 0;
+  for (int f = 0; f < frames; ++f) edges += gst[f % 3].edges;
+  vhx::cuda::Workspace ws;
+  vhx::Status s = ws.reserve(rows, cols, frames, edges);
+  if (s.code() == vhx::Code::kOutOfMemory) {
+    cudaFree(d_in);
+    cudaFree(d_out);
+    GTEST_SKIP() << s.to_string();
+  }
+  ASSERT_TRUE(s.ok()) << s.to_string();
+  auto download = [&](int f) {
+    HintMap m(rows, cols);
+    EXPECT_EQ(cudaMemcpy(m.data(), reinterpret_cast<char*>(d_out) + frame_bytes * f, frame_bytes,
+                         cudaMemcpyDeviceToHost),
+              cudaSuccess);
+    return m;
+  };
+  ASSERT_TRUE(vhx::cuda::graph_expand(ws, in, nullptr, out, go, stream_).ok());
+  CUDA_OK(cudaStreamSynchronize(stream_));
+  ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
+  for (int f : {0, 1, 2, 700, 1198, 1199}) {
+    EXPECT_TRUE(vhx_test::SameBits(download(f).view(), g[f % 3].view())) << "frame " << f;
+    EXPECT_EQ(ws.stats(f), gst[f % 3]) << "frame " << f;
+  }
+  ASSERT_TRUE(vhx::cuda::linear_expand(ws, in, out, LinearOptions{}, stream_).ok());
+  CUDA_OK(cudaStreamSynchronize(stream_));
+  for (int f : {0, 1, 2, 700, 1198, 1199}) {
+    EXPECT_TRUE(vhx_test::SameBits(download(f).view(), l[f % 3].view())) << "frame " << f;
+    EXPECT_EQ(ws.stats(f), lst[f % 3]) << "frame " << f;
+  }
+  cudaFree(d_in);
+  cudaFree(d_out);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "oracle.h"
 #include "test_util.h"
 #include "vhx/graph.h"
 
@@ -59,6 +60,59 @@ TEST_P(GraphRules, SpecWorkedExampleSameRow) {
   EXPECT_EQ(st.nodes, 2u);
   EXPECT_EQ(st.edges, 1u);
   EXPECT_EQ(st.filled, 3u);
+}
+
+// Radii above 4096: float(q) no longer represents every integer, so a
+// search window taken from sqrt(R*R) misses pairs the float32 test accepts
+// (issue 8). Every backend agrees with the brute-force oracle at every radius
+// vhx accepts.
+TEST_P(GraphRules, LargeRadiiOnOneRowMapsMatchTheOracle) {
+  struct Case {
+    int cols;
+    float radius;
+    int a, b;   // hint columns
+    int edges;  // what the float32 test decides
+  };
+  for (const Case& c : {Case{4098, 4097.f, 0, 4097, 1}, Case{4098, 4096.9f, 0, 4097, 0},
+                        Case{65536, 65535.f, 0, 65535, 1}, Case{65537, 65535.f, 0, 65536, 0},
+                        Case{20001, 20000.f, 0, 20000, 1}}) {
+    HintMap h(1, c.cols);
+    h.at(0, c.a) = 3.f;
+    h.at(0, c.b) = 3.f;  // dd = 0: s = float(q), the boundary case
+    GraphOptions o;
+    o.radius = c.radius;
+    ExpandStats st, want_st;
+    HintMap out = expand(h, o, nullptr, &st);
+    HintMap want = vhx_test::oracle_expand(h, nullptr, o, &want_st);
+    EXPECT_EQ(st.edges, static_cast<std::uint64_t>(c.edges)) << "R = " << c.radius;
+    EXPECT_EQ(st, want_st) << "R = " << c.radius;
+    EXPECT_TRUE(vhx_test::SameBits(out.view(), want.view())) << "R = " << c.radius;
+    if (c.edges == 1) {
+      EXPECT_EQ(st.filled, static_cast<std::uint64_t>(c.b - c.a - 1));
+    }
+  }
+  // Many long edges on one and two rows, random disparities.
+  std::mt19937 rng(4097);
+  for (float radius : {4097.f, 9000.5f, 65535.f}) {
+    for (int rows : {1, 2}) {
+      HintMap h(rows, 70000);
+      const int span = std::min(70000, static_cast<int>(2 * radius));
+      for (int k = 0; k < 24; ++k) {
+        h.at(static_cast<int>(rng() % rows), static_cast<int>(rng() % span)) =
+            std::uniform_real_distribution<float>(1.f, 500.f)(rng);
+      }
+      GraphOptions o;
+      o.radius = radius;
+      o.order = rng() % 2 ? vhx::EdgeOrder::kLength2d : vhx::EdgeOrder::kLength3d;
+      ExpandStats st, want_st;
+      HintMap out = expand(h, o, nullptr, &st);
+      HintMap want = vhx_test::oracle_expand(h, nullptr, o, &want_st);
+      EXPECT_EQ(st, want_st) << "R = " << radius << ", " << rows << " row(s)";
+      EXPECT_GT(st.edges, 10u);
+      EXPECT_TRUE(vhx_test::SameBits(out.view(), want.view()))
+          << "R = " << radius << ", " << rows << " row(s)";
+    }
+  }
 }
 
 TEST_P(GraphRules, SameRowIsDrawnBetweenItsHintsWhicheverSideIsHigher) {

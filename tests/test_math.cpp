@@ -3,6 +3,8 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <random>
+#include <vector>
 
 #include "detail/expansion_math.h"
 
@@ -75,11 +77,45 @@ TEST(Math, MaxOffsetWithin) {
   EXPECT_EQ(max_offset_within(63.99f), 7);
   EXPECT_EQ(max_offset_within(2.25f), 1);
   EXPECT_EQ(max_offset_within(0.5f), 0);
-  EXPECT_EQ(max_offset_within(65535.f * 65535.f), 65534);  // R*R rounds down in float32
+  // R*R rounds down in float32, but so does float(q) for q = R*R: the test
+  // accepts q = 65535^2, so the window must reach offset 65535 (issue 8).
+  EXPECT_EQ(max_offset_within(65535.f * 65535.f), 65535);
+  EXPECT_EQ(max_offset_within(4097.f * 4097.f), 4097);
   for (int k = 1; k < 3000; ++k) {
     const float r2 = static_cast<float>(k) * static_cast<float>(k);
     EXPECT_EQ(max_offset_within(r2), k);
     EXPECT_EQ(max_offset_within(std::nextafter(r2, 0.f)), k - 1);
+  }
+}
+
+// max_q_within(r2) is the largest integer q whose float32 rounding is <= r2,
+// at every radius vhx accepts, also above 2^24 where float(q) != q.
+TEST(Math, MaxQWithinIsTheLastIntegerTheFloatTestAccepts) {
+  std::mt19937 rng(8);
+  std::vector<float> radii = {1.f, 1.5f, 8.f, 4096.f, 4097.f, 4097.5f, 8191.f, 20000.f, 65535.f};
+  for (int k = 0; k < 20000; ++k)
+    radii.push_back(std::uniform_real_distribution<float>(0.1f, 65535.f)(rng));
+  for (float R : radii) {
+    const float r2 = R * R;
+    const std::uint64_t q = max_q_within(r2);
+    EXPECT_LE(static_cast<float>(q), r2) << R;
+    EXPECT_GT(static_cast<float>(q + 1), r2) << R;
+    EXPECT_LT(q, std::uint64_t{1} << 32) << R;
+    const std::uint64_t k = isqrt_u64(q);
+    EXPECT_LE(k * k, q);
+    EXPECT_GT((k + 1) * (k + 1), q);
+  }
+  for (std::uint64_t v : {0ull, 1ull, 2ull, 3ull, 4ull, 16777215ull, 16777216ull, 16777217ull,
+                          4294836225ull, 4294967295ull, 4294967296ull, 1099511627775ull}) {
+    const std::uint64_t k = isqrt_u64(v);
+    EXPECT_LE(k * k, v) << v;
+    EXPECT_GT((k + 1) * (k + 1), v) << v;
+  }
+  for (int k = 0; k < 100000; ++k) {
+    const std::uint64_t v = (static_cast<std::uint64_t>(rng()) << 8) ^ rng();
+    const std::uint64_t r = isqrt_u64(v);
+    ASSERT_LE(r * r, v);
+    ASSERT_GT((r + 1) * (r + 1), v);
   }
 }
 

@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <limits>
 
+#include "detail/validate.h"
 #include "test_util.h"
 #include "vhx/graph.h"
 #include "vhx/linear.h"
@@ -124,3 +127,36 @@ TEST(Backends, CudaWithoutCudaSaysSo) {
 }
 
 }  // namespace
+
+// Shapes whose pixel count does not fit vhx's 32-bit pixel, node and edge
+// positions are refused by validation, before anything is read or allocated
+// (the pointers here are never dereferenced). A naive 64-bit product of
+// (2^31 - 1)^3 wraps to a small number; the check must not.
+TEST(Limits, PixelCountsBeyondTheLimitAreRefusedBeforeAnyWork) {
+  auto* fake = reinterpret_cast<float*>(std::uintptr_t{1} << 20);
+  struct Shape {
+    int rows, cols, frames;
+    bool ok;
+  };
+  const int big = std::numeric_limits<int>::max();
+  for (const Shape& s :
+       {Shape{big, big, big, false}, Shape{65536, 65536, 1, false}, Shape{65535, 65537, 1, false},
+        Shape{46341, 46341, 2, false}, Shape{1, big, 3, false}, Shape{65535, 65535, 1, true}}) {
+    vhx::HintMapView v{fake, s.rows, s.cols, static_cast<std::size_t>(s.cols) * 4, s.frames};
+    std::uint64_t pixels = 0;
+    const vhx::Status c =
+        vhx::detail::check_pixel_count("hints", s.rows, s.cols, s.frames, &pixels);
+    EXPECT_EQ(c.ok(), s.ok) << s.rows << "x" << s.cols << "x" << s.frames;
+    if (s.ok) {
+      EXPECT_EQ(pixels, static_cast<std::uint64_t>(s.rows) * s.cols * s.frames);
+      continue;
+    }
+    EXPECT_NE(c.message().find("fewer than 2^32 - 1"), std::string::npos) << c.message();
+    for (vhx::Backend b : vhx_test::built_backends()) {
+      const vhx::Status g = vhx::graph_expand(v, nullptr, v, GraphOptions{}, nullptr, b);
+      EXPECT_EQ(g.code(), vhx::Code::kInvalidArgument) << g.to_string();
+      const vhx::Status l = vhx::linear_expand(v, v, vhx::LinearOptions{}, nullptr, b);
+      EXPECT_EQ(l.code(), vhx::Code::kInvalidArgument) << l.to_string();
+    }
+  }
+}

@@ -209,16 +209,34 @@ VHX_HD float lerp_hint(float fp, float fq, int num, int den) {
   return fadd(fp, fmul(t, fsub(fq, fp)));
 }
 
-// The largest integer k with k*k <= r2 (as real numbers), i.e. the largest row
-// or column offset an edge within the radius can have (s >= float(q) >= dr^2).
-inline int max_offset_within(float r2) {
+// The largest integer q with float(q) <= r2, float(q) rounding to nearest:
+// the largest q = dr^2 + dc^2 an edge within the radius can have, since
+// s = float(q) + dd*dd >= float(q) and rounding is monotone. Exact for every
+// accepted radius: above 2^24 float(q) is not q, and a window built from
+// sqrt(r2) alone would miss pairs the test accepts (R = 4097, q = R^2:
+// float(q) = r2).
+inline std::uint64_t max_q_within(float r2) {
   if (!(r2 > 0.f)) return 0;
-  const double r2d = static_cast<double>(r2);
-  long long k = static_cast<long long>(__builtin_sqrt(r2d));
-  while (static_cast<double>(k + 1) * static_cast<double>(k + 1) <= r2d) ++k;
-  while (k > 0 && static_cast<double>(k) * static_cast<double>(k) > r2d) --k;
-  return static_cast<int>(k);
+  std::uint64_t q = static_cast<std::uint64_t>(r2);  // floor: r2 is an integer above 2^24
+  while (static_cast<float>(q + 1) <= r2) ++q;       // at most half an ulp of r2 (<= 128 steps)
+  return q;
 }
+
+// floor(sqrt(v)) for v < 2^40, exactly (a float estimate, corrected in
+// 64-bit integers; identical on host and device).
+VHX_HD std::uint64_t isqrt_u64(std::uint64_t v) {
+#if defined(__CUDA_ARCH__)
+  std::uint64_t k = static_cast<std::uint64_t>(sqrtf(static_cast<float>(v)));
+#else
+  std::uint64_t k = static_cast<std::uint64_t>(__builtin_sqrtf(static_cast<float>(v)));
+#endif
+  while (k > 0 && k * k > v) --k;
+  while ((k + 1) * (k + 1) <= v) ++k;
+  return k;
+}
+
+// The largest row or column offset an edge within the radius can have.
+inline int max_offset_within(float r2) { return static_cast<int>(isqrt_u64(max_q_within(r2))); }
 
 }  // namespace detail
 }  // namespace vhx

@@ -20,6 +20,9 @@ Status invalid(std::string message);
 Status check_plane(const char* name, const void* data, int rows, int cols, std::size_t pitch,
                    std::size_t elem_bytes, int frames, std::size_t frame_stride, std::size_t align);
 Status check_hints(const char* name, ConstHintMapView v);
+// frames * rows * cols without overflow; vhx takes fewer than 2^32 - 1
+// pixels in one call, so that a pixel, node or edge position fits 32 bits.
+Status check_pixel_count(const char* name, int rows, int cols, int frames, std::uint64_t* pixels);
 // `out` must have the same rows, cols and frames as `in` and must either be
 // the same buffer (same data, pitch and stride) or not overlap it at all.
 Status check_output(ConstHintMapView in, HintMapView out);
