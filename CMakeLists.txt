@@ -22,6 +22,21 @@ set(VHX_CUDA_RUNTIME "Static" CACHE STRING
   "CUDA runtime that vhx's own programs link, and the default for consumers of the installed package: Static or Shared")
 set_property(CACHE VHX_CUDA_RUNTIME PROPERTY STRINGS Static Shared)
 
+option(VHX_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (host code)" OFF)
+option(VHX_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (needs clang; implies the sanitizers)" OFF)
+if(VHX_SANITIZE OR VHX_BUILD_FUZZERS)
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fsanitize=address,undefined>
+                      $<$<COMPILE_LANGUAGE:CXX>:-fno-sanitize-recover=undefined>
+                      $<$<COMPILE_LANGUAGE:CXX>:-fno-omit-frame-pointer>)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(VHX_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "VHX_BUILD_FUZZERS needs clang (configure with CXX=clang++)")
+  endif()
+  add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fsanitize=fuzzer-no-link>)
+endif()
+
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -228,7 +243,10 @@ install(FILES
   cmake/FindVhxOpenCV.cmake
   DESTINATION ${VHX_INSTALL_CMAKEDIR})
 
-# ---- tests and benchmarks ----------------------------------------------------------
+# ---- fuzzing, tests and benchmarks -------------------------------------------------
+if(VHX_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()
 if(VHX_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

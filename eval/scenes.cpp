@@ -25,7 +25,12 @@ Status read_scene_list(const std::string& path, std::vector<Scene>* scenes) {
   std::string bytes;
   Status s = read_file(path, &bytes);
   if (!s.ok()) return s;
-  const std::string dir = fs::path(path).parent_path().string();
+  return parse_scene_list(bytes, fs::path(path).parent_path().string(), path, scenes);
+}
+
+Status parse_scene_list(const std::string& bytes, const std::string& dir, const std::string& path,
+                        std::vector<Scene>* scenes) {
+  Status s;
   std::istringstream in(bytes);
   std::string line;
   int line_no = 0;

@@ -8,7 +8,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <new>
 #include <sstream>
+#include <stdexcept>
 #include <unordered_map>
 
 #include "io/image_codec.h"
@@ -20,6 +22,35 @@ namespace {
 
 Status format_error(const std::string& name, const std::string& what) {
   return Status(Code::kFormatError, name + ": " + what);
+}
+
+// A rows x cols map, or kOutOfMemory naming the bytes asked for.
+Status alloc_map(const std::string& name, long long rows, long long cols, HintMap* m) {
+  Status s = check_map_size(name, rows, cols);
+  if (!s.ok()) return s;
+  try {
+    *m = HintMap(static_cast<int>(rows), static_cast<int>(cols));
+  } catch (const std::bad_alloc&) {
+    return Status(Code::kOutOfMemory,
+                  name + ": cannot allocate a " + std::to_string(cols) + "x" +
+                      std::to_string(rows) + " map (" +
+                      std::to_string(static_cast<std::uint64_t>(rows) * cols * 4) + " bytes)");
+  }
+  return Status::Ok();
+}
+
+// Runs `f`, turning an allocation failure anywhere in it into kOutOfMemory.
+template <class F>
+Status no_throw(const std::string& name, F&& f) {
+  try {
+    return f();
+  } catch (const std::bad_alloc&) {
+    return Status(Code::kOutOfMemory, name + ": out of host memory");
+  } catch (const std::length_error&) {
+    return Status(Code::kOutOfMemory, name + ": out of host memory (length error)");
+  } catch (const std::exception& e) {
+    return Status(Code::kInternal, name + ": unexpected error while decoding: " + e.what());
+  }
 }
 
 std::string lower(std::string s) {
@@ -139,7 +170,9 @@ Status decode_pfm(const std::string& bytes, const std::string& name, HintMap* ou
                                   std::to_string(bytes.size() - pos));
   }
   const bool little = scale < 0.f;
-  HintMap m(static_cast<int>(h), static_cast<int>(w));
+  HintMap m;
+  Status st = alloc_map(name, h, w, &m);
+  if (!st.ok()) return st;
   const auto* p = reinterpret_cast<const unsigned char*>(bytes.data()) + pos;
   for (long long r = 0; r < h; ++r) {
     const long long file_row = h - 1 - r;  // stored bottom-up
@@ -236,8 +269,11 @@ Status decode_npy(const std::string& bytes, const std::string& name, HintMap* ou
   }
   // shape: "(rows, cols)" or "(rows, cols, 1)"
   std::vector<long long> dims;
+  if (shape.size() < 2 || shape.front() != '(' || shape.back() != ')') {
+    return format_error(name, "bad shape '" + shape + "' (expected '(rows, cols)')");
+  }
   {
-    std::string inner = shape.substr(1, shape.size() >= 2 ? shape.size() - 2 : 0);
+    std::string inner = shape.substr(1, shape.size() - 2);
     std::stringstream ss(inner);
     std::string item;
     while (std::getline(ss, item, ',')) {
@@ -260,7 +296,9 @@ Status decode_npy(const std::string& bytes, const std::string& name, HintMap* ou
                                   " bytes of data, the file has " +
                                   std::to_string(bytes.size() - at));
   }
-  HintMap m(static_cast<int>(dims[0]), static_cast<int>(dims[1]));
+  HintMap m;
+  Status st = alloc_map(name, dims[0], dims[1], &m);
+  if (!st.ok()) return st;
   const auto* p = reinterpret_cast<const unsigned char*>(bytes.data()) + at;
   for (std::size_t k = 0; k < m.values().size(); ++k) m.values()[k] = load_float(p + 4 * k, little);
   *out = std::move(m);
@@ -361,7 +399,9 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
                         "'# vhx hints rows=R cols=C' or pass the size (--size COLSxROWS, "
                         "or --image)");
   }
-  HintMap m(rows, cols);
+  HintMap m;
+  Status st = alloc_map(name, rows, cols, &m);
+  if (!st.ok()) return st;
   std::unordered_map<long long, int> seen;
   for (const Entry& e : entries) {
     if (e.r >= rows || e.c >= cols) {
@@ -416,7 +456,9 @@ Status decode_png_scaled(const std::string& bytes, const std::string& name, floa
                         "an 8-bit image is not a KITTI 16-bit disparity PNG; give its "
                         "scale as an encoding (png:S, e.g. png:4)");
   }
-  HintMap m(img.rows, img.cols);
+  HintMap m;
+  Status st = alloc_map(name, img.rows, img.cols, &m);
+  if (!st.ok()) return st;
   for (int r = 0; r < img.rows; ++r) {
     for (int c = 0; c < img.cols; ++c) {
       const unsigned v = img.at(r, c, 0);
@@ -480,7 +522,7 @@ HintFormat format_from_path(const std::string& path) {
   return HintFormat::kAuto;
 }
 
-Status encode_hints(ConstHintMapView map, HintFormat format, std::string* bytes) {
+Status encode_hints_impl(ConstHintMapView map, HintFormat format, std::string* bytes) {
   if (map.frames != 1) return Status(Code::kInvalidArgument, "a hint file holds one frame");
   switch (format) {
     case HintFormat::kPfm:
@@ -500,8 +542,12 @@ Status encode_hints(ConstHintMapView map, HintFormat format, std::string* bytes)
   return Status(Code::kInvalidArgument, "no hint format given");
 }
 
-Status decode_hints(const std::string& bytes, HintFormat format, const std::string& name,
-                    HintMap* out, const HintReadOptions& options) {
+Status encode_hints(ConstHintMapView map, HintFormat format, std::string* bytes) {
+  return no_throw("encode_hints", [&] { return encode_hints_impl(map, format, bytes); });
+}
+
+Status decode_hints_impl(const std::string& bytes, HintFormat format, const std::string& name,
+                         HintMap* out, const HintReadOptions& options) {
   switch (format) {
     case HintFormat::kPfm:
       return decode_pfm(bytes, name, out);
@@ -516,6 +562,11 @@ Status decode_hints(const std::string& bytes, HintFormat format, const std::stri
   }
   return Status(Code::kInvalidArgument,
                 name + ": unknown hint format (use .pfm, .png, .npy or .csv)");
+}
+
+Status decode_hints(const std::string& bytes, HintFormat format, const std::string& name,
+                    HintMap* out, const HintReadOptions& options) {
+  return no_throw(name, [&] { return decode_hints_impl(bytes, format, name, out, options); });
 }
 
 Status read_hints(const std::string& path, HintMap* out, const HintReadOptions& options) {
@@ -588,7 +639,15 @@ std::string encoding_name(const DisparityEncoding& e) {
   return "unknown";
 }
 
+Status read_disparity_impl(const std::string& path, const DisparityEncoding& encoding,
+                           HintMap* out);
+
 Status read_disparity(const std::string& path, const DisparityEncoding& encoding, HintMap* out) {
+  return no_throw(path, [&] { return read_disparity_impl(path, encoding, out); });
+}
+
+Status read_disparity_impl(const std::string& path, const DisparityEncoding& encoding,
+                           HintMap* out) {
   switch (encoding.kind) {
     case DisparityEncoding::kAuto:
       return read_hints(path, out);
@@ -611,6 +670,21 @@ Status read_disparity(const std::string& path, const DisparityEncoding& encoding
     }
   }
   return Status(Code::kInvalidArgument, "unknown encoding");
+}
+
+Status check_map_size(const std::string& what, long long rows, long long cols, Code code) {
+  if (rows < 0 || cols < 0) {
+    return Status(code,
+                  what + ": negative size " + std::to_string(cols) + "x" + std::to_string(rows));
+  }
+  const std::uint64_t px = static_cast<std::uint64_t>(rows) * static_cast<std::uint64_t>(cols);
+  if (rows > 0x7fffffff || cols > 0x7fffffff || px > kMaxMapPixels) {
+    return Status(code, what + ": a " + std::to_string(cols) + "x" + std::to_string(rows) +
+                            " map (" + std::to_string(px) +
+                            " pixels) is larger than vhx reads (at most 2^28 = " +
+                            std::to_string(kMaxMapPixels) + " pixels)");
+  }
+  return Status::Ok();
 }
 
 }  // namespace vhx

@@ -1,7 +1,9 @@
 // Images in files: OpenCV (PNG, JPEG, PPM/PGM) when built with it, and a
 // small binary PNM codec that needs nothing.
 #include <cctype>
+#include <cstdint>
 #include <cstring>
+#include <new>
 
 #include "io/image_codec.h"
 #include "vhx/io.h"
@@ -63,6 +65,8 @@ Status decode_pnm(const std::string& b, const std::string& name, RawImage* out) 
   }
   if (p >= b.size()) return format_error(name, "truncated PGM/PPM header");
   ++p;  // one whitespace character
+  Status sz = check_map_size(name, h, w);
+  if (!sz.ok()) return sz;
   RawImage img;
   img.rows = static_cast<int>(h);
   img.cols = static_cast<int>(w);
@@ -110,8 +114,35 @@ Status encode_pnm(const RawImage& img, std::string* bytes) {
 }
 
 Status decode_raw_image(const std::string& bytes, const std::string& name, RawImage* out) {
-#if VHX_IO_WITH_OPENCV
   if (bytes.empty()) return format_error(name, "empty file");
+  // vhx reads binary PPM/PGM itself, everywhere.
+  if (bytes.size() >= 2 && bytes[0] == 'P' && (bytes[1] == '5' || bytes[1] == '6')) {
+    return decode_pnm(bytes, name, out);
+  }
+#if VHX_IO_WITH_OPENCV
+  // Only PNG and JPEG reach OpenCV: cv::imdecode would hand any other bytes
+  // to whichever of its decoders claims them (DICOM, JPEG 2000, TIFF, ...),
+  // and one of those aborts the process on malformed input (found by
+  // fuzz_png16; kept in fuzz/regressions).
+  const bool png = bytes.size() >= 8 && bytes.compare(0, 8, "\x89PNG\r\n\x1a\n", 8) == 0;
+  const bool jpeg = bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == 0xff &&
+                    static_cast<unsigned char>(bytes[1]) == 0xd8 &&
+                    static_cast<unsigned char>(bytes[2]) == 0xff;
+  if (!png && !jpeg) {
+    return format_error(name, "not a PNG, JPEG or binary PPM/PGM image");
+  }
+  // A PNG states its size in its first chunk: refuse a huge one before the
+  // decoder allocates for it.
+  if (bytes.size() >= 24 && bytes.compare(0, 8, "\x89PNG\r\n\x1a\n", 8) == 0) {
+    auto be32 = [&](std::size_t at) {
+      return (static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at])) << 24) |
+             (static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + 1])) << 16) |
+             (static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + 2])) << 8) |
+             static_cast<std::uint32_t>(static_cast<unsigned char>(bytes[at + 3]));
+    };
+    Status sz = check_map_size(name, be32(20), be32(16));
+    if (!sz.ok()) return sz;
+  }
   cv::Mat m;
   try {
     const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data()));
@@ -120,6 +151,8 @@ Status decode_raw_image(const std::string& bytes, const std::string& name, RawIm
     return format_error(name, std::string("cannot decode: ") + e.what());
   }
   if (m.empty()) return format_error(name, "not an image OpenCV can read (PNG, JPEG, PPM/PGM)");
+  Status sz = check_map_size(name, m.rows, m.cols);
+  if (!sz.ok()) return sz;
   if (m.depth() != CV_8U && m.depth() != CV_16U) {
     return format_error(name, "unsupported pixel type (8- or 16-bit integer images only)");
   }
@@ -169,7 +202,17 @@ Status encode_raw_image(const RawImage& img, const std::string& extension, std::
 
 bool io_has_opencv() { return VHX_IO_WITH_OPENCV != 0; }
 
+Status read_image_impl(const std::string& path, Image* out);
+
 Status read_image(const std::string& path, Image* out) {
+  try {
+    return read_image_impl(path, out);
+  } catch (const std::bad_alloc&) {
+    return Status(Code::kOutOfMemory, path + ": out of host memory decoding the image");
+  }
+}
+
+Status read_image_impl(const std::string& path, Image* out) {
   std::string bytes;
   Status s = read_file(path, &bytes);
   if (!s.ok()) return s;

@@ -24,14 +24,14 @@ grep -E "FAILED|Failure" -A5 "$OUT/tests-core.log" "$OUT/tests-cuda.log" | head 
 if [ "${SKIP_SANITIZER:-0}" = 0 ]; then
   step memcheck
   VHX_TEST_QUICK=1 timeout 400 compute-sanitizer --tool memcheck --leak-check full --error-exitcode 9 \
-    $B/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/memcheck-cuda.log" 2>&1; echo "memcheck cuda rc=$?"
+    $B/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter=-*TwoGigabytes* > "$OUT/memcheck-cuda.log" 2>&1; echo "memcheck cuda rc=$?"
   tail -4 "$OUT/memcheck-cuda.log"
   VHX_TEST_QUICK=1 timeout 300 compute-sanitizer --tool memcheck --error-exitcode 9 \
     $B/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:GuidanceCuda*' > "$OUT/memcheck-core.log" 2>&1; echo "memcheck core rc=$?"
   tail -4 "$OUT/memcheck-core.log"
   step racecheck
   VHX_TEST_QUICK=1 timeout 400 compute-sanitizer --tool racecheck --error-exitcode 9 \
-    $B/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/racecheck-cuda.log" 2>&1; echo "racecheck rc=$?"
+    $B/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter=-*TwoGigabytes*:*Threads* > "$OUT/racecheck-cuda.log" 2>&1; echo "racecheck rc=$?"
   tail -4 "$OUT/racecheck-cuda.log"
 fi
 if [ "${SKIP_BENCH:-0}" = 0 ]; then

@@ -38,10 +38,29 @@ build_and_test() {  # name, cmake options...
   "$work/$name-downstream/vhx_downstream"
 }
 
+# The consumer picks the CUDA runtime: the downstream project again with the
+# shared one, and a check that it is the one linked.
+downstream_shared_cudart() {
+  echo "=== cuda: downstream project with VHX_CUDA_RUNTIME=Shared"
+  cmake -S examples/downstream -B "$work/cuda-downstream-shared" -G Ninja \
+    -DCMAKE_PREFIX_PATH="$work/cuda-install" -DVHX_CUDA_RUNTIME=Shared > /dev/null
+  cmake --build "$work/cuda-downstream-shared"
+  if ! ldd "$work/cuda-downstream-shared/vhx_downstream" | grep -q libcudart; then
+    echo "test: VHX_CUDA_RUNTIME=Shared did not link the shared CUDA runtime"
+    return 1
+  fi
+  if ldd "$work/cuda-downstream/vhx_downstream" | grep -q libcudart; then
+    echo "test: the default (Static) linked the shared CUDA runtime"
+    return 1
+  fi
+  LD_LIBRARY_PATH=/usr/local/cuda/lib64:${LD_LIBRARY_PATH:-} "$work/cuda-downstream-shared/vhx_downstream"
+}
+
 check_format
 build_and_test cpu -DVHX_WITH_CUDA=OFF
 if [ -x /usr/local/cuda/bin/nvcc ] || command -v nvcc > /dev/null; then
   build_and_test cuda -DVHX_WITH_CUDA=ON
+  downstream_shared_cudart
 else
   echo "=== cuda: skipped (no CUDA compiler on this machine)"
 fi

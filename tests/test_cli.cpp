@@ -170,6 +170,53 @@ TEST_F(Cli, BadInputsAreOneLineErrorsNamingTheFile) {
   EXPECT_FALSE(fs::exists(file("o.pfm.tmp")));
 }
 
+// Issue 9's hostile inputs: sizes a file or an option claims are checked
+// against a documented cap before anything is allocated. The tool exits 1
+// (2 for an option) with one line naming the file or option, and leaves no
+// output behind.
+TEST_F(Cli, ClaimedSizesBeyondTheCapAreRefusedWithoutAllocating) {
+  const std::vector<std::string> before = listing();
+  {
+    std::ofstream f(file("huge.csv"));
+    f << "# vhx hints rows=1048576 cols=1048576\n1,2,3\n";  // 45 bytes
+  }
+  Result r = vhx("expand --hints huge.csv --out o.pfm --stats st.json");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("huge.csv: a 1048576x1048576 map"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("2^28"), std::string::npos) << r.err;
+
+  r = vhx("expand --hints hints.pfm --size 1000000x1000000 --out o.pfm");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("--size 1000000x1000000"), std::string::npos) << r.err;
+  r = vhx("expand --hints h.csv --size 99999999999x2 --out o.pfm");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--size"), std::string::npos) << r.err;
+
+  // A PFM and an NPY whose headers claim more than the file holds.
+  std::ofstream(file("big.pfm")) << "Pf\n1048576 1048576\n-1\nabcd";
+  r = vhx("expand --hints big.pfm --out o.pfm");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find("big.pfm"), std::string::npos) << r.err;
+  std::string npy("\x93NUMPY\x01\x00", 8);
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (1048576, 1048576), }";
+  header.append(64 - (10 + header.size() + 1) % 64, ' ');
+  header.push_back('\n');
+  npy.push_back(static_cast<char>(header.size() & 0xff));
+  npy.push_back(static_cast<char>(header.size() >> 8));
+  npy += header + "abcd";
+  std::ofstream(file("big.npy"), std::ios::binary) << npy;
+  r = vhx("expand --hints big.npy --out o.pfm");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find("big.npy"), std::string::npos) << r.err;
+  std::vector<std::string> after = listing();
+  for (const char* f : {"huge.csv", "big.pfm", "big.npy", "h.csv"}) {
+    after.erase(std::remove(after.begin(), after.end(), f), after.end());
+  }
+  EXPECT_EQ(after, before) << "an output (or a temporary file) was left behind";
+}
+
 TEST_F(Cli, NeverOverwritesAnInput) {
   const std::string before = slurp(file("hints.pfm"));
   Result r = vhx("expand --hints hints.pfm --out hints.pfm");

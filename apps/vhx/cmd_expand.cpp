@@ -10,6 +10,28 @@
 
 namespace vhx_cli {
 
+namespace {
+
+// "COLSxROWS", both positive integers that fit an int.
+bool parse_size(const std::string& text, long long* cols, long long* rows) {
+  const std::size_t x = text.find('x');
+  if (x == std::string::npos || x == 0 || x + 1 >= text.size()) return false;
+  auto number = [](const std::string& t, long long* v) {
+    if (t.empty() || t.size() > 10) return false;
+    long long n = 0;
+    for (char ch : t) {
+      if (ch < '0' || ch > '9') return false;
+      n = n * 10 + (ch - '0');
+    }
+    if (n < 1 || n > 0x7fffffff) return false;
+    *v = n;
+    return true;
+  };
+  return number(text.substr(0, x), cols) && number(text.substr(x + 1), rows);
+}
+
+}  // namespace
+
 using vhx::Status;
 
 void declare_expansion_options(Args& a) {
@@ -101,13 +123,15 @@ int cmd_expand(int argc, char** argv) {
   }
   vhx::HintReadOptions ro;
   if (a.has("size")) {
-    int cols = 0, rows = 0;
-    if (std::sscanf(a.get("size").c_str(), "%dx%d", &cols, &rows) != 2 || cols < 1 || rows < 1) {
+    long long cols = 0, rows = 0;
+    if (!parse_size(a.get("size"), &cols, &rows)) {
       return fail("expand", "--size: '" + a.get("size") + "' is not COLSxROWS (e.g. 1242x375)",
                   kExitUsage);
     }
-    ro.rows = rows;
-    ro.cols = cols;
+    s = vhx::check_map_size("--size " + a.get("size"), rows, cols, vhx::Code::kInvalidArgument);
+    if (!s.ok()) return fail("expand", s.message(), kExitUsage);
+    ro.rows = static_cast<int>(rows);
+    ro.cols = static_cast<int>(cols);
   } else if (!image.empty()) {
     ro.rows = image.rows();
     ro.cols = image.cols();

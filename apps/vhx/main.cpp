@@ -1,6 +1,8 @@
 // vhx: expand sparse stereo hints into denser ones.
 #include <cstdio>
 #include <cstring>
+#include <exception>
+#include <new>
 #include <string>
 
 #include "apps/vhx/commands.h"
@@ -24,9 +26,7 @@ void usage(std::FILE* f) {
       VHX_VERSION_STRING);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   if (argc < 2) {
     usage(stderr);
     return vhx_cli::kExitUsage;
@@ -49,4 +49,23 @@ int main(int argc, char** argv) {
   if (cmd == "info") return vhx_cli::cmd_info(argc, argv);
   std::fprintf(stderr, "vhx: error: unknown command '%s' (see vhx --help)\n", cmd.c_str());
   return vhx_cli::kExitUsage;
+}
+
+}  // namespace
+
+// No exception leaves the tool: the library returns errors as values, and
+// anything else (an allocation in the tool itself) ends the command with one
+// line and exit code 1. Outputs are written only at the end, all together,
+// so a failure leaves none behind.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr, "vhx: error: out of memory\n");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vhx: error: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "vhx: error: unexpected failure\n");
+  }
+  return 1;
 }

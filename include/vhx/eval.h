@@ -51,6 +51,10 @@ struct Scene {
 // scene, left, right, gt, gt_encoding, nonocc_mask ('-' for none), paths
 // relative to the list's folder; '#' starts a comment line.
 Status read_scene_list(const std::string& path, std::vector<Scene>* scenes);
+// The same from the list's text: paths are relative to `base_dir`; `name`
+// (the file) is used in errors.
+Status parse_scene_list(const std::string& text, const std::string& base_dir,
+                        const std::string& name, std::vector<Scene>* scenes);
 // KITTI 2015 training layout: image_2/, image_3/, disp_occ_0/ (one scene per
 // image in disp_occ_0).
 Status find_kitti_scenes(const std::string& dir, std::vector<Scene>* scenes);

@@ -12,6 +12,7 @@
 // binary PPM/PGM also without it).
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,18 @@ namespace vhx {
 enum class HintFormat { kAuto, kPfm, kPng16, kNpy, kCsv };
 
 const char* format_name(HintFormat format);
+// The largest map a reader creates: 2^28 pixels (16384 x 16384, 1 GiB of
+// float32). A size stated by a file (a PFM/NPY header, a CSV "rows= cols="
+// line, an image header) or given on the command line (--size) is checked
+// against it, and against the bytes the file holds, before anything is
+// allocated; a larger one fails with kFormatError (kInvalidArgument for an
+// option) naming the size.
+constexpr std::uint64_t kMaxMapPixels = std::uint64_t{1} << 28;
+// Ok, or the error for a rows x cols map beyond kMaxMapPixels; `what` names
+// the file or option.
+Status check_map_size(const std::string& what, long long rows, long long cols,
+                      Code code = Code::kFormatError);
+
 // The format a path's extension names (case-insensitive), or kAuto if none.
 HintFormat format_from_path(const std::string& path);
 
