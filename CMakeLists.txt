@@ -243,6 +243,13 @@ install(FILES
   cmake/FindVhxOpenCV.cmake
   DESTINATION ${VHX_INSTALL_CMAKEDIR})
 
+# ---- the GPU soak (tools/vhx_soak.cpp): CPU vs CUDA on random cases -------------------
+if(VHX_CUDA_ENABLED)
+  add_executable(vhx_soak tools/vhx_soak.cpp)
+  target_link_libraries(vhx_soak PRIVATE vhx)
+  vhx_set_compile_flags(vhx_soak)
+endif()
+
 # ---- fuzzing, tests and benchmarks -------------------------------------------------
 if(VHX_BUILD_FUZZERS)
   add_subdirectory(fuzz)

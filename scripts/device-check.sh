@@ -34,6 +34,17 @@ if [ "${SKIP_SANITIZER:-0}" = 0 ]; then
     $B/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter=-*TwoGigabytes*:*Threads* > "$OUT/racecheck-cuda.log" 2>&1; echo "racecheck rc=$?"
   tail -4 "$OUT/racecheck-cuda.log"
 fi
+if [ "${SKIP_SOAK:-0}" = 0 ]; then
+  step soak
+  timeout ${SOAK_TIMEOUT:-300} $B/vhx_soak --cases ${SOAK_CASES:-10000} --minutes ${SOAK_MINUTES:-2} \
+    > "$OUT/soak.log" 2>&1; echo "soak rc=$?"
+  grep -E "^phase|DIFF|vhx_soak" "$OUT/soak.log" | head -20
+  if [ "${SKIP_SANITIZER:-0}" = 0 ]; then
+    timeout 200 compute-sanitizer --tool memcheck --error-exitcode 9 $B/vhx_soak --cases 40 \
+      --minutes 0.2 --max-side 300 > "$OUT/soak-memcheck.log" 2>&1; echo "soak memcheck rc=$?"
+    tail -3 "$OUT/soak-memcheck.log"
+  fi
+fi
 if [ "${SKIP_BENCH:-0}" = 0 ]; then
   step bench
   timeout 400 $B/bench/vhx_bench --benchmark_filter="${BENCH_FILTER:-.}" --benchmark_min_time=${BENCH_MIN_TIME:-0.3} \

@@ -6,7 +6,8 @@ set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config git
       libeigen3-dev libnanoflann-dev
       libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
-      libgtest-dev libbenchmark-dev clang-format)
+      libgtest-dev libbenchmark-dev clang-format
+      clang libclang-rt-14-dev)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

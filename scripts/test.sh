@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Installs what is missing, then builds and tests vhx twice: CPU only (no CUDA
-# anywhere), and with the CUDA backend when a CUDA compiler is present (its
-# GPU tests skip, saying so, where there is no GPU). Installs each build and
-# compiles examples/downstream against the installed package. Checks the
-# formatting.
+# Installs what is missing, then builds and tests vhx: CPU only (no CUDA
+# anywhere); the CPU tests again under AddressSanitizer + UBSan; with the CUDA
+# backend when a CUDA compiler is present (its GPU tests skip, saying so,
+# where there is no GPU). Installs the CPU and CUDA builds and compiles
+# examples/downstream against each installed package (and with the shared
+# CUDA runtime). Replays the fuzzers' kept crashes and fuzzes every parser for
+# a fixed time (VHX_FUZZ_SECONDS, default 20 s each). Checks the formatting.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
@@ -56,8 +58,22 @@ downstream_shared_cudart() {
   LD_LIBRARY_PATH=/usr/local/cuda/lib64:${LD_LIBRARY_PATH:-} "$work/cuda-downstream-shared/vhx_downstream"
 }
 
+# The CPU tests under AddressSanitizer and UndefinedBehaviorSanitizer (any
+# report fails the run). Not installed.
+sanitized_tests() {
+  echo "=== asan+ubsan: configure, build, test (CPU)"
+  cmake -S . -B "$work/asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVHX_WITH_CUDA=OFF \
+    -DVHX_SANITIZE=ON -DVHX_BUILD_BENCH=OFF > "$work/asan-configure.log"
+  cmake --build "$work/asan" -j "$jobs"
+  (cd "$work/asan" && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j "$jobs" --timeout 900)
+}
+
 check_format
 build_and_test cpu -DVHX_WITH_CUDA=OFF
+sanitized_tests
+echo "=== fuzz: kept crashes replayed, every parser fuzzed for ${VHX_FUZZ_SECONDS:-20} s"
+VHX_FUZZ_DIR="$work/fuzz" scripts/fuzz.sh
 if [ -x /usr/local/cuda/bin/nvcc ] || command -v nvcc > /dev/null; then
   build_and_test cuda -DVHX_WITH_CUDA=ON
   downstream_shared_cudart

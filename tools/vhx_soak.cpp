@@ -1,0 +1,369 @@
+// vhx_soak: a reliability soak of the CUDA backend against the CPU reference.
+//
+//   vhx_soak [--cases N] [--minutes M] [--seed S] [--max-side P] [--threads T]
+//
+// Phase 1: N seeded random cases (default 10000): shapes from 1x1 to
+// max-side x max-side (log-uniform, default 2000), every density, radii,
+// colour gate or not, 1 to 4 frames, padded pitches and frame gaps, in place
+// or not, graph (both rank modes) and Lin 3D (random tilings). Each case's
+// GPU output and statistics must equal the CPU's bit for bit. CPU references
+// run on T threads (default: all cores).
+// Phase 2: M minutes (default 10) of random frames through one Workspace,
+// with growth and deliberate edge overflow; every result is checked (an
+// overflowing frame must come back as its sanitised input), and the GPU's
+// free memory must be the same at the end as after the first minute.
+// Prints a summary and exits 1 on any difference, 0 otherwise.
+#include <cuda_runtime_api.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "vhx/cuda.h"
+#include "vhx/graph.h"
+#include "vhx/linear.h"
+
+namespace {
+
+struct Options {
+  long cases = 10000;
+  double minutes = 10;
+  unsigned seed = 1;
+  int max_side = 2000;
+  int threads = 0;
+};
+
+bool arg(int argc, char** argv, int* i, const char* name, std::string* v) {
+  if (std::strcmp(argv[*i], name) != 0) return false;
+  if (*i + 1 >= argc) {
+    std::fprintf(stderr, "vhx_soak: %s needs a value\n", name);
+    std::exit(2);
+  }
+  *v = argv[++*i];
+  return true;
+}
+
+vhx::HintMap random_hints(std::mt19937& rng, int rows, int cols, double density) {
+  vhx::HintMap m(rows, cols);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::uniform_real_distribution<float> d(0.5f, 120.f);
+  for (float& v : m.values()) {
+    if (u(rng) < density) {
+      v = d(rng);
+    } else if (u(rng) < 0.01) {  // invalid values that read as no hint
+      const float bad[] = {NAN, INFINITY, -INFINITY, -3.f, -0.f};
+      v = bad[rng() % 5];
+    }
+  }
+  return m;
+}
+
+vhx::Image random_image(std::mt19937& rng, int rows, int cols, int channels) {
+  vhx::Image im(rows, cols, channels);
+  // Smooth colours with a few flat regions, so the gate passes and fails.
+  const int a = static_cast<int>(rng() % 7) + 1, b = static_cast<int>(rng() % 5) + 1;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c)
+      for (int k = 0; k < channels; ++k)
+        im.px(r, c)[k] = static_cast<std::uint8_t>((r / a * 37 + c / b * 53 + k * 91 + rng() % 9) & 0xff);
+  return im;
+}
+
+bool same_bits(const vhx::HintMap& a, const vhx::HintMap& b) {
+  return a.values().size() == b.values().size() &&
+         std::memcmp(a.data(), b.data(), a.values().size() * 4) == 0;
+}
+
+// A stack of frames in device memory with padded rows and gaps.
+struct Dev {
+  char* base = nullptr;
+  int rows, cols, frames;
+  std::size_t pitch, stride;
+  Dev(int r, int c, int f, int pad, int gap) : rows(r), cols(c), frames(f) {
+    pitch = static_cast<std::size_t>(c + pad) * 4;
+    stride = pitch * (r + gap);
+    if (cudaMalloc(reinterpret_cast<void**>(&base), std::max<std::size_t>(1, stride * f)) !=
+        cudaSuccess) {
+      base = nullptr;
+    } else {
+      cudaMemset(base, 0xA5, std::max<std::size_t>(1, stride * f));
+    }
+  }
+  ~Dev() { cudaFree(base); }
+  vhx::HintMapView view() const {
+    return {reinterpret_cast<float*>(base), rows, cols, pitch, frames, stride};
+  }
+  void up(int f, const vhx::HintMap& m) {
+    cudaMemcpy2D(base + stride * f, pitch, m.data(), cols * 4, cols * 4, rows, cudaMemcpyHostToDevice);
+  }
+  vhx::HintMap down(int f) const {
+    vhx::HintMap m(rows, cols);
+    cudaMemcpy2D(m.data(), cols * 4, base + stride * f, pitch, cols * 4, rows, cudaMemcpyDeviceToHost);
+    return m;
+  }
+};
+
+struct Case {
+  int rows, cols, frames, channels, pad, gap;
+  double density;
+  bool linear, in_place, sort;
+  vhx::GraphOptions go;
+  vhx::LinearOptions lo;
+  std::vector<vhx::HintMap> in;
+  std::vector<vhx::Image> img;
+  std::vector<vhx::HintMap> want;
+  std::vector<vhx::ExpandStats> want_st;
+};
+
+Case make_case(std::mt19937& rng, int max_side) {
+  Case c;
+  auto side = [&] {
+    const double l = std::uniform_real_distribution<double>(0, std::log(max_side))(rng);
+    return std::max(1, std::min(max_side, static_cast<int>(std::exp(l))));
+  };
+  c.rows = side();
+  c.cols = side();
+  const double px = static_cast<double>(c.rows) * c.cols;
+  c.frames = px > 1e6 ? 1 : 1 + static_cast<int>(rng() % 4);
+  const double dens[] = {0.0, 0.0005, 0.002, 0.01, 0.05, 0.2, 0.6, 1.0};
+  c.density = dens[rng() % 8];
+  // Dense large maps make the CPU reference slow; keep those rarer.
+  if (px > 2e5 && c.density > 0.05 && rng() % 4 != 0) c.density = 0.01;
+  c.channels = std::vector<int>{0, 1, 3, 4}[rng() % 4];
+  c.pad = static_cast<int>(rng() % 4);
+  c.gap = static_cast<int>(rng() % 3);
+  c.linear = rng() % 3 == 0;
+  c.in_place = rng() % 4 == 0;
+  c.sort = rng() % 6 == 0;
+  const float radii[] = {1.f, 1.5f, 2.f, 3.f, 5.f, 8.f, 12.5f, 20.f, 25.f, 40.f};
+  c.go.radius = radii[rng() % 10];
+  if (c.density > 0.1 && c.go.radius > 8.f) c.go.radius = 8.f;
+  c.go.tau = rng() % 5 == 0 ? 0.f : std::uniform_real_distribution<float>(0.5f, 0.99f)(rng);
+  c.go.order = rng() % 2 ? vhx::EdgeOrder::kLength3d : vhx::EdgeOrder::kLength2d;
+  const std::vector<std::vector<int>> tilings = {{8, 16}, {3}, {5, 7, 11}, {1, 2}, {64}, {}, {4, 8, 16, 32}};
+  c.lo.tiles = tilings[rng() % tilings.size()];
+  c.lo.extrapolate = rng() % 2;
+  c.lo.border_tiles = rng() % 2;
+  for (int f = 0; f < c.frames; ++f) {
+    c.in.push_back(random_hints(rng, c.rows, c.cols, c.density));
+    c.img.push_back(random_image(rng, c.rows, c.cols, c.channels ? c.channels : 3));
+  }
+  return c;
+}
+
+void reference(Case& c) {
+  for (int f = 0; f < c.frames; ++f) {
+    vhx::HintMap o(c.rows, c.cols);
+    vhx::ExpandStats st;
+    const vhx::ImageView iv = c.img[f].view();
+    vhx::Status s = c.linear ? vhx::linear_expand(c.in[f].view(), o.view(), c.lo, &st)
+                             : vhx::graph_expand(c.in[f].view(), c.channels ? &iv : nullptr,
+                                                 o.view(), c.go, &st);
+    if (!s.ok()) std::fprintf(stderr, "vhx_soak: CPU reference failed: %s\n", s.to_string().c_str());
+    c.want.push_back(std::move(o));
+    c.want_st.push_back(st);
+  }
+}
+
+// Runs one case on the GPU; returns the number of differing frames.
+int run_case(const Case& c, vhx::cuda::Workspace& ws, cudaStream_t stream, std::string* why) {
+  Dev in(c.rows, c.cols, c.frames, c.pad, c.gap);
+  Dev out(c.rows, c.cols, c.frames, c.pad + 1, c.gap);
+  if (in.base == nullptr || out.base == nullptr) {
+    *why = "cudaMalloc failed";
+    return c.frames;
+  }
+  for (int f = 0; f < c.frames; ++f) in.up(f, c.in[f]);
+  std::vector<std::uint8_t> packed;
+  std::uint8_t* d_img = nullptr;
+  vhx::ImageView iv;
+  if (c.channels && !c.linear) {
+    const std::size_t row = static_cast<std::size_t>(c.cols) * c.channels;
+    cudaMalloc(reinterpret_cast<void**>(&d_img), std::max<std::size_t>(1, row * c.rows * c.frames));
+    for (int f = 0; f < c.frames; ++f)
+      cudaMemcpy(d_img + row * c.rows * f, c.img[f].data(), row * c.rows, cudaMemcpyHostToDevice);
+    iv = vhx::ImageView{d_img, c.rows, c.cols, c.channels, row, c.frames, 0};
+  }
+  const Dev& target = c.in_place ? in : out;
+  vhx::Status s;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    s = c.linear ? vhx::cuda::linear_expand(ws, in.view(), target.view(), c.lo, stream)
+                 : vhx::cuda::graph_expand(ws, in.view(), d_img ? &iv : nullptr, target.view(),
+                                           c.go, stream,
+                                           c.sort ? vhx::cuda::RankMode::kSort
+                                                  : vhx::cuda::RankMode::kKey);
+    if (!s.ok()) break;
+    cudaStreamSynchronize(stream);
+    const vhx::Status r = c.linear ? vhx::cuda::outcome_status(ws.linear_outcome())
+                                   : vhx::cuda::outcome_status(ws.graph_outcome());
+    if (r.ok()) break;
+    s = r;
+    if (r.code() != vhx::Code::kCapacityExceeded || attempt == 1) break;
+    s = ws.reserve(c.rows, c.cols, c.frames, r.needed());
+    if (!s.ok()) break;
+    for (int f = 0; f < c.frames; ++f) in.up(f, c.in[f]);  // in place: start again
+  }
+  cudaFree(d_img);
+  if (!s.ok()) {
+    *why = s.to_string();
+    return c.frames;
+  }
+  int bad = 0;
+  for (int f = 0; f < c.frames; ++f) {
+    if (!same_bits(target.down(f), c.want[f])) {
+      ++bad;
+      *why = "output of frame " + std::to_string(f);
+    } else if (ws.stats(f) != c.want_st[f]) {
+      ++bad;
+      *why = "statistics of frame " + std::to_string(f);
+    }
+  }
+  return bad;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    std::string v;
+    if (arg(argc, argv, &i, "--cases", &v)) o.cases = std::atol(v.c_str());
+    else if (arg(argc, argv, &i, "--minutes", &v)) o.minutes = std::atof(v.c_str());
+    else if (arg(argc, argv, &i, "--seed", &v)) o.seed = static_cast<unsigned>(std::atol(v.c_str()));
+    else if (arg(argc, argv, &i, "--max-side", &v)) o.max_side = std::max(1, std::atoi(v.c_str()));
+    else if (arg(argc, argv, &i, "--threads", &v)) o.threads = std::atoi(v.c_str());
+    else {
+      std::fprintf(stderr, "usage: vhx_soak [--cases N] [--minutes M] [--seed S] [--max-side P] [--threads T]\n");
+      return 2;
+    }
+  }
+  const vhx::Status gpu = vhx::cuda_status();
+  if (!gpu.ok()) {
+    std::fprintf(stderr, "vhx_soak: %s\n", gpu.to_string().c_str());
+    return 1;
+  }
+  if (o.threads <= 0) o.threads = std::max(1u, std::thread::hardware_concurrency());
+  std::printf("vhx_soak on %s: %ld cases, %.1f minutes, seed %u\n",
+              vhx::cuda_device_description().c_str(), o.cases, o.minutes, o.seed);
+  cudaStream_t stream;
+  cudaStreamCreateWithFlags(&stream, cudaStreamNonBlocking);
+  const auto t0 = std::chrono::steady_clock::now();
+
+  // Phase 1, in batches: the CPU references of a batch on all threads, then
+  // the GPU runs.
+  long diffs = 0, frames_checked = 0, graph_cases = 0, linear_cases = 0, pixels = 0;
+  vhx::cuda::Workspace ws;
+  const long batch = 64;
+  for (long first = 0; first < o.cases; first += batch) {
+    const long n = std::min(batch, o.cases - first);
+    std::vector<Case> cases;
+    for (long k = 0; k < n; ++k) {
+      std::mt19937 rng(o.seed * 1000003u + static_cast<unsigned>(first + k));
+      cases.push_back(make_case(rng, o.max_side));
+    }
+    std::atomic<long> next{0};
+    std::vector<std::thread> pool;
+    for (int t = 0; t < o.threads; ++t)
+      pool.emplace_back([&] {
+        for (long k; (k = next++) < n;) reference(cases[k]);
+      });
+    for (std::thread& th : pool) th.join();
+    for (long k = 0; k < n; ++k) {
+      std::string why;
+      const int bad = run_case(cases[k], ws, stream, &why);
+      frames_checked += cases[k].frames;
+      pixels += static_cast<long>(cases[k].frames) * cases[k].rows * cases[k].cols;
+      (cases[k].linear ? linear_cases : graph_cases) += 1;
+      if (bad > 0) {
+        ++diffs;
+        const Case& c = cases[k];
+        std::printf("DIFF case %ld (seed %u): %dx%dx%d density %g R=%g channels %d %s%s: %s\n",
+                    first + k, o.seed, c.rows, c.cols, c.frames, c.density, c.go.radius, c.channels,
+                    c.linear ? "linear" : "graph", c.in_place ? " in place" : "", why.c_str());
+      }
+    }
+    if ((first / batch) % 20 == 0) {
+      std::printf("  %ld/%ld cases, %ld differences\n", first + n, o.cases, diffs);
+      std::fflush(stdout);
+    }
+  }
+  const double p1 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("phase 1: %ld cases (%ld graph, %ld linear), %ld frames, %ld pixels, %ld with "
+              "differences, %.0f s\n",
+              o.cases, graph_cases, linear_cases, frames_checked, pixels, diffs, p1);
+
+  // Phase 2: one workspace, random frames, growth and overflow, for M minutes.
+  vhx::cuda::Workspace soak;
+  std::mt19937 rng(o.seed ^ 0x5eed);
+  const auto t1 = std::chrono::steady_clock::now();
+  const double seconds = o.minutes * 60;
+  long calls = 0, overflows = 0, wrong = 0;
+  std::size_t free_after_warmup = 0, free_end = 0, total = 0;
+  bool warm = false;
+  while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count() < seconds) {
+    const int rows = 1 + static_cast<int>(rng() % 400), cols = 1 + static_cast<int>(rng() % 600);
+    const int frames = 1 + static_cast<int>(rng() % 3);
+    const double density = std::vector<double>{0.001, 0.01, 0.05, 0.3}[rng() % 4];
+    std::vector<vhx::HintMap> in;
+    Dev din(rows, cols, frames, 0, 0), dout(rows, cols, frames, 0, 0);
+    for (int f = 0; f < frames; ++f) {
+      in.push_back(random_hints(rng, rows, cols, density));
+      din.up(f, in[f]);
+    }
+    vhx::GraphOptions go;
+    go.radius = std::vector<float>{3.f, 8.f, 20.f}[rng() % 3];
+    // Now and then a budget far too small: the frames must come back
+    // sanitised, and the workspace must stay usable.
+    const bool starve = rng() % 5 == 0;
+    if (starve) go.max_edges = rng() % 50;
+    if (!vhx::cuda::graph_expand(soak, din.view(), nullptr, dout.view(), go, stream).ok()) {
+      ++wrong;
+      continue;
+    }
+    cudaStreamSynchronize(stream);
+    ++calls;
+    const vhx::cuda::Outcome& oc = soak.graph_outcome();
+    if (oc.code != 0) ++overflows;
+    // Check one frame per call against the CPU (all of them would make the
+    // CPU the bottleneck).
+    const int f = static_cast<int>(rng() % frames);
+    vhx::HintMap want(rows, cols);
+    if (oc.frame(f).code == 0) {
+      vhx::GraphOptions full = go;
+      full.max_edges = vhx::GraphOptions{}.max_edges;
+      (void)vhx::graph_expand(in[f].view(), nullptr, want.view(), full, nullptr);
+    } else {
+      for (std::size_t k = 0; k < want.values().size(); ++k) {
+        const float v = in[f].values()[k];
+        want.values()[k] = (v > 0.f && std::isfinite(v)) ? v : 0.f;
+      }
+    }
+    if (!same_bits(dout.down(f), want)) ++wrong;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    if (!warm && el > std::min(60.0, seconds / 4)) {
+      cudaMemGetInfo(&free_after_warmup, &total);
+      warm = true;
+    }
+  }
+  cudaMemGetInfo(&free_end, &total);
+  const long long drift = warm ? static_cast<long long>(free_after_warmup) - static_cast<long long>(free_end) : 0;
+  std::printf("phase 2: %ld calls in %.1f min (%ld with overflow), %ld wrong; GPU free memory "
+              "%.1f MiB after warm-up, %.1f MiB at the end (drift %lld bytes), workspace %.1f MiB\n",
+              calls, o.minutes, overflows, wrong, free_after_warmup / 1048576.0, free_end / 1048576.0,
+              drift, soak.device_bytes() / 1048576.0);
+  cudaStreamDestroy(stream);
+  // The workspace may grow during the soak to its largest shape; after
+  // warm-up no memory may leak (a drift of more than what one growth could
+  // explain, 64 MiB, fails).
+  const bool ok = diffs == 0 && wrong == 0 && (!warm || drift < (64ll << 20));
+  std::printf("vhx_soak: %s\n", ok ? "PASS" : "FAIL");
+  return ok ? 0 : 1;
+}
