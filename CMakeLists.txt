@@ -110,7 +110,9 @@ add_library(vhx
   cpu/graph_expand.cpp
   core/guidance_checks.cpp
   cpu/linear_expand.cpp
-  cpu/guidance.cpp)
+  cpu/guidance.cpp
+  core/stereo.cpp
+  cpu/stereo.cpp)
 add_library(vhx::vhx ALIAS vhx)
 target_include_directories(vhx
   PUBLIC
@@ -131,6 +133,7 @@ if(VHX_CUDA_ENABLED)
     kernels/graph_expand.cu
     kernels/linear_expand.cu
     kernels/guidance.cu
+    kernels/stereo.cu
     kernels/host_api.cu)
   # The CUDA runtime is the consumer's choice. A shared libvhx links the one
   # VHX_CUDA_RUNTIME names, privately. A static libvhx needs one at the
@@ -184,10 +187,19 @@ if(VHX_OPENCV_ENABLED)
     eval/hints.cpp
     eval/synthetic.cpp
     eval/evaluate.cpp
-    eval/figure.cpp)
+    eval/figure.cpp
+    eval/stereo_eval.cpp)
   add_library(vhx::eval ALIAS vhx_eval)
   set_target_properties(vhx_eval PROPERTIES EXPORT_NAME eval VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
   target_link_libraries(vhx_eval PUBLIC vhx_io)
+  if(TARGET VhxOpenCV::calib3d)
+    target_link_libraries(vhx_eval PRIVATE VhxOpenCV::calib3d)
+    target_compile_definitions(vhx_eval PRIVATE VHX_EVAL_WITH_SGBM=1)
+    message(STATUS "vhx: OpenCV calib3d found; vhx eval --stereo compares with StereoSGBM")
+  else()
+    target_compile_definitions(vhx_eval PRIVATE VHX_EVAL_WITH_SGBM=0)
+    message(STATUS "vhx: OpenCV calib3d not found; vhx eval --stereo has no StereoSGBM row")
+  endif()
   target_include_directories(vhx_eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   vhx_set_compile_flags(vhx_eval)
   list(APPEND VHX_EXPORTED_TARGETS vhx_eval)
@@ -197,6 +209,7 @@ if(VHX_OPENCV_ENABLED)
       apps/vhx/main.cpp
       apps/vhx/args.cpp
       apps/vhx/cmd_expand.cpp
+      apps/vhx/cmd_stereo.cpp
       apps/vhx/cmd_demo.cpp
       apps/vhx/cmd_metrics.cpp
       apps/vhx/cmd_eval.cpp
@@ -220,10 +233,11 @@ install(DIRECTORY include/vhx DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
   FILES_MATCHING PATTERN "*.h"
   PATTERN "cuda.h" EXCLUDE
   PATTERN "cuda_guidance.h" EXCLUDE
+  PATTERN "cuda_stereo.h" EXCLUDE
   PATTERN "eval.h" EXCLUDE
   PATTERN "opencv.h" EXCLUDE)
 if(VHX_CUDA_ENABLED)
-  install(FILES include/vhx/cuda.h include/vhx/cuda_guidance.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vhx)
+  install(FILES include/vhx/cuda.h include/vhx/cuda_guidance.h include/vhx/cuda_stereo.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vhx)
 endif()
 if(VHX_OPENCV_ENABLED)
   install(FILES include/vhx/eval.h include/vhx/opencv.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/vhx)

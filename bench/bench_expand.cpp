@@ -119,6 +119,7 @@ void register_cpu_benchmarks() {
 }
 
 void register_guidance_benchmarks();
+void register_stereo_benchmarks();
 #if VHX_WITH_CUDA
 void register_cuda_benchmarks();
 #endif
@@ -129,6 +130,7 @@ int main(int argc, char** argv) {
   benchmark::AddCustomContext("gpu", vhx::cuda_device_description());
   register_cpu_benchmarks();
   register_guidance_benchmarks();
+  register_stereo_benchmarks();
 #if VHX_WITH_CUDA
   register_cuda_benchmarks();
 #endif

@@ -10,6 +10,12 @@ include(FindPackageHandleStandardArgs)
 
 find_package(OpenCV QUIET CONFIG COMPONENTS core imgproc imgcodecs)
 if(OpenCV_FOUND)
+  # calib3d (StereoSGBM, the peer of vhx's matcher in `vhx eval --stereo`) is optional.
+  find_package(OpenCV QUIET CONFIG COMPONENTS calib3d)
+  if(TARGET opencv_calib3d AND NOT TARGET VhxOpenCV::calib3d)
+    add_library(VhxOpenCV::calib3d INTERFACE IMPORTED)
+    set_target_properties(VhxOpenCV::calib3d PROPERTIES INTERFACE_LINK_LIBRARIES opencv_calib3d)
+  endif()
   foreach(m core imgproc imgcodecs)
     if(NOT TARGET VhxOpenCV::${m})
       add_library(VhxOpenCV::${m} INTERFACE IMPORTED)
@@ -46,6 +52,15 @@ if(VhxOpenCV_FOUND)
     endif()
   endforeach()
   set_property(TARGET VhxOpenCV::imgproc APPEND PROPERTY INTERFACE_LINK_LIBRARIES VhxOpenCV::core)
+  find_library(VhxOpenCV_calib3d_LIBRARY NAMES opencv_calib3d)
+  if(VhxOpenCV_calib3d_LIBRARY AND NOT TARGET VhxOpenCV::calib3d)
+    add_library(VhxOpenCV::calib3d UNKNOWN IMPORTED)
+    set_target_properties(VhxOpenCV::calib3d PROPERTIES
+      IMPORTED_LOCATION "${VhxOpenCV_calib3d_LIBRARY}"
+      INTERFACE_INCLUDE_DIRECTORIES "${VhxOpenCV_INCLUDE_DIR}"
+      INTERFACE_LINK_LIBRARIES "VhxOpenCV::core;VhxOpenCV::imgproc")
+  endif()
+  mark_as_advanced(VhxOpenCV_calib3d_LIBRARY)
   set_property(TARGET VhxOpenCV::imgcodecs APPEND PROPERTY INTERFACE_LINK_LIBRARIES VhxOpenCV::core)
 endif()
 mark_as_advanced(VhxOpenCV_INCLUDE_DIR ${_vhx_cv_libs})

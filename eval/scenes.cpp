@@ -119,11 +119,22 @@ Status find_middlebury_scenes(const std::string& dir, std::vector<Scene>* scenes
   return Status::Ok();
 }
 
-Status load_scene(const Scene& scene, LoadedScene* out) {
+Status load_scene(const Scene& scene, LoadedScene* out, bool with_right) {
   LoadedScene ls;
   ls.scene = scene;
   Status s = read_image(scene.left, &ls.left);
   if (!s.ok()) return s;
+  if (with_right) {
+    s = read_image(scene.right, &ls.right);
+    if (!s.ok()) return s;
+    if (ls.right.rows() != ls.left.rows() || ls.right.cols() != ls.left.cols()) {
+      return Status(Code::kFormatError, scene.right + " is " + std::to_string(ls.right.cols()) +
+                                            "x" + std::to_string(ls.right.rows()) +
+                                            " but the left image " + scene.left + " is " +
+                                            std::to_string(ls.left.cols()) + "x" +
+                                            std::to_string(ls.left.rows()));
+    }
+  }
   s = read_disparity(scene.gt, scene.gt_encoding, &ls.gt);
   if (!s.ok()) return s;
   if (ls.gt.rows() != ls.left.rows() || ls.gt.cols() != ls.left.cols()) {

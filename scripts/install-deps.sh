@@ -5,7 +5,7 @@
 set -euo pipefail
 pkgs=(build-essential cmake ninja-build pkg-config git
       libeigen3-dev libnanoflann-dev
-      libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
+      libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-calib3d-dev
       libgtest-dev libbenchmark-dev clang-format
       clang libclang-rt-14-dev)
 missing=()

@@ -22,7 +22,8 @@ vhx_add_test_binary(vhx_tests
   test_linear_rules.cpp
   test_validation.cpp
   test_math.cpp
-  test_guidance.cpp)
+  test_guidance.cpp
+  test_stereo.cpp)
 target_link_libraries(vhx_tests PRIVATE vhx GTest::gtest GTest::gtest_main Eigen3::Eigen nanoflann::nanoflann)
 
 # The I/O layer (PNG/JPEG cases skip without OpenCV).

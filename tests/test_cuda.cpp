@@ -13,6 +13,8 @@
 
 #include "test_util.h"
 #include "vhx/cuda.h"
+#include "vhx/cuda_stereo.h"
+#include "vhx/stereo.h"
 
 using vhx::ExpandStats;
 using vhx::GraphOptions;
@@ -865,6 +867,65 @@ TEST_F(CudaTest, ABatchOfMoreThanTwoGigabytes) {
   }
   cudaFree(d_in);
   cudaFree(d_out);
+}
+
+// ---- guided stereo on the GPU (issue 10) -----------------------------------------
+
+// The chain a pipeline runs: sparse hints -> graph expansion -> guided SGM,
+// all on one stream in device memory (no host round trip), equal to the
+// same chain on the CPU; and the stereo plan's scratch is caller-owned.
+TEST_F(CudaTest, HintsExpandedAndMatchedOnTheDeviceEqualTheCpu) {
+  const int rows = 96, cols = 160, D = 64;
+  std::mt19937 rng(1010);
+  vhx::Image right(rows, cols, 1), left(rows, cols, 1);
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x) right.px(y, x)[0] = static_cast<std::uint8_t>(rng() & 0xff);
+  HintMap gt(rows, cols), sparse(rows, cols);
+  for (int y = 0; y < rows; ++y)
+    for (int x = 0; x < cols; ++x) {
+      const int d = 10 + x / 12 + (y > rows / 2 ? 8 : 0);
+      gt.at(y, x) = static_cast<float>(d);
+      left.px(y, x)[0] = right.px(y, std::max(0, x - d))[0];
+      if (rng() % 200 == 0) sparse.at(y, x) = static_cast<float>(d) + 0.25f;
+    }
+  for (vhx::StereoGuidance g : {vhx::StereoGuidance::kGsm, vhx::StereoGuidance::kRange}) {
+    vhx::StereoOptions so;
+    so.max_disparity = D;
+    so.guidance = g;
+    // CPU chain.
+    HintMap dense(rows, cols), want(rows, cols);
+    const vhx::ImageView li = left.view(), ri = right.view();
+    ASSERT_TRUE(vhx::graph_expand(sparse.view(), &li, dense.view(), GraphOptions{}, nullptr).ok());
+    vhx::StereoStats wst;
+    const vhx::ConstHintMapView dv = dense.view();
+    ASSERT_TRUE(vhx::stereo_match(li, ri, &dv, want.view(), so, &wst).ok());
+    // Device chain.
+    DevMaps d_sparse(rows, cols, 1, 0, 0), d_dense(rows, cols, 1, 0, 0),
+        d_disp(rows, cols, 1, 2, 0);
+    d_sparse.upload(0, sparse);
+    DevImage d_left({left}, 0), d_right({right}, 0);
+    vhx::cuda::Workspace ws;
+    ASSERT_TRUE(vhx::cuda::graph_expand(ws, d_sparse.view(), &d_left.view, d_dense.view(),
+                                        GraphOptions{}, stream_)
+                    .ok());
+    vhx::cuda::StereoPlan plan;
+    ASSERT_TRUE(vhx::cuda::StereoPlan::create({rows, cols, 1, D}, &plan).ok());
+    void* scratch = nullptr;
+    CUDA_OK(cudaMalloc(&scratch, plan.scratch_bytes()));
+    CUDA_OK(cudaMemsetAsync(scratch, 0xC3, plan.scratch_bytes(), stream_));
+    PinnedOutcome oc(1);
+    const vhx::ConstHintMapView hdev = d_dense.view();
+    ASSERT_TRUE(vhx::cuda::stereo_match(plan, {scratch, plan.scratch_bytes()}, d_left.view,
+                                        d_right.view, &hdev, d_disp.view(), so, oc.p, stream_)
+                    .ok());
+    CUDA_OK(cudaStreamSynchronize(stream_));
+    EXPECT_TRUE(vhx_test::SameBits(d_dense.download(0).view(), dense.view()));
+    EXPECT_TRUE(vhx_test::SameBits(d_disp.download(0).view(), want.view()));
+    EXPECT_EQ(oc.p->kind, 3u);
+    EXPECT_EQ(oc.p->frame(0).stats.filled, wst.valid);
+    EXPECT_EQ(oc.p->frame(0).stats.nodes, wst.guided);
+    cudaFree(scratch);
+  }
 }
 
 }  // namespace

@@ -73,7 +73,8 @@ vhx::Image random_image(std::mt19937& rng, int rows, int cols, int channels) {
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c)
       for (int k = 0; k < channels; ++k)
-        im.px(r, c)[k] = static_cast<std::uint8_t>((r / a * 37 + c / b * 53 + k * 91 + rng() % 9) & 0xff);
+        im.px(r, c)[k] =
+            static_cast<std::uint8_t>((r / a * 37 + c / b * 53 + k * 91 + rng() % 9) & 0xff);
   return im;
 }
 
@@ -102,11 +103,13 @@ struct Dev {
     return {reinterpret_cast<float*>(base), rows, cols, pitch, frames, stride};
   }
   void up(int f, const vhx::HintMap& m) {
-    cudaMemcpy2D(base + stride * f, pitch, m.data(), cols * 4, cols * 4, rows, cudaMemcpyHostToDevice);
+    cudaMemcpy2D(base + stride * f, pitch, m.data(), cols * 4, cols * 4, rows,
+                 cudaMemcpyHostToDevice);
   }
   vhx::HintMap down(int f) const {
     vhx::HintMap m(rows, cols);
-    cudaMemcpy2D(m.data(), cols * 4, base + stride * f, pitch, cols * 4, rows, cudaMemcpyDeviceToHost);
+    cudaMemcpy2D(m.data(), cols * 4, base + stride * f, pitch, cols * 4, rows,
+                 cudaMemcpyDeviceToHost);
     return m;
   }
 };
@@ -148,7 +151,8 @@ Case make_case(std::mt19937& rng, int max_side) {
   if (c.density > 0.1 && c.go.radius > 8.f) c.go.radius = 8.f;
   c.go.tau = rng() % 5 == 0 ? 0.f : std::uniform_real_distribution<float>(0.5f, 0.99f)(rng);
   c.go.order = rng() % 2 ? vhx::EdgeOrder::kLength3d : vhx::EdgeOrder::kLength2d;
-  const std::vector<std::vector<int>> tilings = {{8, 16}, {3}, {5, 7, 11}, {1, 2}, {64}, {}, {4, 8, 16, 32}};
+  const std::vector<std::vector<int>> tilings = {{8, 16}, {3}, {5, 7, 11},    {1, 2},
+                                                 {64},    {},  {4, 8, 16, 32}};
   c.lo.tiles = tilings[rng() % tilings.size()];
   c.lo.extrapolate = rng() % 2;
   c.lo.border_tiles = rng() % 2;
@@ -167,7 +171,8 @@ void reference(Case& c) {
     vhx::Status s = c.linear ? vhx::linear_expand(c.in[f].view(), o.view(), c.lo, &st)
                              : vhx::graph_expand(c.in[f].view(), c.channels ? &iv : nullptr,
                                                  o.view(), c.go, &st);
-    if (!s.ok()) std::fprintf(stderr, "vhx_soak: CPU reference failed: %s\n", s.to_string().c_str());
+    if (!s.ok())
+      std::fprintf(stderr, "vhx_soak: CPU reference failed: %s\n", s.to_string().c_str());
     c.want.push_back(std::move(o));
     c.want_st.push_back(st);
   }
@@ -196,10 +201,9 @@ int run_case(const Case& c, vhx::cuda::Workspace& ws, cudaStream_t stream, std::
   vhx::Status s;
   for (int attempt = 0; attempt < 2; ++attempt) {
     s = c.linear ? vhx::cuda::linear_expand(ws, in.view(), target.view(), c.lo, stream)
-                 : vhx::cuda::graph_expand(ws, in.view(), d_img ? &iv : nullptr, target.view(),
-                                           c.go, stream,
-                                           c.sort ? vhx::cuda::RankMode::kSort
-                                                  : vhx::cuda::RankMode::kKey);
+                 : vhx::cuda::graph_expand(
+                       ws, in.view(), d_img ? &iv : nullptr, target.view(), c.go, stream,
+                       c.sort ? vhx::cuda::RankMode::kSort : vhx::cuda::RankMode::kKey);
     if (!s.ok()) break;
     cudaStreamSynchronize(stream);
     const vhx::Status r = c.linear ? vhx::cuda::outcome_status(ws.linear_outcome())
@@ -235,13 +239,20 @@ int main(int argc, char** argv) {
   Options o;
   for (int i = 1; i < argc; ++i) {
     std::string v;
-    if (arg(argc, argv, &i, "--cases", &v)) o.cases = std::atol(v.c_str());
-    else if (arg(argc, argv, &i, "--minutes", &v)) o.minutes = std::atof(v.c_str());
-    else if (arg(argc, argv, &i, "--seed", &v)) o.seed = static_cast<unsigned>(std::atol(v.c_str()));
-    else if (arg(argc, argv, &i, "--max-side", &v)) o.max_side = std::max(1, std::atoi(v.c_str()));
-    else if (arg(argc, argv, &i, "--threads", &v)) o.threads = std::atoi(v.c_str());
+    if (arg(argc, argv, &i, "--cases", &v))
+      o.cases = std::atol(v.c_str());
+    else if (arg(argc, argv, &i, "--minutes", &v))
+      o.minutes = std::atof(v.c_str());
+    else if (arg(argc, argv, &i, "--seed", &v))
+      o.seed = static_cast<unsigned>(std::atol(v.c_str()));
+    else if (arg(argc, argv, &i, "--max-side", &v))
+      o.max_side = std::max(1, std::atoi(v.c_str()));
+    else if (arg(argc, argv, &i, "--threads", &v))
+      o.threads = std::atoi(v.c_str());
     else {
-      std::fprintf(stderr, "usage: vhx_soak [--cases N] [--minutes M] [--seed S] [--max-side P] [--threads T]\n");
+      std::fprintf(
+          stderr,
+          "usage: vhx_soak [--cases N] [--minutes M] [--seed S] [--max-side P] [--threads T]\n");
       return 2;
     }
   }
@@ -296,9 +307,10 @@ int main(int argc, char** argv) {
     }
   }
   const double p1 = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("phase 1: %ld cases (%ld graph, %ld linear), %ld frames, %ld pixels, %ld with "
-              "differences, %.0f s\n",
-              o.cases, graph_cases, linear_cases, frames_checked, pixels, diffs, p1);
+  std::printf(
+      "phase 1: %ld cases (%ld graph, %ld linear), %ld frames, %ld pixels, %ld with "
+      "differences, %.0f s\n",
+      o.cases, graph_cases, linear_cases, frames_checked, pixels, diffs, p1);
 
   // Phase 2: one workspace, random frames, growth and overflow, for M minutes.
   vhx::cuda::Workspace soak;
@@ -354,11 +366,13 @@ int main(int argc, char** argv) {
     }
   }
   cudaMemGetInfo(&free_end, &total);
-  const long long drift = warm ? static_cast<long long>(free_after_warmup) - static_cast<long long>(free_end) : 0;
-  std::printf("phase 2: %ld calls in %.1f min (%ld with overflow), %ld wrong; GPU free memory "
-              "%.1f MiB after warm-up, %.1f MiB at the end (drift %lld bytes), workspace %.1f MiB\n",
-              calls, o.minutes, overflows, wrong, free_after_warmup / 1048576.0, free_end / 1048576.0,
-              drift, soak.device_bytes() / 1048576.0);
+  const long long drift =
+      warm ? static_cast<long long>(free_after_warmup) - static_cast<long long>(free_end) : 0;
+  std::printf(
+      "phase 2: %ld calls in %.1f min (%ld with overflow), %ld wrong; GPU free memory "
+      "%.1f MiB after warm-up, %.1f MiB at the end (drift %lld bytes), workspace %.1f MiB\n",
+      calls, o.minutes, overflows, wrong, free_after_warmup / 1048576.0, free_end / 1048576.0,
+      drift, soak.device_bytes() / 1048576.0);
   cudaStreamDestroy(stream);
   // The workspace may grow during the soak to its largest shape; after
   // warm-up no memory may leak (a drift of more than what one growth could

@@ -102,6 +102,115 @@ Status make_hint_source(const Args& a, std::unique_ptr<vhx::eval::HintSource>* s
   return Status::Ok();
 }
 
+// vhx eval --stereo: the downstream table.
+int eval_stereo(const Args& a) {
+  std::vector<vhx::eval::Scene> scenes;
+  Status s = read_scenes(a, &scenes);
+  if (!s.ok())
+    return fail("eval", s.message(), s.code() == vhx::Code::kInvalidArgument ? kExitUsage : 1);
+  std::unique_ptr<vhx::eval::HintSource> source;
+  std::string hint_desc;
+  s = make_hint_source(a, &source, &hint_desc);
+  if (!s.ok()) return fail("eval", s.message(), kExitUsage);
+  vhx::eval::StereoEvalOptions so;
+  s = read_expansion_options(a, &so.graph, &so.linear);
+  if (s.ok()) s = a.get_backend(&so.backend);
+  long long seed = 1, paths = 8, d = 0;
+  if (s.ok()) s = a.get_int("seed", 1, 0, 0x7fffffffffffffffll, &seed);
+  if (s.ok()) s = a.get_int("paths", 8, 4, 8, &paths);
+  if (s.ok() && paths != 4 && paths != 8)
+    s = Status(vhx::Code::kInvalidArgument, "--paths: must be 4 or 8");
+  if (s.ok()) s = a.get_int("max-disparity", 0, 0, 256, &d);
+  long long gk = so.stereo.gsm_k;
+  if (s.ok()) s = a.get_int("gsm-k", so.stereo.gsm_k, 0, 128, &gk);
+  so.stereo.gsm_k = static_cast<int>(gk);
+  if (s.ok()) s = a.get_float("gsm-c", so.stereo.gsm_c, &so.stereo.gsm_c);
+  if (s.ok()) s = a.get_float("delta", so.stereo.range_delta, &so.stereo.range_delta);
+  const std::string guidance = a.get("guidance", "gsm");
+  if (s.ok() && guidance != "gsm" && guidance != "range")
+    s = Status(vhx::Code::kInvalidArgument, "--guidance: '" + guidance + "' is not gsm or range");
+  if (!s.ok()) return fail("eval", s.message(), kExitUsage);
+  so.seed = static_cast<std::uint64_t>(seed);
+  so.use_image = !a.has("no-image");
+  so.stereo.paths = static_cast<int>(paths);
+  so.stereo.guidance = guidance == "gsm" ? vhx::StereoGuidance::kGsm : vhx::StereoGuidance::kRange;
+  if (d > 0) {
+    so.auto_disparity = false;
+    so.stereo.max_disparity = static_cast<int>(d);
+  }
+  const std::string out_dir = a.get("out");
+  const bool tty = ::isatty(2) != 0;
+  std::vector<vhx::eval::StereoSceneResult> results;
+  vhx::OutputSet outputs;
+  std::vector<std::string> inputs;
+  int failed = 0;
+  for (std::size_t k = 0; k < scenes.size(); ++k) {
+    const vhx::eval::Scene& sc = scenes[k];
+    if (tty) {
+      std::fprintf(stderr, "\r\033[K[%zu/%zu] %s ...", k + 1, scenes.size(), sc.name.c_str());
+      std::fflush(stderr);
+    }
+    inputs.insert(inputs.end(), {sc.left, sc.right, sc.gt, sc.mask});
+    vhx::eval::LoadedScene ls;
+    vhx::eval::StereoSceneResult r;
+    s = vhx::eval::load_scene(sc, &ls, true);
+    if (s.ok()) s = vhx::eval::evaluate_stereo_scene(ls, *source, so, &r);
+    if (!s.ok()) {
+      r = vhx::eval::StereoSceneResult{};
+      r.scene = sc.name;
+      r.error = s.message();
+      ++failed;
+      if (tty) std::fprintf(stderr, "\r\033[K");
+      std::fprintf(stderr, "vhx eval: scene %s failed: %s\n", sc.name.c_str(), s.message().c_str());
+    } else if (!out_dir.empty()) {
+      std::string bytes;
+      if (vhx::encode_image(vhx::eval::stereo_figure(ls, r), ".png", &bytes).ok())
+        outputs.stage(out_dir + "/figures/stereo-" + flat_name(sc.name) + ".png", std::move(bytes));
+    }
+    for (auto& rr : r.runs) rr.disparity = vhx::HintMap();
+    results.push_back(std::move(r));
+  }
+  if (tty) std::fprintf(stderr, "\r\033[K");
+  const std::string settings = vhx::json::Object()
+                                   .str("hints", hint_desc)
+                                   .num("seed", static_cast<std::uint64_t>(seed))
+                                   .num("paths", static_cast<std::uint64_t>(paths))
+                                   .str("guidance", guidance)
+                                   .num("gsm_k", static_cast<std::uint64_t>(so.stereo.gsm_k))
+                                   .num("gsm_c", so.stereo.gsm_c, 6)
+                                   .num("range_delta", so.stereo.range_delta, 6)
+                                   .num("radius", so.graph.radius, 9)
+                                   .str("backend", vhx::backend_name(so.backend))
+                                   .boolean("stereo_sgbm", vhx::eval::sgbm_available())
+                                   .str("vhx", VHX_VERSION_STRING)
+                                   .str();
+  const std::string table = vhx::eval::stereo_table(results);
+  const std::string json = vhx::eval::stereo_json(results, settings);
+  if (a.has("json")) {
+    std::printf("%s", json.c_str());
+  } else {
+    std::printf("hints: %s; guidance %s, %lld paths\n\n%s", hint_desc.c_str(), guidance.c_str(),
+                paths, table.c_str());
+  }
+  if (!out_dir.empty()) {
+    outputs.stage(out_dir + "/stereo.json", json);
+    outputs.stage(out_dir + "/stereo_table.txt", "hints: " + hint_desc + "; guidance " + guidance +
+                                                     ", " + std::to_string(paths) + " paths\n\n" +
+                                                     table);
+    std::error_code ec;
+    for (const char* sub : {"", "/figures"}) std::filesystem::create_directories(out_dir + sub, ec);
+    if (ec) return fail("eval", out_dir + ": cannot create the folder: " + ec.message());
+    s = outputs.check_against(inputs);
+    if (s.ok()) s = outputs.commit();
+    if (!s.ok()) return fail("eval", s);
+  }
+  if (failed > 0) {
+    std::fprintf(stderr, "vhx eval: %d of %zu scene(s) failed\n", failed, scenes.size());
+    return 1;
+  }
+  return 0;
+}
+
 int cmd_eval(int argc, char** argv) {
   Args a("eval", "(--scenes LIST | --kitti DIR | --middlebury DIR) [options]");
   declare_scene_options(a);
@@ -113,12 +222,22 @@ int cmd_eval(int argc, char** argv) {
   a.option("backend", "cpu|cuda", "where the expansions run (default cpu)");
   a.option("out", "DIR", "write results.json, results.csv, table.txt, figures/ and hints/ here");
   a.flag("json", "print the results as JSON instead of a table");
+  a.flag("stereo",
+         "guided stereo matching instead: unguided, sparse-, graph- and Lin-3D-guided "
+         "vhx SGM and OpenCV's StereoSGBM on each pair");
+  a.option("guidance", "gsm|range", "stereo: how hints steer the costs (default gsm)");
+  a.option("paths", "4|8", "stereo: SGM paths (default 8)");
+  a.option("max-disparity", "D", "stereo: D (default: from each scene's ground truth)");
+  a.option("gsm-k", "K", "stereo, gsm: how far costs away from a hint rise, 0..128");
+  a.option("gsm-c", "C", "stereo, gsm: width of the Gaussian, px");
+  a.option("delta", "PX", "stereo, range: half-width of the range around a hint, px");
   Status s = a.parse(argc, argv, 2);
   if (!s.ok()) return fail("eval", s.message(), kExitUsage);
   if (a.help()) {
     std::printf("%s", a.usage().c_str());
     return 0;
   }
+  if (a.has("stereo")) return eval_stereo(a);
   std::vector<vhx::eval::Scene> scenes;
   s = read_scenes(a, &scenes);
   if (!s.ok())

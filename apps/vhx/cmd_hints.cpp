@@ -18,7 +18,8 @@ int cmd_hints(int argc, char** argv) {
   a.option("seed", "S", "seed of the simulation (default 1; same seed, same hints as vhx eval)");
   a.option("out", "DIR", "write <DIR>/<scene>.<format> per scene");
   a.option("format", "npy|pfm|png|csv", "hint file format (default npy)");
-  a.flag("with-images", "also write each scene's left image as <DIR>/<scene>.left.ppm");
+  a.flag("with-images",
+         "also write each scene's left and right images as <DIR>/<scene>.{left,right}.ppm");
   Status s = a.parse(argc, argv, 2);
   if (!s.ok()) return fail("hints", s.message(), kExitUsage);
   if (a.help()) {
@@ -73,6 +74,13 @@ int cmd_hints(int argc, char** argv) {
       s = vhx::encode_image(bgr, ".ppm", &bytes);
       if (!s.ok()) return fail("hints", s);
       out.stage(dir + "/" + sc.name + ".left.ppm", std::move(bytes));
+      vhx::Image right;
+      s = vhx::read_image(sc.right, &right);
+      if (!s.ok()) return fail("hints", s);
+      s = vhx::encode_image(right.channels() == 4 ? vhx::to_bgr(right.view()) : right, ".ppm",
+                            &bytes);
+      if (!s.ok()) return fail("hints", s);
+      out.stage(dir + "/" + sc.name + ".right.ppm", std::move(bytes));
     }
     std::printf("%-30s %8llu hints -> %s\n", sc.name.c_str(),
                 static_cast<unsigned long long>(r.methods[0].metrics.pred_valid), path.c_str());

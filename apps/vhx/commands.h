@@ -15,6 +15,7 @@ int cmd_metrics(int argc, char** argv);
 int cmd_eval(int argc, char** argv);
 int cmd_hints(int argc, char** argv);
 int cmd_info(int argc, char** argv);
+int cmd_stereo(int argc, char** argv);
 
 // Declares and reads the expansion options shared by expand and eval:
 // --radius --tau --order --max-edges --tiles --no-extrapolate --border-tiles.

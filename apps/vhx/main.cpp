@@ -17,6 +17,7 @@ void usage(std::FILE* f) {
       "usage: vhx <command> [options]   (vhx <command> --help for its options)\n\n"
       "commands:\n"
       "  expand     expand one hint map (graph or linear), optionally with the left image\n"
+      "  stereo     guided semi-global matching of a rectified pair (hints optional)\n"
       "  demo       a synthetic scene with exact ground truth, expanded both ways\n"
       "  eval       hints, density and error before and after expansion on stereo data\n"
       "  metrics    MAE and bad-t rates of a disparity map against ground truth\n"
@@ -41,6 +42,7 @@ int run(int argc, char** argv) {
     return 0;
   }
   if (cmd == "expand") return vhx_cli::cmd_expand(argc, argv);
+  if (cmd == "stereo") return vhx_cli::cmd_stereo(argc, argv);
   if (cmd == "demo") return vhx_cli::cmd_demo(argc, argv);
   if (cmd == "eval") return vhx_cli::cmd_eval(argc, argv);
   if (cmd == "metrics") return vhx_cli::cmd_metrics(argc, argv);

@@ -12,6 +12,7 @@
 #include "vhx/io.h"
 #include "vhx/linear.h"
 #include "vhx/status.h"
+#include "vhx/stereo.h"
 #include "vhx/views.h"
 
 namespace vhx {
@@ -64,11 +65,12 @@ Status find_middlebury_scenes(const std::string& dir, std::vector<Scene>* scenes
 
 struct LoadedScene {
   Scene scene;
-  Image left;  // 8-bit grey, BGR or BGRA
-  HintMap gt;  // disparity; invalid pixels 0 or non-finite
-  Image mask;  // empty, or 1 channel (channel 0 of the file)
+  Image left;   // 8-bit grey, BGR or BGRA
+  Image right;  // as the left image; loaded only when asked for (load_scene(..., true))
+  HintMap gt;   // disparity; invalid pixels 0 or non-finite
+  Image mask;   // empty, or 1 channel (channel 0 of the file)
 };
-Status load_scene(const Scene& scene, LoadedScene* out);
+Status load_scene(const Scene& scene, LoadedScene* out, bool with_right = false);
 
 // ---- hints --------------------------------------------------------------------------
 
@@ -183,6 +185,62 @@ std::string results_json(const std::vector<SceneResult>& results,
 std::string results_csv(const std::vector<SceneResult>& results);
 std::string results_table(const std::vector<SceneResult>& results,
                           const std::vector<MethodSummary>& summary);
+
+// ---- guided stereo matching on the scenes ---------------------------------------------
+
+// What drives the matcher: nothing (unguided), the sparse hints, their graph
+// or Lin 3D expansion, and OpenCV's StereoSGBM on the same pair as a peer.
+enum class StereoRun { kUnguided, kSparse, kGraph, kLinear, kSgbm };
+const char* stereo_run_name(StereoRun run);
+
+struct StereoEvalOptions {
+  StereoOptions stereo;  // guidance mode and matcher settings (max_disparity: see below)
+  bool auto_disparity =
+      true;  // D = the scene's largest ground truth + 10%, rounded up to 16, <= 256
+  GraphOptions graph;
+  LinearOptions linear;
+  Backend backend = Backend::kCpu;
+  std::uint64_t seed = 1;
+  bool use_image = true;
+  bool sgbm = true;  // add the StereoSGBM row (when this build has OpenCV's calib3d)
+};
+
+// bad-N: the fraction (percent) of ground-truth pixels (inside the mask)
+// whose prediction is missing or more than N px off: a pixel without a
+// prediction counts as wrong. MAE over the predicted ones; density = predicted
+// / ground-truth pixels (percent).
+struct StereoMetrics {
+  double bad2 = 0, bad3 = 0, mae = 0, density = 0;
+};
+Status stereo_metrics(ConstHintMapView pred, ConstHintMapView gt, const Image* mask,
+                      StereoMetrics* out);
+
+struct StereoRunResult {
+  StereoRun run;
+  StereoMetrics metrics;
+  double ms = 0;  // matching (and, for graph / Lin 3D, expansion) time
+  HintMap disparity;
+};
+
+struct StereoSceneResult {
+  std::string scene;
+  int rows = 0, cols = 0, max_disparity = 0;
+  std::uint64_t hints = 0;
+  bool ok = false;
+  std::string error;
+  std::vector<StereoRunResult> runs;
+};
+
+// Needs the scene's right image (load_scene(..., true)).
+Status evaluate_stereo_scene(const LoadedScene& scene, const HintSource& source,
+                             const StereoEvalOptions& options, StereoSceneResult* out);
+// left | unguided | sparse-guided | graph-guided | ground truth | error of
+// graph-guided, one colour scale, labelled.
+Image stereo_figure(const LoadedScene& scene, const StereoSceneResult& result);
+// Per scene and mean, bad-2 / bad-3 / MAE / density / ms for each run.
+std::string stereo_table(const std::vector<StereoSceneResult>& results);
+std::string stereo_json(const std::vector<StereoSceneResult>& results, const std::string& settings);
+bool sgbm_available();
 
 }  // namespace eval
 }  // namespace vhx
