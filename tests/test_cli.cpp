@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <sstream>
 
 #include "vhx/graph.h"
@@ -215,6 +216,58 @@ TEST_F(Cli, ClaimedSizesBeyondTheCapAreRefusedWithoutAllocating) {
     after.erase(std::remove(after.begin(), after.end(), f), after.end());
   }
   EXPECT_EQ(after, before) << "an output (or a temporary file) was left behind";
+}
+
+// vhx stereo: a synthetic pair (a random texture shifted by 6 px) is
+// matched; bad pairs and options are one-line errors naming the problem.
+TEST_F(Cli, StereoMatchesAPairAndRefusesBadOnes) {
+  vhx::Image right(40, 64, 1), left(40, 64, 1), colour(40, 64, 3, 50);
+  std::mt19937 rng(3);
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 64; ++x) right.px(y, x)[0] = static_cast<std::uint8_t>(rng() & 0xff);
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 64; ++x) left.px(y, x)[0] = right.px(y, std::max(0, x - 6))[0];
+  ASSERT_TRUE(vhx::write_image(file("l.png"), left).ok());
+  ASSERT_TRUE(vhx::write_image(file("r.png"), right).ok());
+  ASSERT_TRUE(vhx::write_image(file("c.png"), colour).ok());
+  std::ofstream(file("hints.csv")) << "# vhx hints rows=40 cols=64\n20,30,6\n10,40,6.2\n";
+  Result r =
+      vhx("stereo --left l.png --right r.png --out d.pfm --max-disparity 16 --hints hints.csv "
+          "--stats st.json --viz v.png");
+  ASSERT_EQ(r.code, 0) << r.err;
+  vhx::HintMap d;
+  ASSERT_TRUE(vhx::read_hints(file("d.pfm"), &d).ok());
+  int right_px = 0, valid = 0;
+  for (int y = 0; y < 40; ++y)
+    for (int x = 12; x < 64; ++x) {
+      valid += d.at(y, x) > 0.f;
+      right_px += std::fabs(d.at(y, x) - 6.f) <= 1.f;
+    }
+  EXPECT_GT(right_px, 40 * 52 * 9 / 10) << "of " << valid << " valid";
+  EXPECT_NE(slurp(file("st.json")).find("\"guidance\": \"gsm\""), std::string::npos);
+  EXPECT_TRUE(fs::exists(file("v.png")));
+
+  r = vhx("stereo --left l.png --right small.png --out e.pfm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(
+      r.err.find(
+          "size mismatch: the left image l.png is 64x40 but the right image small.png is 30x19"),
+      std::string::npos)
+      << r.err;
+  r = vhx("stereo --left l.png --right c.png --out e.pfm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("give a grey pair or a colour pair"), std::string::npos) << r.err;
+  r = vhx("stereo --left l.png --right r.png --out e.pfm --max-disparity 300");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--max-disparity"), std::string::npos) << r.err;
+  r = vhx("stereo --left l.png --right r.png --out e.pfm --hints hints.pfm");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("the hints hints.pfm are 30x20 but the images are 64x40"), std::string::npos)
+      << r.err;
+  r = vhx("stereo --left l.png --right r.png --out e.pfm --paths 6");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_FALSE(fs::exists(file("e.pfm")));
 }
 
 TEST_F(Cli, NeverOverwritesAnInput) {

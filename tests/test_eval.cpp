@@ -314,6 +314,51 @@ TEST(Synthetic, ViewsAgreeWithTheGroundTruth) {
   EXPECT_EQ(again.gt.values(), s.gt.values());
 }
 
+// Guided stereo on the demo's synthetic scene (exact ground truth): the
+// unguided matcher is within a stated error, and hints expanded by the graph
+// make it better where they land; StereoSGBM runs on the same pair.
+TEST(Stereo, TheSyntheticSceneWithinAStatedError) {
+  const ev::SyntheticScene s = ev::make_synthetic_scene(200, 260, 5);
+  ev::LoadedScene ls;
+  ls.scene.name = "synthetic";
+  ls.left = s.left;
+  ls.right = s.right;
+  ls.gt = s.gt;
+  ev::LidarOptions lo;
+  lo.density = 0.01;
+  ev::StereoSceneResult r;
+  ev::StereoEvalOptions so;
+  so.stereo.gsm_k = 96;
+  ASSERT_TRUE(ev::evaluate_stereo_scene(ls, *ev::lidar_hints(lo), so, &r).ok());
+  ASSERT_GE(r.runs.size(), 4u);
+  for (const auto& rr : r.runs)
+    std::printf("  %-14s bad-2 %6.2f%% bad-3 %6.2f%% MAE %.2f density %.1f%%\n",
+                ev::stereo_run_name(rr.run), rr.metrics.bad2, rr.metrics.bad3, rr.metrics.mae,
+                rr.metrics.density);
+  const auto& unguided = r.runs[0].metrics;
+  const auto& sparse = r.runs[1].metrics;
+  const auto& graph = r.runs[2].metrics;
+  EXPECT_EQ(r.runs[0].run, ev::StereoRun::kUnguided);
+  EXPECT_EQ(r.runs[2].run, ev::StereoRun::kGraph);
+  // The stated error of the unguided matcher on this scene (measured: bad-3
+  // 34.3%, MAE 1.44 px, 71.7% matched; the scene's occluders and flat
+  // patches are hard for any local census): bad-3 below 40% (missing pixels
+  // count as wrong), MAE of the matched pixels below 1.6 px.
+  EXPECT_LT(unguided.bad3, 40.0);
+  EXPECT_LT(unguided.mae, 1.6);
+  EXPECT_GT(unguided.density, 65.0);
+  // Exact hints on 1% of the pixels help, and more once expanded (measured:
+  // 30.9% sparse-guided, 27.7% graph-guided).
+  EXPECT_LT(sparse.bad3, unguided.bad3 - 1.0);
+  EXPECT_LT(graph.bad3, sparse.bad3 - 1.0);
+  if (ev::sgbm_available()) {
+    ASSERT_EQ(r.runs.back().run, ev::StereoRun::kSgbm);
+    EXPECT_GT(r.runs.back().metrics.density, 30.0);
+  }
+  const vhx::Image fig = ev::stereo_figure(ls, r);
+  EXPECT_GT(fig.cols(), 3 * 260);
+}
+
 TEST(Evaluate, TheThreeMethodsOnTheSyntheticScene) {
   const ev::SyntheticScene s = ev::make_synthetic_scene();
   ev::LoadedScene ls;

@@ -194,9 +194,11 @@ enum class StereoRun { kUnguided, kSparse, kGraph, kLinear, kSgbm };
 const char* stereo_run_name(StereoRun run);
 
 struct StereoEvalOptions {
-  StereoOptions stereo;  // guidance mode and matcher settings (max_disparity: see below)
-  bool auto_disparity =
-      true;  // D = the scene's largest ground truth + 10%, rounded up to 16, <= 256
+  StereoEvalOptions() { stereo.guidance = StereoGuidance::kGsm; }
+  // Guidance mode (default gsm) and matcher settings; max_disparity: below.
+  StereoOptions stereo;
+  // D = the scene's largest ground truth + 10%, rounded up to 16, at most 256.
+  bool auto_disparity = true;
   GraphOptions graph;
   LinearOptions linear;
   Backend backend = Backend::kCpu;
