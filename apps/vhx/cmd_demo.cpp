@@ -1,6 +1,6 @@
 // vhx demo: a synthetic stereo scene with exact ground truth, hints at its
-// corners as a VIO front end would take them, both expansions, a table and
-// pictures. Needs no file.
+// corners as a VIO front end would take them, both expansions, guided stereo
+// matching, tables and pictures. Needs no file.
 #include <cstdio>
 #include <filesystem>
 
@@ -71,6 +71,24 @@ int cmd_demo(int argc, char** argv) {
                 mr.metrics.mae, mr.metrics.bad3, t);
   }
 
+  // Guided stereo on the same pair: unguided, and steered by the sparse,
+  // graph- and Lin-3D-expanded hints.
+  ls.right = scene.right;
+  vhx::eval::StereoEvalOptions so;
+  so.graph = eo.graph;
+  so.backend = eo.backend;
+  so.seed = eo.seed;
+  vhx::eval::StereoSceneResult sr;
+  s = vhx::eval::evaluate_stereo_scene(ls, *vhx::eval::keypoint_hints(ko), so, &sr);
+  if (!s.ok()) return fail("demo", s);
+  std::printf("\nguided stereo matching (vhx SGM, D = %d, 8 paths, GSM guidance):\n",
+              sr.max_disparity);
+  std::printf("%-14s %8s %8s %9s %9s\n", "run", "bad-2", "bad-3", "MAE (px)", "matched");
+  for (const auto& rr : sr.runs) {
+    std::printf("%-14s %7.1f%% %7.1f%% %9.3f %8.1f%%\n", vhx::eval::stereo_run_name(rr.run),
+                rr.metrics.bad2, rr.metrics.bad3, rr.metrics.mae, rr.metrics.density);
+  }
+
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return fail("demo", dir + ": cannot create the folder: " + ec.message());
@@ -88,6 +106,12 @@ int cmd_demo(int argc, char** argv) {
   };
   const vhx::ColorScale sc = vhx::common_scale({ls.gt.view()});
   s = stage_image("demo.png", vhx::eval::scene_figure(ls, res));
+  if (s.ok()) s = stage_image("stereo.png", vhx::eval::stereo_figure(ls, sr));
+  for (const auto& rr : sr.runs) {
+    if (s.ok() && rr.run != vhx::eval::StereoRun::kSgbm)
+      s = stage_map(std::string("disparity-") + vhx::eval::stereo_run_name(rr.run) + ".pfm",
+                    rr.disparity);
+  }
   if (s.ok()) s = stage_image("left.png", scene.left);
   if (s.ok()) s = stage_image("right.png", scene.right);
   if (s.ok()) s = stage_image("gt.png", vhx::colorize(ls.gt.view(), sc));
@@ -105,6 +129,10 @@ int cmd_demo(int argc, char** argv) {
   if (!s.ok()) return fail("demo", s);
   std::printf("\npictures: %s/demo.png (left | hints | graph | linear | ground truth | error)\n",
               dir.c_str());
+  std::printf(
+      "          %s/stereo.png (left | unguided | sparse- | graph-guided | ground truth | "
+      "error)\n",
+      dir.c_str());
   std::printf(
       "maps:     %s/{hints,graph,linear,gt}.pfm; try: vhx expand --hints %s/hints.pfm --image "
       "%s/left.png --out x.pfm\n",
