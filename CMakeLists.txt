@@ -18,6 +18,8 @@ option(VHX_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VHX_BUILD_BENCH "Build the Google Benchmark programs (when Google Benchmark is found)" ON)
 option(VHX_BUILD_APPS "Build the vhx command-line tool (needs OpenCV)" ON)
 option(BUILD_SHARED_LIBS "Build shared libraries" OFF)
+set(VHX_WITH_PYTHON "AUTO" CACHE STRING "Build the vhx Python module (pybind11): AUTO (when Python 3 development files and pybind11 are found), ON or OFF")
+set_property(CACHE VHX_WITH_PYTHON PROPERTY STRINGS AUTO ON OFF)
 set(VHX_CUDA_RUNTIME "Static" CACHE STRING
   "CUDA runtime that vhx's own programs link, and the default for consumers of the installed package: Static or Shared")
 set_property(CACHE VHX_CUDA_RUNTIME PROPERTY STRINGS Static Shared)
@@ -256,6 +258,25 @@ install(FILES
   "${CMAKE_CURRENT_BINARY_DIR}/vhxConfigVersion.cmake"
   cmake/FindVhxOpenCV.cmake
   DESTINATION ${VHX_INSTALL_CMAKEDIR})
+
+# ---- the Python module (python/) -------------------------------------------------------
+set(VHX_PYTHON_ENABLED 0)
+if(NOT VHX_WITH_PYTHON STREQUAL "OFF")
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(Python 3.8 COMPONENTS Interpreter Development.Module QUIET)
+  if(Python_FOUND)
+    find_package(pybind11 2.6 CONFIG QUIET)
+  endif()
+  if(Python_FOUND AND pybind11_FOUND)
+    set(VHX_PYTHON_ENABLED 1)
+    message(STATUS "vhx: Python module for ${Python_EXECUTABLE} (${Python_VERSION}), pybind11 ${pybind11_VERSION}")
+    add_subdirectory(python)
+  elseif(VHX_WITH_PYTHON STREQUAL "ON")
+    message(FATAL_ERROR "VHX_WITH_PYTHON=ON but Python 3 development files or pybind11 were not found")
+  else()
+    message(STATUS "vhx: Python development files or pybind11 not found; the Python module is left out")
+  endif()
+endif()
 
 # ---- the GPU soak (tools/vhx_soak.cpp): CPU vs CUDA on random cases -------------------
 if(VHX_CUDA_ENABLED)

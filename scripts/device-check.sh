@@ -34,6 +34,10 @@ if [ "${SKIP_SANITIZER:-0}" = 0 ]; then
     $B/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter=-*TwoGigabytes*:*Threads* > "$OUT/racecheck-cuda.log" 2>&1; echo "racecheck rc=$?"
   tail -4 "$OUT/racecheck-cuda.log"
 fi
+if [ "${SKIP_PYTHON:-0}" = 0 ]; then
+  step python
+  timeout 240 bash scripts/device-python.sh; echo "python rc=$?"
+fi
 if [ "${SKIP_SOAK:-0}" = 0 ]; then
   step soak
   timeout ${SOAK_TIMEOUT:-300} $B/vhx_soak --cases ${SOAK_CASES:-10000} --minutes ${SOAK_MINUTES:-2} \

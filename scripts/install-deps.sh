@@ -7,7 +7,8 @@ pkgs=(build-essential cmake ninja-build pkg-config git
       libeigen3-dev libnanoflann-dev
       libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev libopencv-calib3d-dev
       libgtest-dev libbenchmark-dev clang-format
-      clang libclang-rt-14-dev)
+      clang libclang-rt-14-dev
+      python3-dev pybind11-dev python3-numpy python3-pytest)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -25,11 +25,16 @@ check_format() {
   echo "test: formatting ok"
 }
 
+# Debian's Python (with its numpy and pytest) for the Python module, also
+# where another python3 comes first on the PATH.
+py_opts=()
+[ -x /usr/bin/python3 ] && py_opts=(-DPython_EXECUTABLE=/usr/bin/python3)
+
 build_and_test() {  # name, cmake options...
   local name=$1
   shift
   echo "=== $name: configure, build, test"
-  cmake -S . -B "$work/$name" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$work/$name-install" "$@" > "$work/$name-configure.log"
+  cmake -S . -B "$work/$name" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$work/$name-install" "${py_opts[@]}" "$@" > "$work/$name-configure.log"
   grep -E "vhx:" "$work/$name-configure.log" || true
   cmake --build "$work/$name" -j "$jobs"
   (cd "$work/$name" && ctest --output-on-failure -j "$jobs" --timeout 600)
@@ -63,7 +68,7 @@ downstream_shared_cudart() {
 sanitized_tests() {
   echo "=== asan+ubsan: configure, build, test (CPU)"
   cmake -S . -B "$work/asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DVHX_WITH_CUDA=OFF \
-    -DVHX_SANITIZE=ON -DVHX_BUILD_BENCH=OFF > "$work/asan-configure.log"
+    -DVHX_SANITIZE=ON -DVHX_BUILD_BENCH=OFF -DVHX_WITH_PYTHON=OFF > "$work/asan-configure.log"
   cmake --build "$work/asan" -j "$jobs"
   (cd "$work/asan" && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j "$jobs" --timeout 900)
