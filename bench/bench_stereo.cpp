@@ -9,6 +9,7 @@
 #include <string>
 
 #include "bench/inputs.h"
+#include "vhx/graph.h"
 #include "vhx/stereo.h"
 #if VHX_BENCH_WITH_SGBM
 #include <opencv2/calib3d.hpp>
