@@ -39,6 +39,7 @@ struct Options {
   unsigned seed = 1;
   int max_side = 2000;
   int threads = 0;
+  double phase1_seconds = 0;  // > 0: stop phase 1 after this long (reported)
 };
 
 bool arg(int argc, char** argv, int* i, const char* name, std::string* v) {
@@ -273,7 +274,14 @@ int main(int argc, char** argv) {
   long diffs = 0, frames_checked = 0, graph_cases = 0, linear_cases = 0, pixels = 0;
   vhx::cuda::Workspace ws;
   const long batch = 64;
+  long done = 0;
   for (long first = 0; first < o.cases; first += batch) {
+    if (o.phase1_seconds > 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() >
+            o.phase1_seconds) {
+      std::printf("  phase 1 stopped after %.0f s (--phase1-seconds)\n", o.phase1_seconds);
+      break;
+    }
     const long n = std::min(batch, o.cases - first);
     std::vector<Case> cases;
     for (long k = 0; k < n; ++k) {
@@ -290,6 +298,7 @@ int main(int argc, char** argv) {
     for (long k = 0; k < n; ++k) {
       std::string why;
       const int bad = run_case(cases[k], ws, stream, &why);
+      ++done;
       frames_checked += cases[k].frames;
       pixels += static_cast<long>(cases[k].frames) * cases[k].rows * cases[k].cols;
       (cases[k].linear ? linear_cases : graph_cases) += 1;
