@@ -212,6 +212,7 @@ if(VHX_OPENCV_ENABLED)
       apps/vhx/args.cpp
       apps/vhx/cmd_expand.cpp
       apps/vhx/cmd_stereo.cpp
+      apps/vhx/cmd_expand_dir.cpp
       apps/vhx/cmd_demo.cpp
       apps/vhx/cmd_metrics.cpp
       apps/vhx/cmd_eval.cpp

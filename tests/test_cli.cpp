@@ -270,6 +270,38 @@ TEST_F(Cli, StereoMatchesAPairAndRefusesBadOnes) {
   EXPECT_FALSE(fs::exists(file("e.pfm")));
 }
 
+// A data set: every file under --hints-dir expanded into --out-dir with the
+// same relative paths; a bad file is reported and the rest go on (exit 1);
+// a second run skips what is complete; the input folder is never the output.
+TEST_F(Cli, ExpandsAWholeFolderResumesAndReportsFailures) {
+  fs::create_directories(dir_ / "set" / "a");
+  fs::create_directories(dir_ / "set" / "b");
+  for (int k = 0; k < 6; ++k) {
+    fs::copy_file(file("hints.pfm"),
+                  dir_ / "set" / (k % 2 ? "a" : "b") / ("f" + std::to_string(k) + ".pfm"));
+  }
+  std::ofstream(dir_ / "set" / "a" / "broken.pfm") << "Pf\n30 20\n-1\nxx";
+  Result r = vhx("expand --hints-dir set --out-dir out --format npy --jobs 2");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find("broken.pfm"), std::string::npos) << r.err;
+  EXPECT_EQ(lines(r.err), 1) << r.err;
+  EXPECT_NE(r.out.find("6 file(s) expanded"), std::string::npos) << r.out;
+  vhx::HintMap want(20, 30), got;
+  vhx::HintMap in;
+  ASSERT_TRUE(vhx::read_hints(file("hints.pfm"), &in).ok());
+  ASSERT_TRUE(vhx::graph_expand(in.view(), nullptr, want.view(), vhx::GraphOptions{}).ok());
+  ASSERT_TRUE(vhx::read_hints((dir_ / "out" / "a" / "f1.npy").string(), &got).ok());
+  EXPECT_EQ(got.values(), want.values());
+  EXPECT_FALSE(fs::exists(dir_ / "out" / "a" / "broken.npy"));
+  r = vhx("expand --hints-dir set --out-dir out --format npy");
+  EXPECT_NE(r.out.find("6 already done and skipped"), std::string::npos) << r.out;
+  r = vhx("expand --hints-dir set --out-dir set");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("never overwritten"), std::string::npos) << r.err;
+  r = vhx("expand --hints-dir set --out o.pfm");
+  EXPECT_EQ(r.code, 2);
+}
+
 TEST_F(Cli, NeverOverwritesAnInput) {
   const std::string before = slurp(file("hints.pfm"));
   Result r = vhx("expand --hints hints.pfm --out hints.pfm");

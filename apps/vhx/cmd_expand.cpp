@@ -80,15 +80,29 @@ int cmd_expand(int argc, char** argv) {
   a.option("stats", "FILE.json", "write nodes, edges, filled, method, backend and time as JSON");
   a.option("viz", "FILE.png", "write a picture: the hints | the expanded map, one colour scale");
   a.option("size", "COLSxROWS", "the map's size, for a CSV hint list that does not state it");
+  a.option("hints-dir", "IN", "a whole data set: every hint file under IN (recursively) ...");
+  a.option("out-dir", "OUT",
+           "... expanded into OUT, same relative paths (resumes: skips outputs "
+           "that exist)");
+  a.option("images-dir", "DIR", "with --hints-dir: left images DIR/<same path>.{png,jpg,ppm}");
+  a.option("format", "pfm|npy|png", "with --out-dir: the outputs' format (default pfm)");
+  a.option("jobs", "N", "with --hints-dir: worker threads (default: all cores)");
+  a.option("batch", "B", "with --hints-dir and --backend cuda: frames per GPU call (default 32)");
+  a.flag("progress", "with --hints-dir: show the progress line also when stderr is no terminal");
   Status s = a.parse(argc, argv, 2);
   if (!s.ok()) return fail("expand", s.message(), kExitUsage);
   if (a.help()) {
     std::printf("%s", a.usage().c_str());
     return 0;
   }
-  if (!a.has("hints"))
+  const bool dir_mode = a.has("hints-dir") || a.has("out-dir");
+  if (dir_mode && (!a.has("hints-dir") || !a.has("out-dir") || a.has("hints") || a.has("out"))) {
+    return fail("expand", "give --hints-dir IN --out-dir OUT together, without --hints / --out",
+                kExitUsage);
+  }
+  if (!dir_mode && !a.has("hints"))
     return fail("expand", "--hints IN is required (see vhx expand --help)", kExitUsage);
-  if (!a.has("out"))
+  if (!dir_mode && !a.has("out"))
     return fail("expand", "--out OUT is required (see vhx expand --help)", kExitUsage);
 
   const std::string method = a.get("method", "graph");
@@ -103,6 +117,7 @@ int cmd_expand(int argc, char** argv) {
   vhx::Backend backend;
   s = a.get_backend(&backend);
   if (!s.ok()) return fail("expand", s.message(), kExitUsage);
+  if (dir_mode) return expand_dir(a, method, gopt, lopt, backend);
   const std::string out_path = a.get("out");
   const vhx::HintFormat out_format = vhx::format_from_path(out_path);
   if (out_format == vhx::HintFormat::kAuto) {

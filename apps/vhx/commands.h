@@ -16,6 +16,9 @@ int cmd_eval(int argc, char** argv);
 int cmd_hints(int argc, char** argv);
 int cmd_info(int argc, char** argv);
 int cmd_stereo(int argc, char** argv);
+// vhx expand --hints-dir / --out-dir (apps/vhx/cmd_expand_dir.cpp).
+int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions& gopt,
+               const vhx::LinearOptions& lopt, vhx::Backend backend);
 
 // Declares and reads the expansion options shared by expand and eval:
 // --radius --tau --order --max-edges --tiles --no-extrapolate --border-tiles.

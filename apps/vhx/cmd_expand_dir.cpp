@@ -1,0 +1,309 @@
+// vhx expand --hints-dir IN --out-dir OUT: a whole data set. Files are read
+// and decoded on worker threads, expanded on all CPU cores or in GPU batches
+// of frames of one size, written atomically; outputs already complete are
+// skipped (so a stopped run resumes), a progress line shows frames/s and the
+// ETA, and a file that fails is reported without stopping the rest.
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "apps/vhx/commands.h"
+#include "vhx/io.h"
+
+namespace fs = std::filesystem;
+
+namespace vhx_cli {
+
+using vhx::Status;
+
+namespace {
+
+struct Job {
+  fs::path in, out, image;  // image: empty when there is none
+};
+
+struct Loaded {
+  std::size_t job = 0;
+  vhx::HintMap hints;
+  vhx::Image image;
+  Status status;
+};
+
+bool is_hint_file(const fs::path& p) {
+  const vhx::HintFormat f = vhx::format_from_path(p.string());
+  return f != vhx::HintFormat::kAuto;
+}
+
+fs::path image_for(const fs::path& dir, const fs::path& rel) {
+  if (dir.empty()) return {};
+  for (const char* ext : {".png", ".jpg", ".jpeg", ".ppm", ".pgm"}) {
+    fs::path p = dir / rel;
+    p.replace_extension(ext);
+    if (fs::exists(p)) return p;
+  }
+  return {};
+}
+
+class Progress {
+ public:
+  Progress(std::size_t total, bool show) : total_(total), show_(show), t0_(now()) {}
+  void tick(std::size_t done, std::size_t failed) {
+    if (!show_) return;
+    const double t = now() - t0_;
+    if (done < total_ && t - last_ < 0.2) return;
+    last_ = t;
+    const double rate = t > 0 ? done / t : 0;
+    const double eta = rate > 0 ? (total_ - done) / rate : 0;
+    const int width = 30;
+    const int fill = total_ ? static_cast<int>(width * done / total_) : width;
+    std::fprintf(stderr, "\r\033[K[%s%s] %zu/%zu  %.1f frames/s  ETA %dm%02ds%s",
+                 std::string(fill, '#').c_str(), std::string(width - fill, '.').c_str(), done,
+                 total_, rate, static_cast<int>(eta) / 60, static_cast<int>(eta) % 60,
+                 failed ? ("  " + std::to_string(failed) + " failed").c_str() : "");
+    std::fflush(stderr);
+  }
+  void finish() {
+    if (show_) std::fprintf(stderr, "\r\033[K");
+  }
+  double seconds() const { return now() - t0_; }
+
+ private:
+  static double now() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
+  std::size_t total_;
+  bool show_;
+  double t0_, last_ = -1;
+};
+
+}  // namespace
+
+int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions& gopt,
+               const vhx::LinearOptions& lopt, vhx::Backend backend) {
+  const fs::path in_dir = a.get("hints-dir"), out_dir = a.get("out-dir");
+  const fs::path img_dir = a.get("images-dir");
+  const std::string fmt = a.get("format", "pfm");
+  if (fmt != "pfm" && fmt != "npy" && fmt != "png") {
+    return fail("expand", "--format: '" + fmt + "' is not pfm, npy or png", kExitUsage);
+  }
+  long long jobs_n = 0, batch = 0;
+  Status s =
+      a.get_int("jobs", static_cast<long long>(std::max(1u, std::thread::hardware_concurrency())),
+                1, 256, &jobs_n);
+  if (s.ok()) s = a.get_int("batch", 32, 1, 4096, &batch);
+  if (!s.ok()) return fail("expand", s.message(), kExitUsage);
+  std::error_code ec;
+  if (!fs::is_directory(in_dir, ec)) {
+    return fail("expand", "--hints-dir " + in_dir.string() + ": not a folder");
+  }
+  if (fs::weakly_canonical(in_dir, ec) == fs::weakly_canonical(out_dir, ec)) {
+    return fail("expand", "--out-dir must not be the --hints-dir (inputs are never overwritten)",
+                kExitUsage);
+  }
+  // The work: every hint file, its output, and its image.
+  std::vector<Job> all;
+  for (auto it = fs::recursive_directory_iterator(in_dir, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+    if (!it->is_regular_file() || !is_hint_file(it->path())) continue;
+    const fs::path rel = fs::relative(it->path(), in_dir);
+    Job j;
+    j.in = it->path();
+    j.out = out_dir / rel;
+    j.out.replace_extension("." + fmt);
+    j.image = image_for(img_dir, rel);
+    all.push_back(std::move(j));
+  }
+  if (ec) return fail("expand", in_dir.string() + ": " + ec.message());
+  std::sort(all.begin(), all.end(), [](const Job& x, const Job& y) { return x.in < y.in; });
+  std::vector<Job> jobs;
+  std::size_t skipped = 0;
+  for (Job& j : all) {
+    if (fs::exists(j.out)) {  // written atomically: present means complete
+      ++skipped;
+    } else {
+      jobs.push_back(std::move(j));
+    }
+  }
+  const vhx::HintFormat out_format = vhx::format_from_path(("x." + fmt));
+  const bool show = ::isatty(2) != 0 || a.has("progress");
+  Progress progress(jobs.size(), show);
+  std::atomic<std::size_t> done{0}, failed{0};
+  std::mutex log_mu;
+  auto report = [&](const Job& j, const Status& st) {
+    ++failed;
+    std::lock_guard<std::mutex> lk(log_mu);
+    if (show) std::fprintf(stderr, "\r\033[K");
+    const std::string& m = st.message();
+    if (m.find(j.in.string()) != std::string::npos) {  // the message names the file already
+      std::fprintf(stderr, "vhx expand: %s\n", m.c_str());
+    } else {
+      std::fprintf(stderr, "vhx expand: %s: %s\n", j.in.string().c_str(), m.c_str());
+    }
+  };
+  auto load = [&](std::size_t k) {
+    Loaded l;
+    l.job = k;
+    const Job& j = jobs[k];
+    if (!j.image.empty()) l.status = vhx::read_image(j.image.string(), &l.image);
+    vhx::HintReadOptions ro;
+    if (!l.image.empty()) {
+      ro.rows = l.image.rows();
+      ro.cols = l.image.cols();
+    }
+    if (l.status.ok()) l.status = vhx::read_hints(j.in.string(), &l.hints, ro);
+    if (l.status.ok() && !l.image.empty() &&
+        (l.image.rows() != l.hints.rows() || l.image.cols() != l.hints.cols())) {
+      l.status =
+          Status(vhx::Code::kFormatError, "size mismatch with the image " + j.image.string());
+    }
+    return l;
+  };
+  auto write = [&](const Job& j, const vhx::HintMap& m) {
+    std::error_code e2;
+    fs::create_directories(j.out.parent_path(), e2);
+    Status st = e2 ? Status(vhx::Code::kIoError, j.out.parent_path().string() + ": " + e2.message())
+                   : vhx::write_hints(j.out.string(), m.view(), out_format);
+    if (!st.ok()) report(j, st);
+    ++done;
+  };
+  auto expand_one = [&](Loaded& l, vhx::HintMap* out) {
+    *out = vhx::HintMap(l.hints.rows(), l.hints.cols());
+    const vhx::ImageView iv = l.image.view();
+    return method == "graph"
+               ? vhx::graph_expand(l.hints.view(), l.image.empty() ? nullptr : &iv, out->view(),
+                                   gopt, nullptr, backend)
+               : vhx::linear_expand(l.hints.view(), out->view(), lopt, nullptr, backend);
+  };
+
+  if (backend == vhx::Backend::kCpu) {
+    // All cores: each worker reads, expands and writes its files.
+    std::atomic<std::size_t> next{0};
+    std::vector<std::thread> pool;
+    for (long long t = 0; t < jobs_n; ++t) {
+      pool.emplace_back([&] {
+        for (std::size_t k; (k = next++) < jobs.size();) {
+          Loaded l = load(k);
+          vhx::HintMap out;
+          if (l.status.ok()) l.status = expand_one(l, &out);
+          if (!l.status.ok()) {
+            report(jobs[k], l.status);
+            ++done;
+            continue;
+          }
+          write(jobs[k], out);
+        }
+      });
+    }
+    while (done < jobs.size()) {
+      progress.tick(done, failed);
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    for (std::thread& t : pool) t.join();
+  } else {
+    // GPU: workers decode into a bounded queue; the main thread expands runs
+    // of frames of one size (and one kind of image) in one batched call.
+    std::mutex mu;
+    std::condition_variable cv;
+    std::deque<Loaded> queue;
+    std::atomic<std::size_t> next{0};
+    std::size_t produced = 0;
+    const std::size_t cap = static_cast<std::size_t>(4 * batch);
+    std::vector<std::thread> pool;
+    for (long long t = 0; t < jobs_n; ++t) {
+      pool.emplace_back([&] {
+        for (std::size_t k; (k = next++) < jobs.size();) {
+          Loaded l = load(k);
+          std::unique_lock<std::mutex> lk(mu);
+          cv.wait(lk, [&] { return queue.size() < cap; });
+          queue.push_back(std::move(l));
+          ++produced;
+          cv.notify_all();
+        }
+      });
+    }
+    std::size_t consumed = 0;
+    while (consumed < jobs.size()) {
+      std::vector<Loaded> run;
+      {
+        std::unique_lock<std::mutex> lk(mu);
+        cv.wait(lk, [&] { return !queue.empty(); });
+        run.push_back(std::move(queue.front()));
+        queue.pop_front();
+        // Take more of the same shape while they are there.
+        while (!queue.empty() && run.size() < static_cast<std::size_t>(batch) &&
+               queue.front().status.ok() && run[0].status.ok() &&
+               queue.front().hints.rows() == run[0].hints.rows() &&
+               queue.front().hints.cols() == run[0].hints.cols() &&
+               queue.front().image.empty() == run[0].image.empty() &&
+               queue.front().image.channels() == run[0].image.channels()) {
+          run.push_back(std::move(queue.front()));
+          queue.pop_front();
+        }
+        cv.notify_all();
+      }
+      consumed += run.size();
+      if (!run[0].status.ok()) {
+        report(jobs[run[0].job], run[0].status);
+        ++done;
+        progress.tick(done, failed);
+        continue;
+      }
+      const int rows = run[0].hints.rows(), cols = run[0].hints.cols();
+      const int n = static_cast<int>(run.size());
+      const std::size_t plane = static_cast<std::size_t>(rows) * cols;
+      vhx::HintMap in(rows * n, cols), out(rows * n, cols);
+      const int ch = run[0].image.empty() ? 0 : run[0].image.channels();
+      vhx::Image imgs(ch ? rows * n : 0, cols, ch ? ch : 1);
+      for (int f = 0; f < n; ++f) {
+        std::copy(run[f].hints.values().begin(), run[f].hints.values().end(),
+                  in.values().begin() + static_cast<std::ptrdiff_t>(plane * f));
+        if (ch)
+          std::copy(run[f].image.data(), run[f].image.data() + plane * ch,
+                    imgs.data() + plane * ch * f);
+      }
+      const vhx::HintMapView iv{in.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
+      const vhx::HintMapView ov{out.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
+      const vhx::ImageView im{
+          imgs.data(), rows, cols, ch ? ch : 1, static_cast<std::size_t>(cols) * (ch ? ch : 1), n};
+      Status st = method == "graph"
+                      ? vhx::graph_expand(iv, ch ? &im : nullptr, ov, gopt, nullptr, backend)
+                      : vhx::linear_expand(iv, ov, lopt, nullptr, backend);
+      for (int f = 0; f < n; ++f) {
+        if (!st.ok()) {
+          report(jobs[run[f].job], st);
+          ++done;
+          continue;
+        }
+        vhx::HintMap one(rows, cols);
+        std::copy(out.values().begin() + static_cast<std::ptrdiff_t>(plane * f),
+                  out.values().begin() + static_cast<std::ptrdiff_t>(plane * (f + 1)),
+                  one.values().begin());
+        write(jobs[run[f].job], one);
+      }
+      progress.tick(done, failed);
+    }
+    for (std::thread& t : pool) t.join();
+  }
+  progress.tick(done, failed);
+  progress.finish();
+  const double sec = progress.seconds();
+  std::printf(
+      "vhx expand: %zu file(s) expanded (%s, %s), %zu already done and skipped, %zu "
+      "failed; %.1f frames/s over %.1f s -> %s\n",
+      jobs.size() - failed, method.c_str(), vhx::backend_name(backend), skipped,
+      static_cast<std::size_t>(failed), sec > 0 ? (jobs.size() - failed) / sec : 0.0, sec,
+      out_dir.string().c_str());
+  return failed > 0 ? 1 : 0;
+}
+
+}  // namespace vhx_cli
