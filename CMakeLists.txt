@@ -260,6 +260,13 @@ install(FILES
   cmake/FindVhxOpenCV.cmake
   DESTINATION ${VHX_INSTALL_CMAKEDIR})
 
+if(VHX_BUILD_TESTS)
+  enable_testing()  # before any subdirectory adds a test
+  # Where the real-data tests look for ../shared/data (VHX_DATA overrides it
+  # at run time). Tests that need it skip, with a message, when it is absent.
+  get_filename_component(VHX_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+endif()
+
 # ---- the Python module (python/) -------------------------------------------------------
 set(VHX_PYTHON_ENABLED 0)
 if(NOT VHX_WITH_PYTHON STREQUAL "OFF")
@@ -291,7 +298,6 @@ if(VHX_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
 if(VHX_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()
 if(VHX_BUILD_BENCH)

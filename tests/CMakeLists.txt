@@ -1,9 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# Where the real-data tests look for ../shared/data (VHX_DATA overrides it at
-# run time). Tests that need it skip, with a message, when it is absent.
-get_filename_component(VHX_TEST_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+# VHX_TEST_DATA_DIR: set in the top-level CMakeLists.txt.
 
 function(vhx_add_test_binary name)
   add_executable(${name} ${ARGN})
