@@ -3,13 +3,14 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "eval/label.h"
 #include "vhx/eval.h"
 #include "vhx/viz.h"
 
 namespace vhx {
 namespace eval {
 
-namespace {
+namespace detail {
 
 void label(Image* img, const std::string& text) {
   cv::Mat m(img->rows(), img->cols(), CV_8UC3, img->data());
@@ -23,7 +24,9 @@ void label(Image* img, const std::string& text) {
               cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
 }
 
-}  // namespace
+}  // namespace detail
+
+using detail::label;
 
 Image scene_figure(const LoadedScene& scene, const SceneResult& result) {
   std::vector<ConstHintMapView> maps{scene.gt.view()};

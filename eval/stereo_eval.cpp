@@ -10,6 +10,7 @@
 #include <opencv2/calib3d.hpp>
 #endif
 
+#include "eval/label.h"
 #include "io/json.h"
 #include "vhx/eval.h"
 #include "vhx/viz.h"
@@ -26,18 +27,6 @@ double now_ms() {
 }
 
 bool valid(float v) { return v > 0.f && std::isfinite(v); }
-
-void label(Image* img, const std::string& text) {
-  cv::Mat m(img->rows(), img->cols(), CV_8UC3, img->data());
-  const double scale = std::max(0.4, img->cols() / 900.0);
-  const int thick = std::max(1, static_cast<int>(scale * 1.5));
-  int base = 0;
-  const cv::Size sz = cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, thick, &base);
-  cv::rectangle(m, cv::Point(0, 0), cv::Point(sz.width + 10, sz.height + base + 8),
-                cv::Scalar(0, 0, 0), cv::FILLED);
-  cv::putText(m, text, cv::Point(5, sz.height + 4), cv::FONT_HERSHEY_SIMPLEX, scale,
-              cv::Scalar(255, 255, 255), thick, cv::LINE_AA);
-}
 
 #if VHX_EVAL_WITH_SGBM
 // StereoSGBM with OpenCV's recommended penalties for grey images, a 5 x 5
@@ -66,6 +55,8 @@ Status run_sgbm(const Image& l, const Image& r, int D, HintMap* out) {
 #endif
 
 }  // namespace
+
+using detail::label;
 
 bool sgbm_available() { return VHX_EVAL_WITH_SGBM != 0; }
 
