@@ -150,39 +150,66 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       std::fprintf(stderr, "vhx expand: %s: %s\n", j.in.string().c_str(), m.c_str());
     }
   };
+  // Everything a worker does per file turns an exception (out of memory) into
+  // that file's error: an exception leaving a worker thread would end the
+  // process, and in GPU mode a producer that died would leave the consumer
+  // waiting for its file.
+  auto guarded = [](auto&& f) -> Status {
+    try {
+      return f();
+    } catch (const std::bad_alloc&) {
+      return Status(vhx::Code::kOutOfMemory, "out of host memory");
+    } catch (const std::exception& e) {
+      return Status(vhx::Code::kInternal, e.what());
+    }
+  };
   auto load = [&](std::size_t k) {
     Loaded l;
     l.job = k;
     const Job& j = jobs[k];
-    if (!j.image.empty()) l.status = vhx::read_image(j.image.string(), &l.image);
-    vhx::HintReadOptions ro;
-    if (!l.image.empty()) {
-      ro.rows = l.image.rows();
-      ro.cols = l.image.cols();
-    }
-    if (l.status.ok()) l.status = vhx::read_hints(j.in.string(), &l.hints, ro);
-    if (l.status.ok() && !l.image.empty() &&
-        (l.image.rows() != l.hints.rows() || l.image.cols() != l.hints.cols())) {
-      l.status =
-          Status(vhx::Code::kFormatError, "size mismatch with the image " + j.image.string());
+    l.status = guarded([&]() -> Status {
+      if (!j.image.empty()) {
+        Status st = vhx::read_image(j.image.string(), &l.image);
+        if (!st.ok()) return st;
+      }
+      vhx::HintReadOptions ro;
+      if (!l.image.empty()) {
+        ro.rows = l.image.rows();
+        ro.cols = l.image.cols();
+      }
+      Status st = vhx::read_hints(j.in.string(), &l.hints, ro);
+      if (st.ok() && !l.image.empty() &&
+          (l.image.rows() != l.hints.rows() || l.image.cols() != l.hints.cols())) {
+        st = Status(vhx::Code::kFormatError, "size mismatch with the image " + j.image.string());
+      }
+      return st;
+    });
+    if (!l.status.ok()) {
+      l.hints = vhx::HintMap();
+      l.image = vhx::Image();
     }
     return l;
   };
   auto write = [&](const Job& j, const vhx::HintMap& m) {
-    std::error_code e2;
-    fs::create_directories(j.out.parent_path(), e2);
-    Status st = e2 ? Status(vhx::Code::kIoError, j.out.parent_path().string() + ": " + e2.message())
-                   : vhx::write_hints(j.out.string(), m.view(), out_format);
+    const Status st = guarded([&]() -> Status {
+      std::error_code e2;
+      fs::create_directories(j.out.parent_path(), e2);
+      if (e2)
+        return Status(vhx::Code::kIoError, j.out.parent_path().string() + ": " + e2.message());
+      return vhx::write_hints(j.out.string(), m.view(), out_format);
+    });
     if (!st.ok()) report(j, st);
     ++done;
   };
   auto expand_one = [&](Loaded& l, vhx::HintMap* out) {
-    *out = vhx::HintMap(l.hints.rows(), l.hints.cols());
-    const vhx::ImageView iv = l.image.view();
-    return method == "graph"
-               ? vhx::graph_expand(l.hints.view(), l.image.empty() ? nullptr : &iv, out->view(),
-                                   gopt, nullptr, backend)
-               : vhx::linear_expand(l.hints.view(), out->view(), lopt, nullptr, backend);
+    return guarded([&]() -> Status {
+      *out = vhx::HintMap(l.hints.rows(), l.hints.cols());
+      const vhx::ImageView iv = l.image.view();
+      return method == "graph"
+                 ? vhx::graph_expand(l.hints.view(), l.image.empty() ? nullptr : &iv, out->view(),
+                                     gopt, nullptr, backend)
+                 : vhx::linear_expand(l.hints.view(), out->view(), lopt, nullptr, backend);
+    });
   };
 
   if (backend == vhx::Backend::kCpu) {
@@ -240,9 +267,11 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
         run.push_back(std::move(queue.front()));
         queue.pop_front();
         // Take more of the same shape while they are there.
+        // A batch holds at most kMaxMapPixels pixels (what one file may hold).
+        const std::size_t px0 = static_cast<std::size_t>(run[0].hints.rows()) * run[0].hints.cols();
         while (!queue.empty() && run.size() < static_cast<std::size_t>(batch) &&
-               queue.front().status.ok() && run[0].status.ok() &&
-               queue.front().hints.rows() == run[0].hints.rows() &&
+               (run.size() + 1) * px0 <= vhx::kMaxMapPixels && queue.front().status.ok() &&
+               run[0].status.ok() && queue.front().hints.rows() == run[0].hints.rows() &&
                queue.front().hints.cols() == run[0].hints.cols() &&
                queue.front().image.empty() == run[0].image.empty() &&
                queue.front().image.channels() == run[0].image.channels()) {
@@ -261,33 +290,50 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       const int rows = run[0].hints.rows(), cols = run[0].hints.cols();
       const int n = static_cast<int>(run.size());
       const std::size_t plane = static_cast<std::size_t>(rows) * cols;
-      vhx::HintMap in(rows * n, cols), out(rows * n, cols);
-      const int ch = run[0].image.empty() ? 0 : run[0].image.channels();
-      vhx::Image imgs(ch ? rows * n : 0, cols, ch ? ch : 1);
-      for (int f = 0; f < n; ++f) {
-        std::copy(run[f].hints.values().begin(), run[f].hints.values().end(),
-                  in.values().begin() + static_cast<std::ptrdiff_t>(plane * f));
-        if (ch)
-          std::copy(run[f].image.data(), run[f].image.data() + plane * ch,
-                    imgs.data() + plane * ch * f);
-      }
-      const vhx::HintMapView iv{in.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
-      const vhx::HintMapView ov{out.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
-      const vhx::ImageView im{
-          imgs.data(), rows, cols, ch ? ch : 1, static_cast<std::size_t>(cols) * (ch ? ch : 1), n};
-      Status st = method == "graph"
-                      ? vhx::graph_expand(iv, ch ? &im : nullptr, ov, gopt, nullptr, backend)
-                      : vhx::linear_expand(iv, ov, lopt, nullptr, backend);
+      vhx::HintMap out;
+      const Status st = guarded([&]() -> Status {
+        vhx::HintMap in(rows * n, cols);
+        out = vhx::HintMap(rows * n, cols);
+        const int ch = run[0].image.empty() ? 0 : run[0].image.channels();
+        vhx::Image imgs(ch ? rows * n : 0, cols, ch ? ch : 1);
+        for (int f = 0; f < n; ++f) {
+          std::copy(run[f].hints.values().begin(), run[f].hints.values().end(),
+                    in.values().begin() + static_cast<std::ptrdiff_t>(plane * f));
+          if (ch)
+            std::copy(run[f].image.data(), run[f].image.data() + plane * ch,
+                      imgs.data() + plane * ch * f);
+        }
+        const vhx::HintMapView iv{in.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
+        const vhx::HintMapView ov{out.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
+        const vhx::ImageView im{imgs.data(),
+                                rows,
+                                cols,
+                                ch ? ch : 1,
+                                static_cast<std::size_t>(cols) * (ch ? ch : 1),
+                                n};
+        return method == "graph"
+                   ? vhx::graph_expand(iv, ch ? &im : nullptr, ov, gopt, nullptr, backend)
+                   : vhx::linear_expand(iv, ov, lopt, nullptr, backend);
+      });
       for (int f = 0; f < n; ++f) {
         if (!st.ok()) {
           report(jobs[run[f].job], st);
           ++done;
           continue;
         }
-        vhx::HintMap one(rows, cols);
-        std::copy(out.values().begin() + static_cast<std::ptrdiff_t>(plane * f),
-                  out.values().begin() + static_cast<std::ptrdiff_t>(plane * (f + 1)),
-                  one.values().begin());
+        vhx::HintMap one;
+        const Status cs = guarded([&]() -> Status {
+          one = vhx::HintMap(rows, cols);
+          std::copy(out.values().begin() + static_cast<std::ptrdiff_t>(plane * f),
+                    out.values().begin() + static_cast<std::ptrdiff_t>(plane * (f + 1)),
+                    one.values().begin());
+          return Status::Ok();
+        });
+        if (!cs.ok()) {
+          report(jobs[run[f].job], cs);
+          ++done;
+          continue;
+        }
         write(jobs[run[f].job], one);
       }
       progress.tick(done, failed);
