@@ -102,6 +102,44 @@ Status make_hint_source(const Args& a, std::unique_ptr<vhx::eval::HintSource>* s
   return Status::Ok();
 }
 
+// Every scene in turn, with a progress line on a terminal: load it (with the
+// right image when asked), `evaluate(scene, &result)`; a failure is reported
+// on one line and kept as that scene's failed result; `done(scene, result)`
+// runs on the ones that succeeded (figures, outputs). Returns the failures.
+template <class Result, class Evaluate, class Done>
+int for_each_scene(const std::vector<vhx::eval::Scene>& scenes, bool with_right,
+                   std::vector<std::string>* inputs, std::vector<Result>* results,
+                   Evaluate evaluate, Done done) {
+  const bool tty = ::isatty(2) != 0;
+  int failed = 0;
+  for (std::size_t k = 0; k < scenes.size(); ++k) {
+    const vhx::eval::Scene& sc = scenes[k];
+    if (tty) {
+      std::fprintf(stderr, "\r\033[K[%zu/%zu] %s ...", k + 1, scenes.size(), sc.name.c_str());
+      std::fflush(stderr);
+    }
+    inputs->insert(inputs->end(), {sc.left, sc.right, sc.gt, sc.mask});
+    vhx::eval::LoadedScene ls;
+    Result r;
+    Status s = vhx::eval::load_scene(sc, &ls, with_right);
+    if (s.ok()) s = evaluate(ls, &r);
+    if (!s.ok()) {
+      r = Result{};
+      r.scene = sc.name;
+      r.ok = false;
+      r.error = s.message();
+      ++failed;
+      if (tty) std::fprintf(stderr, "\r\033[K");
+      std::fprintf(stderr, "vhx eval: scene %s failed: %s\n", sc.name.c_str(), s.message().c_str());
+    } else {
+      done(ls, &r);
+    }
+    results->push_back(std::move(r));
+  }
+  if (tty) std::fprintf(stderr, "\r\033[K");
+  return failed;
+}
+
 // vhx eval --stereo: the downstream table.
 int eval_stereo(const Args& a) {
   std::vector<vhx::eval::Scene> scenes;
@@ -139,38 +177,23 @@ int eval_stereo(const Args& a) {
     so.stereo.max_disparity = static_cast<int>(d);
   }
   const std::string out_dir = a.get("out");
-  const bool tty = ::isatty(2) != 0;
   std::vector<vhx::eval::StereoSceneResult> results;
   vhx::OutputSet outputs;
   std::vector<std::string> inputs;
-  int failed = 0;
-  for (std::size_t k = 0; k < scenes.size(); ++k) {
-    const vhx::eval::Scene& sc = scenes[k];
-    if (tty) {
-      std::fprintf(stderr, "\r\033[K[%zu/%zu] %s ...", k + 1, scenes.size(), sc.name.c_str());
-      std::fflush(stderr);
-    }
-    inputs.insert(inputs.end(), {sc.left, sc.right, sc.gt, sc.mask});
-    vhx::eval::LoadedScene ls;
-    vhx::eval::StereoSceneResult r;
-    s = vhx::eval::load_scene(sc, &ls, true);
-    if (s.ok()) s = vhx::eval::evaluate_stereo_scene(ls, *source, so, &r);
-    if (!s.ok()) {
-      r = vhx::eval::StereoSceneResult{};
-      r.scene = sc.name;
-      r.error = s.message();
-      ++failed;
-      if (tty) std::fprintf(stderr, "\r\033[K");
-      std::fprintf(stderr, "vhx eval: scene %s failed: %s\n", sc.name.c_str(), s.message().c_str());
-    } else if (!out_dir.empty()) {
-      std::string bytes;
-      if (vhx::encode_image(vhx::eval::stereo_figure(ls, r), ".png", &bytes).ok())
-        outputs.stage(out_dir + "/figures/stereo-" + flat_name(sc.name) + ".png", std::move(bytes));
-    }
-    for (auto& rr : r.runs) rr.disparity = vhx::HintMap();
-    results.push_back(std::move(r));
-  }
-  if (tty) std::fprintf(stderr, "\r\033[K");
+  const int failed = for_each_scene(
+      scenes, true, &inputs, &results,
+      [&](const vhx::eval::LoadedScene& ls, vhx::eval::StereoSceneResult* r) {
+        return vhx::eval::evaluate_stereo_scene(ls, *source, so, r);
+      },
+      [&](const vhx::eval::LoadedScene& ls, vhx::eval::StereoSceneResult* r) {
+        std::string bytes;
+        if (!out_dir.empty() &&
+            vhx::encode_image(vhx::eval::stereo_figure(ls, *r), ".png", &bytes).ok()) {
+          outputs.stage(out_dir + "/figures/stereo-" + flat_name(ls.scene.name) + ".png",
+                        std::move(bytes));
+        }
+        for (auto& rr : r->runs) rr.disparity = vhx::HintMap();  // keep the metrics only
+      });
   const std::string settings = vhx::json::Object()
                                    .str("hints", hint_desc)
                                    .num("seed", static_cast<std::uint64_t>(seed))
@@ -257,47 +280,30 @@ int cmd_eval(int argc, char** argv) {
   eo.use_image = !a.has("no-image");
   const std::string out_dir = a.get("out");
 
-  const bool tty = ::isatty(2) != 0;
   std::vector<vhx::eval::SceneResult> results;
   vhx::OutputSet outputs;
   std::vector<std::string> inputs;
-  int failed = 0;
-  for (std::size_t k = 0; k < scenes.size(); ++k) {
-    const vhx::eval::Scene& sc = scenes[k];
-    if (tty) {
-      std::fprintf(stderr, "\r\033[K[%zu/%zu] %s ...", k + 1, scenes.size(), sc.name.c_str());
-      std::fflush(stderr);
-    }
-    inputs.insert(inputs.end(), {sc.left, sc.right, sc.gt, sc.mask});
-    vhx::eval::LoadedScene ls;
-    vhx::eval::SceneResult r;
-    s = vhx::eval::load_scene(sc, &ls);
-    if (s.ok()) s = vhx::eval::evaluate_scene(ls, *source, eo, &r);
-    if (!s.ok()) {
-      r = vhx::eval::SceneResult{};
-      r.scene = sc.name;
-      r.ok = false;
-      r.error = s.message();
-      ++failed;
-      if (tty) std::fprintf(stderr, "\r\033[K");
-      std::fprintf(stderr, "vhx eval: scene %s failed: %s\n", sc.name.c_str(), s.message().c_str());
-    } else if (!out_dir.empty()) {
-      std::string bytes;
-      Status st = vhx::encode_image(vhx::eval::scene_figure(ls, r), ".png", &bytes);
-      if (st.ok())
-        outputs.stage(out_dir + "/figures/" + flat_name(sc.name) + ".png", std::move(bytes));
-      for (const auto& mr : r.methods) {
-        if (mr.method != vhx::eval::Method::kSparse) continue;
-        st = vhx::encode_hints(mr.map.view(), vhx::HintFormat::kNpy, &bytes);
-        if (st.ok())
-          outputs.stage(out_dir + "/hints/" + flat_name(sc.name) + ".npy", std::move(bytes));
-      }
-    }
-    // The maps are not needed any more; keep the metrics only.
-    for (auto& mr : r.methods) mr.map = vhx::HintMap();
-    results.push_back(std::move(r));
-  }
-  if (tty) std::fprintf(stderr, "\r\033[K");
+  const int failed = for_each_scene(
+      scenes, false, &inputs, &results,
+      [&](const vhx::eval::LoadedScene& ls, vhx::eval::SceneResult* r) {
+        return vhx::eval::evaluate_scene(ls, *source, eo, r);
+      },
+      [&](const vhx::eval::LoadedScene& ls, vhx::eval::SceneResult* r) {
+        if (!out_dir.empty()) {
+          std::string bytes;
+          if (vhx::encode_image(vhx::eval::scene_figure(ls, *r), ".png", &bytes).ok())
+            outputs.stage(out_dir + "/figures/" + flat_name(ls.scene.name) + ".png",
+                          std::move(bytes));
+          for (const auto& mr : r->methods) {
+            if (mr.method != vhx::eval::Method::kSparse) continue;
+            if (vhx::encode_hints(mr.map.view(), vhx::HintFormat::kNpy, &bytes).ok())
+              outputs.stage(out_dir + "/hints/" + flat_name(ls.scene.name) + ".npy",
+                            std::move(bytes));
+          }
+        }
+        // The maps are not needed any more; keep the metrics only.
+        for (auto& mr : r->methods) mr.map = vhx::HintMap();
+      });
   const auto summary = vhx::eval::summarize(results, eo.methods);
   const std::string settings =
       vhx::json::Object()
