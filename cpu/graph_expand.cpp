@@ -2,8 +2,15 @@
 // the 3D nodes proposes candidate pairs, the spec's exact test decides, edges
 // are sorted by their total rank key and drawn first-writer-wins.
 #include <Eigen/Core>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#elif defined(__ARM_NEON) && defined(__aarch64__)
+#include <arm_neon.h>
+#endif
 #include <algorithm>
+#include <cfloat>
 #include <cstdlib>
+#include <cstring>
 #include <nanoflann.hpp>
 #include <new>
 
@@ -65,19 +72,59 @@ class CollectWithin {
 
 }  // namespace
 
+namespace {
+
+// Whether any of 16 pixels is a hint, as a filter (is_hint() decides for
+// the pixels of a block it lets through). On the bits, a hint is
+// 0 < bits < 0x7f800000 as a signed integer (positive and finite).
+inline bool any_hint16(const float* v) {
+#if defined(__SSE2__)
+  const __m128i zero = _mm_setzero_si128(), inf = _mm_set1_epi32(0x7f800000);
+  __m128i acc = zero;
+  for (int k = 0; k < 16; k += 4) {
+    const __m128i x = _mm_loadu_si128(reinterpret_cast<const __m128i*>(v + k));
+    acc = _mm_or_si128(acc, _mm_and_si128(_mm_cmpgt_epi32(x, zero), _mm_cmplt_epi32(x, inf)));
+  }
+  return _mm_movemask_epi8(acc) != 0;
+#elif defined(__ARM_NEON) && defined(__aarch64__)
+  const int32x4_t zero = vdupq_n_s32(0), inf = vdupq_n_s32(0x7f800000);
+  uint32x4_t acc = vdupq_n_u32(0);
+  for (int k = 0; k < 16; k += 4) {
+    const int32x4_t x = vreinterpretq_s32_f32(vld1q_f32(v + k));
+    acc = vorrq_u32(acc, vandq_u32(vcgtq_s32(x, zero), vcltq_s32(x, inf)));
+  }
+  return vmaxvq_u32(acc) != 0;
+#else
+  for (int k = 0; k < 16; ++k)
+    if (is_hint(v[k])) return true;
+  return false;
+#endif
+}
+
+}  // namespace
+
 std::vector<NodeRef> extract_nodes(ConstHintMapView hints, const ImageView* image, int frame) {
   std::vector<NodeRef> nodes;
+  constexpr int kBlock = 16;
   for (int r = 0; r < hints.rows; ++r) {
     const float* row = hints.row(frame, r);
-    for (int c = 0; c < hints.cols; ++c) {
-      if (!is_hint(row[c])) continue;
+    auto take = [&](int c) {
+      if (!is_hint(row[c])) return;
       NodeRef n;
       n.r = r;
       n.c = c;
       n.d = row[c];
       n.rgb = image != nullptr ? pack_colour(*image, frame, r, c) : 0u;
       nodes.push_back(n);
+    };
+    int c = 0;
+    // Sparse hints: most blocks of 16 pixels hold none and are passed over
+    // with one vector test.
+    for (; c + kBlock <= hints.cols; c += kBlock) {
+      if (!any_hint16(row + c)) continue;
+      for (int k = 0; k < kBlock; ++k) take(c + k);
     }
+    for (; c < hints.cols; ++c) take(c);
   }
   return nodes;
 }
@@ -219,12 +266,11 @@ Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapV
   ExpandStats sum;
   for (int f = 0; f < hints.frames; ++f) {
     HintMapView o = out.frame(f);
-    ConstHintMapView in = hints.frame(f);
-    for (int r = 0; r < hints.rows; ++r) {
-      const float* src = in.row(r);
-      float* dst = o.row(r);
-      for (int c = 0; c < hints.cols; ++c) dst[c] = sanitize(src[c]);
-    }
+    // The sanitised input is 0 but at the nodes, which hold exactly the
+    // input's hints (also in place: the nodes were read before this).
+    for (int r = 0; r < hints.rows; ++r)
+      std::memset(o.row(r), 0, static_cast<std::size_t>(hints.cols) * sizeof(float));
+    for (const NodeRef& n : nodes[f]) o.row(n.r)[n.c] = n.d;
     sum.nodes += nodes[f].size();
     sum.edges += edges[f].key.size();
     sum.filled += rasterise_edges(nodes[f], edges[f], first[f], o);
