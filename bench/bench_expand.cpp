@@ -93,6 +93,8 @@ void register_cpu_benchmarks() {
       // VIO-like and LiDAR-like at R = 20
       {"kp600", kKitti, 20.f},
       {"lidar5", kKitti, 20.f},
+      // issue 12's second CPU reference: KITTI 1% LiDAR at R = 20
+      {"lidar1", kKitti, 20.f},
       // sweeps: hint density (KITTI, R = 8), radius (KITTI 5%), image size (5%, R = 8)
       {"lidar1", kKitti, 8.f},
       {"lidar2", kKitti, 8.f},

@@ -88,23 +88,6 @@ __device__ __forceinline__ std::uint64_t pixel_index() {
   return static_cast<std::uint64_t>(blockIdx.x) * blockDim.x + threadIdx.x;
 }
 
-// p -> 1 when pixel p holds a hint (p == P: 0, the scan's total).
-struct HintFlag {
-  Geometry g;
-  PlaneDev in;
-  __host__ __device__ unsigned operator()(unsigned p) const {
-#if defined(__CUDA_ARCH__)
-    if (p >= g.P) return 0u;
-    unsigned f, r, c;
-    split(g, p, &f, &r, &c);
-    return is_hint(*in.at(f, r, c)) ? 1u : 0u;
-#else
-    (void)p;
-    return 0u;
-#endif
-  }
-};
-
 // t -> the edge count of node t as 64 bits (0 beyond the last node).
 struct EdgeCount {
   const unsigned* cnt;
@@ -119,26 +102,121 @@ struct EdgeCount {
   }
 };
 
-using FlagIter = thrust::transform_iterator<HintFlag, thrust::counting_iterator<unsigned>>;
 using CountIter = thrust::transform_iterator<EdgeCount, thrust::counting_iterator<unsigned>>;
 
-// Nodes into compact arrays; every pixel's owner set idle (the scratch holds
-// nothing from an earlier call).
-__global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, const unsigned* pos,
+__device__ __forceinline__ unsigned warp_sum(unsigned v) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
+  return __shfl_sync(0xffffffffu, v, 0);
+}
+
+// Node numbers by segment (a segment: up to kSegCols pixels of one row of one
+// frame, in row-major order): the hints of every segment, then their
+// exclusive scan, then each segment's pixels numbered from its offset. A
+// warp takes a segment, every lane issuing all its kPerLane loads at once.
+// Up to kDirectSegs segments the scatter kernel sums the counts before its
+// segments itself (no scan launch); above, CUB scans them.
+constexpr unsigned kPerLane = 8;
+constexpr unsigned kSegCols = 32 * kPerLane;
+constexpr unsigned kSegsPerBlock = kBlock / 32;  // a warp per segment
+constexpr unsigned kDirectSegs = 4096;
+// Up to this many pixels (so nodes) plan_frames scans the node edge counts.
+constexpr unsigned kBlockScanPixels = 1u << 22;
+
+struct Segments {
+  unsigned per_row;          // segments per row: ceil(cols / kSegCols)
+  unsigned long long count;  // frames * rows * per_row
+};
+
+// The values of segment s (0 beyond the row), lane-strided.
+__device__ __forceinline__ void load_segment(const Geometry& g, const PlaneDev& in,
+                                             const Segments& sg, unsigned long long s,
+                                             unsigned lane, unsigned* f, unsigned* r, unsigned* c0,
+                                             float (&v)[kPerLane]) {
+  const unsigned long long line = s / sg.per_row;
+  const unsigned j = static_cast<unsigned>(s - line * sg.per_row);
+  *f = static_cast<unsigned>(line / static_cast<unsigned>(g.rows));
+  *r = static_cast<unsigned>(line - static_cast<unsigned long long>(*f) * g.rows);
+  *c0 = j * kSegCols;
+  const float* row = in.at(*f, *r, 0);
+#pragma unroll
+  for (unsigned k = 0; k < kPerLane; ++k) {
+    const unsigned c = *c0 + k * 32 + lane;
+    v[k] = c < static_cast<unsigned>(g.cols) ? row[c] : 0.f;
+  }
+}
+
+// cnt[s] = the hints of segment s; cnt[count] = 0 (the scan's total).
+__global__ void segment_counts(Geometry g, PlaneDev in, Segments sg, unsigned* cnt) {
+  const unsigned lane = threadIdx.x & 31u;
+  const unsigned long long warps = (static_cast<unsigned long long>(gridDim.x) * blockDim.x) >> 5;
+  for (unsigned long long s =
+           (static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x) >> 5;
+       s < sg.count; s += warps) {
+    unsigned f, r, c0;
+    float v[kPerLane];
+    load_segment(g, in, sg, s, lane, &f, &r, &c0, v);
+    unsigned k = 0;
+#pragma unroll
+    for (unsigned i = 0; i < kPerLane; ++i) k += is_hint(v[i]) ? 1u : 0u;
+    k = warp_sum(k);
+    if (lane == 0) cnt[s] = k;
+  }
+  if (blockIdx.x == 0 && threadIdx.x == 0) cnt[sg.count] = 0;
+}
+
+// A warp per segment: pos[p] for every pixel of the segment (and pos[P] =
+// the total), the segment's nodes into the compact arrays, every pixel's
+// owner set idle (the scratch holds nothing from an earlier call). `off` =
+// the scanned segment counts, or null: the block sums cnt[0 .. its first
+// segment) itself.
+__global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg,
+                              const unsigned* cnt, const unsigned* off, unsigned* pos,
                               unsigned* node_pix, float* node_d, unsigned* node_rgb,
                               unsigned long long* owner) {
-  const std::uint64_t p64 = pixel_index();
-  if (p64 >= g.P) return;
-  const unsigned p = static_cast<unsigned>(p64);
-  owner[p] = kIdle;
-  unsigned f, r, c;
-  split(g, p, &f, &r, &c);
-  const float v = *in.at(f, r, c);
-  if (!is_hint(v)) return;
-  const unsigned n = pos[p];
-  node_pix[n] = p;
-  node_d[n] = v;
-  if (img.gate) node_rgb[n] = img.colour(f, r, c);
+  __shared__ unsigned part[kSegsPerBlock];
+  const unsigned warp = threadIdx.x >> 5, lane = threadIdx.x & 31u;
+  const unsigned lt = (1u << lane) - 1u;
+  for (unsigned long long b = blockIdx.x; b * kSegsPerBlock < sg.count; b += gridDim.x) {
+    const unsigned long long s0 = b * kSegsPerBlock;
+    const unsigned long long s = s0 + warp;
+    unsigned base = 0;
+    if (off != nullptr) {
+      if (s < sg.count) base = off[s];
+    } else {
+      unsigned sum = 0;
+      for (unsigned long long i = threadIdx.x; i < s0; i += blockDim.x) sum += cnt[i];
+      sum = warp_sum(sum);
+      if (lane == 0) part[warp] = sum;
+      __syncthreads();
+      for (unsigned k = 0; k < kSegsPerBlock; ++k) base += part[k];
+      for (unsigned long long k = s0; k < s && k < sg.count; ++k) base += cnt[k];
+      __syncthreads();  // part is reused by the next group of segments
+    }
+    if (s >= sg.count) continue;
+    unsigned f, r, c0;
+    float v[kPerLane];
+    load_segment(g, in, sg, s, lane, &f, &r, &c0, v);
+    const unsigned rowpix = f * g.rc + r * static_cast<unsigned>(g.cols);
+#pragma unroll
+    for (unsigned k = 0; k < kPerLane; ++k) {
+      const unsigned c = c0 + k * 32 + lane;
+      const bool inside = c < static_cast<unsigned>(g.cols);
+      const bool hint = inside && is_hint(v[k]);
+      const unsigned mask = __ballot_sync(0xffffffffu, hint);
+      const unsigned n = base + __popc(mask & lt);
+      if (inside) {
+        pos[rowpix + c] = n;
+        owner[rowpix + c] = kIdle;
+      }
+      if (hint) {
+        node_pix[n] = rowpix + c;
+        node_d[n] = v[k];
+        if (img.gate) node_rgb[n] = img.colour(f, r, c);
+      }
+      base += __popc(mask);
+    }
+    if (s == sg.count - 1 && lane == 0) pos[g.P] = base;
+  }
 }
 
 // One node's view of the radius query: where it is and what the exact test
@@ -201,11 +279,6 @@ __device__ __forceinline__ unsigned row_edges(const Geometry& g, const EdgeParam
   return k;
 }
 
-__device__ __forceinline__ unsigned warp_sum(unsigned v) {
-  for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
-  return __shfl_sync(0xffffffffu, v, 0);
-}
-
 __device__ __forceinline__ unsigned warp_inclusive_scan(unsigned v, unsigned lane) {
   for (int o = 1; o < 32; o <<= 1) {
     const unsigned u = __shfl_up_sync(0xffffffffu, v, o);
@@ -239,12 +312,68 @@ __global__ void count_edges(Geometry g, EdgeParams prm, Window w, const unsigned
 // Which frames fit the edge limit, and the call's outcome as far as it is
 // known before rasterising. Frames fit as a prefix (edge positions grow with
 // the frame); `usable` = the edges of the frames that fit. One block.
-__global__ void plan_frames(Geometry g, const unsigned* pos, const unsigned long long* eoff,
-                            unsigned long long limit, unsigned long long capacity,
-                            unsigned long long max_edges, cuda::Outcome* oc,
-                            unsigned long long* usable) {
+//
+// cnt != null: the block first scans the node edge counts itself (eoff[t] =
+// the edges of nodes before t, t = 0 .. nodes), which spares a CUB scan over
+// every pixel when the nodes are few.
+__device__ __forceinline__ unsigned long long warp_inclusive_scan64(unsigned long long v,
+                                                                    unsigned lane) {
+  for (int o = 1; o < 32; o <<= 1) {
+    const unsigned long long u = __shfl_up_sync(0xffffffffu, v, o);
+    if (lane >= static_cast<unsigned>(o)) v += u;
+  }
+  return v;
+}
+
+__device__ void block_scan_counts(const unsigned* cnt, unsigned n, unsigned long long* eoff) {
+  constexpr unsigned kPer = 4;
+  __shared__ unsigned long long warp_excl[32];
+  __shared__ unsigned long long carry;
+  const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  const unsigned nwarps = (blockDim.x + 31) / 32;
+  if (threadIdx.x == 0) carry = 0;
+  __syncthreads();
+  for (unsigned long long c0 = 0; c0 < n;
+       c0 += static_cast<unsigned long long>(kPer) * blockDim.x) {
+    const unsigned long long i0 = c0 + static_cast<unsigned long long>(threadIdx.x) * kPer;
+    unsigned v[kPer];
+    unsigned long long local = 0;
+#pragma unroll
+    for (unsigned k = 0; k < kPer; ++k) {
+      v[k] = i0 + k < n ? cnt[i0 + k] : 0u;
+      local += v[k];
+    }
+    const unsigned long long incl = warp_inclusive_scan64(local, lane);
+    if (lane == 31) warp_excl[warp] = incl;
+    __syncthreads();
+    if (warp == 0) {
+      const unsigned long long t = lane < nwarps ? warp_excl[lane] : 0ull;
+      const unsigned long long ti = warp_inclusive_scan64(t, lane);
+      if (lane < nwarps) warp_excl[lane] = ti - t;
+    }
+    __syncthreads();
+    unsigned long long e = carry + warp_excl[warp] + (incl - local);
+#pragma unroll
+    for (unsigned k = 0; k < kPer; ++k) {
+      if (i0 + k < n) eoff[i0 + k] = e;
+      e += v[k];
+    }
+    __syncthreads();  // every thread has read carry
+    if (threadIdx.x == blockDim.x - 1) carry = e;
+    __syncthreads();
+  }
+  if (threadIdx.x == 0) eoff[n] = carry;
+  __syncthreads();
+}
+
+__global__ void plan_frames(Geometry g, const unsigned* pos, const unsigned* cnt,
+                            unsigned long long* eoff, unsigned long long limit,
+                            unsigned long long capacity, unsigned long long max_edges,
+                            cuda::Outcome* oc, unsigned long long* usable) {
   __shared__ unsigned long long fit_end;
   __shared__ unsigned failed;
+  const unsigned nodes = pos[g.P];
+  if (cnt != nullptr) block_scan_counts(cnt, nodes, eoff);
   if (threadIdx.x == 0) {
     fit_end = 0;
     failed = 0;
@@ -278,11 +407,11 @@ __global__ void plan_frames(Geometry g, const unsigned* pos, const unsigned long
     oc->frames = static_cast<unsigned>(g.frames);
     oc->frames_failed = failed;
     oc->kind = 1;
-    oc->edges_needed = eoff[g.P];
+    oc->edges_needed = eoff[nodes];
     oc->edge_capacity = capacity;
     oc->max_edges = max_edges;
-    oc->total.nodes = pos[g.P];
-    oc->total.edges = eoff[g.P];
+    oc->total.nodes = nodes;
+    oc->total.edges = eoff[nodes];
     oc->total.filled = 0;
   }
 }
@@ -476,7 +605,7 @@ struct ArenaAllocator {
 unsigned grid_for(unsigned long long items, int sms) {
   const unsigned long long want = (items + kBlock - 1) / kBlock;
   return static_cast<unsigned>(
-      std::max<unsigned long long>(1, std::min<unsigned long long>(want, 16ull * sms)));
+      std::max<unsigned long long>(1, std::min<unsigned long long>(want, 8ull * sms)));
 }
 
 }  // namespace
@@ -490,9 +619,10 @@ Status write_empty_outcome(cuda::Outcome* oc, int frames, int kind, std::uint64_
 Status graph_scan_temp_bytes(std::uint64_t items, std::size_t* bytes) {
   const unsigned n = static_cast<unsigned>(items);
   std::size_t a = 0, b = 0;
-  FlagIter fi(thrust::counting_iterator<unsigned>(0), HintFlag{});
   CountIter ci(thrust::counting_iterator<unsigned>(0), EdgeCount{});
-  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(nullptr, a, fi, static_cast<unsigned*>(nullptr), n));
+  // The line counts (at most `items` of them) and the node edge counts.
+  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(nullptr, a, static_cast<const unsigned*>(nullptr),
+                                             static_cast<unsigned*>(nullptr), n));
   VHX_CUDA_TRY(
       cub::DeviceScan::ExclusiveSum(nullptr, b, ci, static_cast<unsigned long long*>(nullptr), n));
   *bytes = std::max(a, b);
@@ -546,23 +676,45 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   }
   unsigned long long* keys = sort ? w.keys : nullptr;
 
-  // 1. node numbers
+  // 1-2. node numbers by segment, then the nodes
+  Segments sg;
+  sg.per_row = (static_cast<unsigned>(hints.cols) + kSegCols - 1) / kSegCols;
+  sg.count = static_cast<unsigned long long>(hints.frames) * hints.rows * sg.per_row;
+  // The segment counts and their scan live in eoff, which is free until step
+  // 3: 2 * (count + 1) <= 2 * (P + 1) unsigned.
+  unsigned* seg_cnt = reinterpret_cast<unsigned*>(w.eoff);
+  unsigned* seg_off = seg_cnt + sg.count + 1;
+  VHX_TRY(launch("segment_counts", segment_counts, dim3(grid_for(32ull * sg.count, sms)),
+                 dim3(kBlock), 0, stream, g, in, sg, seg_cnt));
+  const bool direct = sg.count <= kDirectSegs;
   std::size_t temp = w.scan_bytes;
-  FlagIter flags(thrust::counting_iterator<unsigned>(0), HintFlag{g, in});
-  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp, temp, flags, w.pos, g.P + 1, stream));
-  // 2. nodes
-  const unsigned pixel_blocks =
-      static_cast<unsigned>((static_cast<std::uint64_t>(g.P) + kBlock - 1) / kBlock);
-  VHX_TRY(launch("scatter_nodes", scatter_nodes, dim3(pixel_blocks), dim3(kBlock), 0, stream, g, in,
-                 img, w.pos, w.node_pix, w.node_d, w.node_rgb, w.owner));
+  if (!direct) {
+    VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp, temp,
+                                               static_cast<const unsigned*>(seg_cnt), seg_off,
+                                               static_cast<unsigned>(sg.count + 1), stream));
+  }
+  const unsigned scatter_grid = static_cast<unsigned>(
+      std::min<unsigned long long>((sg.count + kSegsPerBlock - 1) / kSegsPerBlock, 0x7fffffffull));
+  VHX_TRY(
+      launch("scatter_nodes", scatter_nodes, dim3(scatter_grid), dim3(kBlock), 0, stream, g, in,
+             img, sg, static_cast<const unsigned*>(seg_cnt),
+             direct ? static_cast<const unsigned*>(nullptr) : static_cast<const unsigned*>(seg_off),
+             w.pos, w.node_pix, w.node_d, w.node_rgb, w.owner));
   // 3. edges: count, scan, which frames fit, write
   const unsigned node_blocks = grid_for(32ull * g.P, sms);  // a warp per node
   VHX_TRY(launch("count_edges", count_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
                  win, w.pos, w.node_pix, w.node_d, w.node_rgb, w.cnt));
-  CountIter counts(thrust::counting_iterator<unsigned>(0), EdgeCount{w.cnt, w.pos + g.P});
-  temp = w.scan_bytes;
-  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp, temp, counts, w.eoff, g.P + 1, stream));
-  VHX_TRY(launch("plan_frames", plan_frames, dim3(1), dim3(256), 0, stream, g, w.pos, w.eoff, limit,
+  // Few pixels: plan_frames scans the node counts in its one block; many:
+  // CUB scans them (up to every pixel, a node or not).
+  const bool block_scan = g.P <= kBlockScanPixels;
+  if (!block_scan) {
+    CountIter counts(thrust::counting_iterator<unsigned>(0), EdgeCount{w.cnt, w.pos + g.P});
+    temp = w.scan_bytes;
+    VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp, temp, counts, w.eoff, g.P + 1, stream));
+  }
+  VHX_TRY(launch("plan_frames", plan_frames, dim3(1), dim3(block_scan ? 1024 : 256), 0, stream, g,
+                 static_cast<const unsigned*>(w.pos),
+                 block_scan ? static_cast<const unsigned*>(w.cnt) : nullptr, w.eoff, limit,
                  static_cast<unsigned long long>(capacity),
                  static_cast<unsigned long long>(options.max_edges), w.outcome, w.usable));
   VHX_TRY(launch("write_edges", write_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
@@ -591,6 +743,8 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
                  static_cast<const float*>(w.node_d), static_cast<const unsigned*>(w.pos),
                  static_cast<const unsigned long long*>(keys), w.owner));
   // 5. output, then the outcome
+  const unsigned pixel_blocks =
+      static_cast<unsigned>((static_cast<std::uint64_t>(g.P) + kBlock - 1) / kBlock);
   VHX_TRY(launch("finalize", finalize, dim3(pixel_blocks), dim3(kBlock), 0, stream, g, in,
                  reinterpret_cast<char*>(out.data), out.pitch, out.stride(),
                  static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),

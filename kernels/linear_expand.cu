@@ -160,6 +160,119 @@ __global__ void tile_pass(TilePass t) {
   }
 }
 
+// Several passes in one launch, when each tile size divides the next
+// (s_0 | s_1 | ... | s_{K-1}): one block per tile of the last (outermost)
+// size, which holds its region in shared memory and runs every pass on the
+// tiles of that pass inside it, innermost first. A tile of pass k lies in
+// exactly one outer tile and reads only itself, so the result is the
+// pass-by-pass result; each tile still writes its own slot.
+constexpr int kMaxFused = 8;
+constexpr int kMaxInner = 256;  // tiles of one pass inside one outer tile
+struct FusedPasses {
+  const char* src;
+  std::size_t src_pitch, src_stride;
+  char* dst;
+  std::size_t dst_pitch, dst_stride;
+  int rows, cols, passes;
+  int tile[kMaxFused];
+  unsigned tiles_x[kMaxFused], tiles_y[kMaxFused];
+  unsigned long long slot0[kMaxFused];  // the pass's first slot in `slots`
+  unsigned long long tiles;             // outer tiles * frames
+  bool extrapolate, border_tiles;
+  uint2* slots;
+};
+
+// The hints of each tile of one pass in the shared region, a row per task.
+__device__ void count_tiles(const float* region, long long tp, int H, int W, int s, int nx,
+                            int ntiles, unsigned* cnt) {
+  for (int i = threadIdx.x; i < ntiles; i += blockDim.x) cnt[i] = 0;
+  __syncthreads();
+  for (int i = threadIdx.x; i < ntiles * s; i += blockDim.x) {
+    const int ti = i / s, u = i - ti * s;
+    const int ty0 = (ti / nx) * s, tx0 = (ti % nx) * s;
+    const int h = min(s, H - ty0), w = min(s, W - tx0);
+    if (u >= h) continue;
+    const float* row = region + (ty0 + u) * tp + tx0;
+    unsigned c = 0;
+    for (int v = 0; v < w; ++v) c += row[v] > 0.f;
+    if (c > 0) atomicAdd(&cnt[ti], c);
+  }
+  __syncthreads();
+}
+
+__global__ void fused_passes(FusedPasses t) {
+  extern __shared__ float smem[];
+  __shared__ unsigned cnt[kMaxInner], before[kMaxInner];
+  const int K = t.passes;
+  const int S = t.tile[K - 1];
+  const unsigned otx = t.tiles_x[K - 1], oty = t.tiles_y[K - 1];
+  for (unsigned long long b = blockIdx.x; b < t.tiles; b += gridDim.x) {
+    const unsigned bx = static_cast<unsigned>(b % otx);
+    const unsigned long long fy = b / otx;
+    const unsigned by = static_cast<unsigned>(fy % oty);
+    const unsigned f = static_cast<unsigned>(fy / oty);
+    const int y0 = static_cast<int>(by) * S, x0 = static_cast<int>(bx) * S;
+    const int H = min(S, t.rows - y0), W = min(S, t.cols - x0);
+    const long long tp = W + 1;  // odd pitch: rows and columns spread over the banks
+    const int n = H * W;
+    const char* stile = t.src + f * t.src_stride + static_cast<std::size_t>(y0) * t.src_pitch +
+                        static_cast<std::size_t>(x0) * sizeof(float);
+    for (int i = threadIdx.x; i < n; i += blockDim.x) {
+      const int u = i / W, v = i - u * W;
+      smem[u * tp + v] = sanitize(
+          reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.src_pitch)[v]);
+    }
+    __syncthreads();
+    for (int k = 0; k < K; ++k) {
+      const int s = t.tile[k];
+      const int nx = (W - 1) / s + 1, ny = (H - 1) / s + 1, ntiles = nx * ny;
+      count_tiles(smem, tp, H, W, s, nx, ntiles, cnt);
+      for (int i = threadIdx.x; i < ntiles; i += blockDim.x) before[i] = cnt[i];
+      __syncthreads();
+      for (int rep = 0; rep < 2; ++rep) {
+        for (int dir = 0; dir < 2; ++dir) {  // rows, then columns
+          for (int i = threadIdx.x; i < ntiles * s; i += blockDim.x) {
+            const int ti = i / s, u = i - ti * s;
+            const int ty0 = (ti / nx) * s, tx0 = (ti % nx) * s;
+            const int h = min(s, H - ty0), w = min(s, W - tx0);
+            const bool process = (t.border_tiles || (h == s && w == s)) && before[ti] >= 3;
+            if (!process) continue;
+            if (dir == 0) {
+              if (u < h) interp_in_place(smem + (ty0 + u) * tp + tx0, 1, w, t.extrapolate);
+            } else {
+              if (u < w) interp_in_place(smem + ty0 * tp + tx0 + u, tp, h, t.extrapolate);
+            }
+          }
+          __syncthreads();
+        }
+      }
+      count_tiles(smem, tp, H, W, s, nx, ntiles, cnt);
+      for (int i = threadIdx.x; i < ntiles; i += blockDim.x) {
+        const int ty0 = (i / nx) * s, tx0 = (i % nx) * s;
+        const int h = min(s, H - ty0), w = min(s, W - tx0);
+        const bool processed = t.border_tiles || (h == s && w == s);
+        const unsigned gy = static_cast<unsigned>((y0 + ty0) / s);
+        const unsigned gx = static_cast<unsigned>((x0 + tx0) / s);
+        uint2* slot = t.slots + t.slot0[k] +
+                      (static_cast<unsigned long long>(f) * t.tiles_y[k] + gy) * t.tiles_x[k] + gx;
+        // As tile_pass writes them: pass 0 counts every tile's hints, later
+        // passes leave the tiles they do not process at (0, 0).
+        *slot =
+            (k == 0 || processed) ? make_uint2(before[i], cnt[i] - before[i]) : make_uint2(0u, 0u);
+      }
+      __syncthreads();  // `before` and `cnt` are reused by the next pass
+    }
+    char* dtile = t.dst + f * t.dst_stride + static_cast<std::size_t>(y0) * t.dst_pitch +
+                  static_cast<std::size_t>(x0) * sizeof(float);
+    for (int i = threadIdx.x; i < n; i += blockDim.x) {
+      const int u = i / W, v = i - u * W;
+      reinterpret_cast<float*>(dtile + static_cast<std::size_t>(u) * t.dst_pitch)[v] =
+          smem[u * tp + v];
+    }
+    __syncthreads();  // the region is reused by the next outer tile
+  }
+}
+
 // Up to this many passes per reduction launch.
 constexpr int kPassesPerReduce = 8;
 struct PassTable {
@@ -185,7 +298,10 @@ __device__ __forceinline__ unsigned long long block_sum(unsigned long long v,
 
 // Per frame (grid-stride over frames, one block each): the hints of pass 0
 // and the pixels every pass filled.
-__global__ void reduce_slots(PassTable pt, int frames, const uint2* slots, cuda::Outcome* oc) {
+// header: one frame, one group; the same block writes the call's totals
+// (no linear_header launch).
+__global__ void reduce_slots(PassTable pt, int frames, bool header, const uint2* slots,
+                             cuda::Outcome* oc) {
   __shared__ unsigned long long part[32];
   auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
   for (int f = blockIdx.x; f < frames; f += gridDim.x) {
@@ -206,6 +322,14 @@ __global__ void reduce_slots(PassTable pt, int frames, const uint2* slots, cuda:
         fo[f].stats.nodes = nodes;
       }
       fo[f].stats.filled += filled;
+      if (header) {
+        const cuda::FrameOutcome one = fo[f];
+        *oc = cuda::Outcome{};
+        oc->frames = 1u;
+        oc->kind = 2;
+        oc->total.nodes = one.stats.nodes;
+        oc->total.filled = one.stats.filled;
+      }
     }
   }
 }
@@ -249,7 +373,59 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
 
   std::vector<unsigned long long> offsets, per_frame;
   unsigned long long slot = 0;
-  for (std::size_t k = 0; k < tiles.size(); ++k) {
+  // One launch for the whole tiling when each tile size divides the next and
+  // the outermost tile fits in shared memory.
+  bool fuse = !copy_only && tiles.size() >= 2 && tiles.size() <= kMaxFused;
+  for (std::size_t k = 1; fuse && k < tiles.size(); ++k) fuse = tiles[k] % tiles[k - 1] == 0;
+  const int outer = tiles.back();
+  const int oh = std::min(outer, hints.rows), ow = std::min(outer, hints.cols);
+  const std::size_t fused_smem =
+      static_cast<std::size_t>(oh) * (static_cast<std::size_t>(ow) + 1) * sizeof(float);
+  if (fuse) {
+    const long long inner = ((static_cast<long long>(ow) + tiles[0] - 1) / tiles[0]) *
+                            ((static_cast<long long>(oh) + tiles[0] - 1) / tiles[0]);
+    fuse = inner <= kMaxInner && fused_smem <= static_cast<std::size_t>(optin);
+  }
+  if (fuse) {
+    FusedPasses t;
+    t.src = reinterpret_cast<const char*>(hints.data);
+    t.src_pitch = hints.pitch;
+    t.src_stride = hints.stride();
+    t.dst = reinterpret_cast<char*>(out.data);
+    t.dst_pitch = out.pitch;
+    t.dst_stride = out.stride();
+    t.rows = hints.rows;
+    t.cols = hints.cols;
+    t.passes = static_cast<int>(tiles.size());
+    t.extrapolate = options.extrapolate;
+    t.border_tiles = options.border_tiles;
+    t.slots = w.slots;
+    for (std::size_t k = 0; k < tiles.size(); ++k) {
+      t.tile[k] = tiles[k];
+      t.tiles_x[k] =
+          static_cast<unsigned>((static_cast<long long>(hints.cols) + tiles[k] - 1) / tiles[k]);
+      t.tiles_y[k] =
+          static_cast<unsigned>((static_cast<long long>(hints.rows) + tiles[k] - 1) / tiles[k]);
+      t.slot0[k] = slot;
+      offsets.push_back(slot);
+      per_frame.push_back(static_cast<unsigned long long>(t.tiles_x[k]) * t.tiles_y[k]);
+      slot += per_frame.back() * static_cast<unsigned long long>(hints.frames);
+    }
+    t.tiles = per_frame.back() * static_cast<unsigned long long>(hints.frames);
+    if (fused_smem > 48 * 1024) {
+      VHX_CUDA_TRY(cudaFuncSetAttribute(fused_passes, cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                        static_cast<int>(fused_smem)));
+    }
+    // A thread per row of the innermost tiles (the most row tasks of any pass).
+    const long long tasks = ((static_cast<long long>(oh) + tiles[0] - 1) / tiles[0]) *
+                            ((static_cast<long long>(ow) + tiles[0] - 1) / tiles[0]) * tiles[0];
+    const unsigned threads = static_cast<unsigned>(
+        std::min<long long>(256, std::max<long long>(32, (tasks + 31) / 32 * 32)));
+    const unsigned grid =
+        static_cast<unsigned>(std::min<unsigned long long>(t.tiles, 0x7fffffffull));
+    VHX_TRY(launch("fused_passes", fused_passes, dim3(grid), dim3(threads), fused_smem, stream, t));
+  }
+  for (std::size_t k = 0; !fuse && k < tiles.size(); ++k) {
     TilePass t;
     t.first = k == 0;
     t.src = reinterpret_cast<const char*>(t.first ? hints.data : out.data);
@@ -298,11 +474,14 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
       pt.offset[k] = offsets[k0 + k];
       pt.per_frame[k] = per_frame[k0 + k];
     }
-    VHX_TRY(launch("reduce_slots", reduce_slots, dim3(fgrid), dim3(256), 0, stream, pt,
-                   hints.frames, static_cast<const uint2*>(w.slots), w.outcome));
+    const bool header = hints.frames == 1 && tiles.size() <= kPassesPerReduce;
+    VHX_TRY(launch("reduce_slots", reduce_slots, dim3(fgrid), dim3(header ? 1024 : 256), 0, stream,
+                   pt, hints.frames, header, static_cast<const uint2*>(w.slots), w.outcome));
   }
-  VHX_TRY(launch("linear_header", linear_header, dim3(1), dim3(256), 0, stream, hints.frames,
-                 w.outcome));
+  if (hints.frames != 1 || tiles.size() > kPassesPerReduce) {
+    VHX_TRY(launch("linear_header", linear_header, dim3(1), dim3(256), 0, stream, hints.frames,
+                   w.outcome));
+  }
   return publish_outcome(w, outcome, hints.frames, stream);
 }
 

@@ -51,5 +51,39 @@ if [ "${SKIP_BENCH:-0}" = 0 ]; then
   timeout ${BENCH_TIMEOUT:-200} $B/bench/vhx_bench --benchmark_filter="${BENCH_FILTER:-cuda}" --benchmark_min_time=${BENCH_MIN_TIME:-0.1} \
     --benchmark_out="$OUT/bench.json" --benchmark_out_format=json > "$OUT/bench.txt" 2>&1; echo "bench rc=$?"
   grep -E "cuda|gpu:" "$OUT/bench.txt" | cut -c1-140
+  if [ -x .devcarry/old/vhx_bench ]; then  # an earlier build, for a same-machine comparison
+    step bench-old
+    timeout ${BENCH_TIMEOUT:-200} .devcarry/old/vhx_bench --benchmark_filter="${BENCH_FILTER:-cuda}" \
+      --benchmark_min_time=${BENCH_MIN_TIME:-0.1} --benchmark_out="$OUT/bench-old.json" \
+      --benchmark_out_format=json > "$OUT/bench-old.txt" 2>&1; echo "bench-old rc=$?"
+    grep -E "cuda|gpu:" "$OUT/bench-old.txt" | cut -c1-140
+  fi
+fi
+if [ "${SKIP_PROFILE:-1}" = 0 ]; then
+  # Per-kernel times (ncu) of a few calls of each profiled case, new build and
+  # (when carried) the earlier one.
+  step profile
+  for pair in "new:$B/bench/vhx_bench" "old:.devcarry/old/vhx_bench"; do
+    tag=${pair%%:*}; bin=${pair#*:}
+    [ -x "$bin" ] || continue
+    for f in ${PROFILE_FILTERS:-graph/cuda/kitti1242x375/kp600/R20$ linear/cuda/kitti1242x375/kp600/tiles8,16$}; do
+      name=$(echo "$f" | tr -c 'A-Za-z0-9\n' _)
+      timeout ${PROFILE_TIMEOUT:-60} ncu --csv --launch-skip 40 --launch-count 24 \
+        --metrics gpu__time_duration.sum,dram__throughput.avg.pct_of_peak_sustained_elapsed,sm__throughput.avg.pct_of_peak_sustained_elapsed \
+        "$bin" --benchmark_filter="$f" --benchmark_min_time=0.01 > "$OUT/ncu-$tag-$name.csv" 2> "$OUT/ncu-$tag-$name.err"
+      echo "ncu $tag $f rc=$?"
+      python3 - "$OUT/ncu-$tag-$name.csv" <<'PY'
+import csv, sys, collections
+rows = [r for r in csv.reader(open(sys.argv[1])) if len(r) > 10]
+if not rows: sys.exit()
+h = rows[0]; k = h.index("Kernel Name"); m = h.index("Metric Name"); v = h.index("Metric Value"); i = h.index("ID")
+agg = collections.OrderedDict()
+for r in rows[1:]:
+    agg.setdefault((r[k][:40], r[m]), []).append(float(r[v].replace(",", "")))
+for (kn, mn), vals in agg.items():
+    print(f"  {kn:40s} {mn[:28]:28s} n={len(vals):2d} median={sorted(vals)[len(vals)//2]:.1f}")
+PY
+    done
+  done
 fi
 step done

@@ -232,6 +232,25 @@ TEST_F(CudaTest, DenseMapsAndLargeRadii) {
   }
 }
 
+// The node numbering and the edge-offset scan each have two paths: few row
+// segments of 256 pixels (the scatter kernel sums the segment counts itself)
+// or many (CUB scans them), few pixels (one block scans the node edge counts)
+// or many (CUB). Every combination that can occur, against the CPU, with rows
+// of one, several and a partial segment.
+TEST_F(CudaTest, EveryScanPathEqualsTheCpu) {
+  std::mt19937 rng(77);
+  vhx::cuda::Workspace ws;
+  for (const Case& c : {Case{4096, 3, 1, 0.2, 3.f, 0, vhx::EdgeOrder::kLength3d, 0, 0},
+                        Case{4097, 5, 1, 0.2, 3.f, 1, vhx::EdgeOrder::kLength3d, 1, 0},
+                        Case{300, 700, 2, 0.05, 8.f, 3, vhx::EdgeOrder::kLength3d, 2, 1},
+                        Case{2100, 90, 3, 0.02, 8.f, 3, vhx::EdgeOrder::kLength2d, 0, 1},
+                        Case{2048, 2049, 1, 0.004, 8.f, 0, vhx::EdgeOrder::kLength3d, 0, 0},
+                        Case{2100, 1100, 2, 0.004, 6.f, 3, vhx::EdgeOrder::kLength3d, 1, 1}}) {
+    check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
+    if (HasFatalFailure()) return;
+  }
+}
+
 TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndLeavesTheSanitisedInput) {
   std::mt19937 rng(17);
   HintMap h = vhx_test::random_hints(rng, 50, 60, 0.3);
@@ -317,7 +336,11 @@ TEST_F(CudaTest, EmptyAndHintFreeFrames) {
 TEST_F(CudaTest, LinearEqualsCpuOnRandomInputs) {
   std::mt19937 rng(31);
   vhx::cuda::Workspace ws;
-  const std::vector<std::vector<int>> tilings = {{8, 16}, {3}, {5, 7, 11}, {1, 2}, {64}, {}, {300}};
+  // Divisible tilings run fused in one launch ({1, 64}: too many inner tiles,
+  // and {5, 7, 11}: not divisible, run a launch per size).
+  const std::vector<std::vector<int>> tilings = {{8, 16},  {3},     {5, 7, 11},     {1, 2}, {64},
+                                                 {},       {300},   {4, 8, 16, 32}, {3, 6}, {2, 2},
+                                                 {8, 128}, {1, 64}, {6, 12, 300}};
   for (int k = 0; k < vhx_test::cases(300); ++k) {
     const int rows = 1 + static_cast<int>(rng() % 100), cols = 1 + static_cast<int>(rng() % 140);
     const int frames = 1 + static_cast<int>(rng() % 3);
@@ -352,9 +375,12 @@ TEST_F(CudaTest, LinearTilesBeyondSharedMemoryRunInGlobalMemory) {
   std::mt19937 rng(37);
   vhx::cuda::Workspace ws;
   HintMap h = vhx_test::random_hints(rng, 310, 320, 0.003);
-  for (bool border : {false, true}) {
+  for (int k = 0; k < 4; ++k) {
+    const bool border = k % 2 == 1;
     LinearOptions o;
-    o.tiles = {300};  // 300 x 301 floats: more than a block's shared memory
+    // 300 x 301 floats: more than a block's shared memory, also for {4, 300},
+    // which divides but cannot be fused.
+    o.tiles = k < 2 ? std::vector<int>{300} : std::vector<int>{4, 300};
     o.border_tiles = border;
     HintMap want(310, 320);
     ExpandStats st;

@@ -152,8 +152,8 @@ Case make_case(std::mt19937& rng, int max_side) {
   if (c.density > 0.1 && c.go.radius > 8.f) c.go.radius = 8.f;
   c.go.tau = rng() % 5 == 0 ? 0.f : std::uniform_real_distribution<float>(0.5f, 0.99f)(rng);
   c.go.order = rng() % 2 ? vhx::EdgeOrder::kLength3d : vhx::EdgeOrder::kLength2d;
-  const std::vector<std::vector<int>> tilings = {{8, 16}, {3}, {5, 7, 11},    {1, 2},
-                                                 {64},    {},  {4, 8, 16, 32}};
+  const std::vector<std::vector<int>> tilings = {
+      {8, 16}, {3}, {5, 7, 11}, {1, 2}, {64}, {}, {4, 8, 16, 32}, {3, 6, 12}, {8, 64}};
   c.lo.tiles = tilings[rng() % tilings.size()];
   c.lo.extrapolate = rng() % 2;
   c.lo.border_tiles = rng() % 2;
