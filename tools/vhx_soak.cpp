@@ -319,7 +319,7 @@ int main(int argc, char** argv) {
   std::printf(
       "phase 1: %ld cases (%ld graph, %ld linear), %ld frames, %ld pixels, %ld with "
       "differences, %.0f s\n",
-      o.cases, graph_cases, linear_cases, frames_checked, pixels, diffs, p1);
+      done, graph_cases, linear_cases, frames_checked, pixels, diffs, p1);
 
   // Phase 2: one workspace, random frames, growth and overflow, for M minutes.
   vhx::cuda::Workspace soak;
