@@ -268,7 +268,7 @@ Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapV
     HintMapView o = out.frame(f);
     // The sanitised input is 0 but at the nodes, which hold exactly the
     // input's hints (also in place: the nodes were read before this).
-    for (int r = 0; r < hints.rows; ++r)
+    for (int r = 0; r < hints.rows && hints.cols > 0; ++r)
       std::memset(o.row(r), 0, static_cast<std::size_t>(hints.cols) * sizeof(float));
     for (const NodeRef& n : nodes[f]) o.row(n.r)[n.c] = n.d;
     sum.nodes += nodes[f].size();

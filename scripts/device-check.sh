@@ -16,11 +16,12 @@ step() { echo "=== $* ($(date +%T))"; }
   nvcc --version | tail -2
 } 2>&1 | tee "$OUT/machine.txt"
 step tests
-timeout ${TEST_TIMEOUT:-200} $B/tests/vhx_tests --gtest_brief=1 > "$OUT/tests-core.log" 2>&1; echo "vhx_tests rc=$?"
-tail -3 "$OUT/tests-core.log"
-timeout ${TEST_TIMEOUT:-200} $B/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/tests-cuda.log" 2>&1; echo "vhx_cuda_tests rc=$?"
-tail -3 "$OUT/tests-cuda.log"
-grep -E "FAILED|Failure" -A6 "$OUT/tests-core.log" "$OUT/tests-cuda.log" | head -60
+for t in vhx_tests vhx_cuda_tests; do
+  timeout ${TEST_TIMEOUT:-200} $B/tests/$t > "$OUT/$t.log" 2>&1; echo "$t rc=$?"
+  echo "  $(grep -c '^\[       OK \]' "$OUT/$t.log") ok, $(grep -c '^\[  FAILED  \]' "$OUT/$t.log") failed lines, $(grep -c '^\[  SKIPPED \]' "$OUT/$t.log") skipped; last: $(grep '^\[ RUN' "$OUT/$t.log" | tail -1)"
+  tail -2 "$OUT/$t.log"
+done
+grep -E "FAILED|Failure" -A6 "$OUT/vhx_tests.log" "$OUT/vhx_cuda_tests.log" | head -60
 if [ "${SKIP_PYTHON:-0}" = 0 ]; then
   step python
   timeout 150 bash scripts/device-python.sh; echo "python rc=$?"

@@ -327,6 +327,15 @@ TEST_P(GraphRules, EmptyAndHintFreeInputs) {
       vhx::graph_expand(empty.view(), nullptr, out0.view(), GraphOptions{}, &st, backend()).ok());
   EXPECT_EQ(st, (ExpandStats{0, 0, 0}));
 
+  // Rows of no pixels (a decoder can produce 5 x 0): nothing to write, and
+  // no null row pointer reaches memset (found by fuzz_png16 under UBSan).
+  HintMap no_cols(5, 0), out_nc(5, 0);
+  st = ExpandStats{5, 5, 5};
+  EXPECT_TRUE(
+      vhx::graph_expand(no_cols.view(), nullptr, out_nc.view(), GraphOptions{}, &st, backend())
+          .ok());
+  EXPECT_EQ(st, (ExpandStats{0, 0, 0}));
+
   HintMap none(3, 4);
   none.at(1, 1) = std::nanf("");
   HintMap out = expand(none, GraphOptions{}, nullptr, &st);
