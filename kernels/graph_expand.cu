@@ -2,16 +2,17 @@
 //
 // The stages, all on the caller's stream, all frames of a batch together,
 // every buffer carved from the caller's scratch (nothing kept between calls):
-//  1. hint flags -> exclusive scan (CUB) = node numbers in row-major order.
-//     The scan is also the radius query's index: the nodes of row r between
-//     columns a and b are numbers pos[r*cols + a] .. pos[r*cols + b + 1] - 1,
-//     a uniform grid over the image plane with one cell per pixel, each
-//     cell's node found in O(1) (a collision-free spatial hash of the nodes).
+//  1. hint counts per row segment (256 pixels) -> their exclusive scan ->
+//     node numbers in row-major order (pos). pos is also the radius query's
+//     index: the nodes of row r between columns a and b are numbers
+//     pos[r*cols + a] .. pos[r*cols + b + 1] - 1, a uniform grid over the
+//     image plane with one cell per pixel, each cell's node found in O(1)
+//     (a collision-free spatial hash of the nodes).
 //  2. scatter the nodes (pixel, disparity, colour) into compact arrays, and
 //     set every pixel's owner to idle.
 //  3. count, per node i, the pairs (i, j > i) within the radius window that
-//     pass the spec's exact test; exclusive scan (CUB) = edge positions in
-//     (i, j) order; decide which frames fit the edge limit (a prefix of the
+//     pass the spec's exact test; exclusive scan = edge positions in (i, j)
+//     order; decide which frames fit the edge limit (a prefix of the
 //     frames), write their edges.
 //  4. rasterise: every edge walks its digital line and takes, per pixel, the
 //     atomic minimum of its rank key (RankMode::kKey) or of its position in
@@ -19,12 +20,13 @@
 //  5. per pixel: input hint, else the winning edge's value, else 0; a frame
 //     that did not fit gets its sanitised input. The outcome is copied to
 //     the caller's memory last.
+// The scans are vhx's own (one block for small inputs, three launches for
+// large ones), not CUB's: CUB's error checks call cudaGetLastError, which
+// would clear an error the application left pending. Only RankMode::kSort
+// goes through Thrust/CUB.
 #include <thrust/execution_policy.h>
-#include <thrust/iterator/counting_iterator.h>
-#include <thrust/iterator/transform_iterator.h>
 #include <thrust/sort.h>
 #include <cub/device/device_radix_sort.cuh>
-#include <cub/device/device_scan.cuh>
 
 #include <algorithm>
 #include <new>
@@ -87,22 +89,6 @@ __device__ __forceinline__ void split(const Geometry& g, unsigned p, unsigned* f
 __device__ __forceinline__ std::uint64_t pixel_index() {
   return static_cast<std::uint64_t>(blockIdx.x) * blockDim.x + threadIdx.x;
 }
-
-// t -> the edge count of node t as 64 bits (0 beyond the last node).
-struct EdgeCount {
-  const unsigned* cnt;
-  const unsigned* n_nodes;  // pos + P
-  __host__ __device__ unsigned long long operator()(unsigned t) const {
-#if defined(__CUDA_ARCH__)
-    return t < *n_nodes ? static_cast<unsigned long long>(cnt[t]) : 0ull;
-#else
-    (void)t;
-    return 0ull;
-#endif
-  }
-};
-
-using CountIter = thrust::transform_iterator<EdgeCount, thrust::counting_iterator<unsigned>>;
 
 __device__ __forceinline__ unsigned warp_sum(unsigned v) {
   for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
@@ -325,7 +311,11 @@ __device__ __forceinline__ unsigned long long warp_inclusive_scan64(unsigned lon
   return v;
 }
 
-__device__ void block_scan_counts(const unsigned* cnt, unsigned n, unsigned long long* eoff) {
+// Exclusive scan of in[0 .. n) into out[0 .. n] (out[n] = the total) by one
+// block, 4 items a thread per round; out may be in (in place: a round reads
+// all its items before it writes any).
+template <class In, class Out>
+__device__ void block_scan(const In* in, unsigned long long n, Out* out) {
   constexpr unsigned kPer = 4;
   __shared__ unsigned long long warp_excl[32];
   __shared__ unsigned long long carry;
@@ -336,11 +326,11 @@ __device__ void block_scan_counts(const unsigned* cnt, unsigned n, unsigned long
   for (unsigned long long c0 = 0; c0 < n;
        c0 += static_cast<unsigned long long>(kPer) * blockDim.x) {
     const unsigned long long i0 = c0 + static_cast<unsigned long long>(threadIdx.x) * kPer;
-    unsigned v[kPer];
+    unsigned long long v[kPer];
     unsigned long long local = 0;
 #pragma unroll
     for (unsigned k = 0; k < kPer; ++k) {
-      v[k] = i0 + k < n ? cnt[i0 + k] : 0u;
+      v[k] = i0 + k < n ? static_cast<unsigned long long>(in[i0 + k]) : 0ull;
       local += v[k];
     }
     const unsigned long long incl = warp_inclusive_scan64(local, lane);
@@ -355,16 +345,95 @@ __device__ void block_scan_counts(const unsigned* cnt, unsigned n, unsigned long
     unsigned long long e = carry + warp_excl[warp] + (incl - local);
 #pragma unroll
     for (unsigned k = 0; k < kPer; ++k) {
-      if (i0 + k < n) eoff[i0 + k] = e;
+      if (i0 + k < n) out[i0 + k] = static_cast<Out>(e);
       e += v[k];
     }
     __syncthreads();  // every thread has read carry
     if (threadIdx.x == blockDim.x - 1) carry = e;
     __syncthreads();
   }
-  if (threadIdx.x == 0) eoff[n] = carry;
+  if (threadIdx.x == 0) out[n] = static_cast<Out>(carry);
   __syncthreads();
 }
+
+// ---- a multi-block exclusive scan of counts, without CUB ---------------------
+// (CUB's error checks call cudaGetLastError, which would clear an error the
+// application left pending.) Tile sums, a one-block scan of them, then every
+// tile again from its offset.
+constexpr unsigned kScanItems = 16;                  // per thread
+constexpr unsigned kScanTile = kBlock * kScanItems;  // per block
+
+// Item i: cnt[i], or 0 from *limit on (limit: a count on the device).
+struct CountSource {
+  const unsigned* cnt;
+  const unsigned* limit;
+  __device__ unsigned operator()(unsigned long long i) const {
+    return (limit == nullptr || i < *limit) ? cnt[i] : 0u;
+  }
+};
+
+__global__ void scan_tile_sums(CountSource src, unsigned long long n, unsigned long long* sums) {
+  __shared__ unsigned long long part[kBlock / 32];
+  const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  for (unsigned long long b = blockIdx.x; b * kScanTile < n; b += gridDim.x) {
+    unsigned long long v = 0;
+    for (unsigned k = threadIdx.x; k < kScanTile; k += blockDim.x) {
+      const unsigned long long i = b * kScanTile + k;
+      if (i < n) v += src(i);
+    }
+    for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
+    if (lane == 0) part[warp] = v;
+    __syncthreads();
+    if (threadIdx.x == 0) {
+      unsigned long long t = 0;
+      for (unsigned w = 0; w < kBlock / 32; ++w) t += part[w];
+      sums[b] = t;
+    }
+    __syncthreads();
+  }
+}
+
+template <class Out>
+__global__ void scan_sums(unsigned long long* sums, unsigned long long tiles, Out* total) {
+  block_scan(sums, tiles, sums);
+  if (threadIdx.x == 0) *total = static_cast<Out>(sums[tiles]);
+}
+
+template <class Out>
+__global__ void scan_tiles(CountSource src, unsigned long long n, const unsigned long long* sums,
+                           Out* out) {
+  __shared__ unsigned long long warp_excl[kBlock / 32];
+  const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  for (unsigned long long b = blockIdx.x; b * kScanTile < n; b += gridDim.x) {
+    const unsigned long long i0 =
+        b * kScanTile + static_cast<unsigned long long>(threadIdx.x) * kScanItems;
+    unsigned v[kScanItems];
+    unsigned long long local = 0;
+#pragma unroll
+    for (unsigned k = 0; k < kScanItems; ++k) {
+      v[k] = i0 + k < n ? src(i0 + k) : 0u;
+      local += v[k];
+    }
+    const unsigned long long incl = warp_inclusive_scan64(local, lane);
+    if (lane == 31) warp_excl[warp] = incl;
+    __syncthreads();
+    if (warp == 0) {
+      const unsigned long long t = lane < kBlock / 32 ? warp_excl[lane] : 0ull;
+      const unsigned long long ti = warp_inclusive_scan64(t, lane);
+      if (lane < kBlock / 32) warp_excl[lane] = ti - t;
+    }
+    __syncthreads();
+    unsigned long long e = sums[b] + warp_excl[warp] + (incl - local);
+#pragma unroll
+    for (unsigned k = 0; k < kScanItems; ++k) {
+      if (i0 + k < n) out[i0 + k] = static_cast<Out>(e);
+      e += v[k];
+    }
+    __syncthreads();  // warp_excl is reused by the next tile
+  }
+}
+
+unsigned long long scan_tile_count(unsigned long long n) { return (n + kScanTile - 1) / kScanTile; }
 
 __global__ void plan_frames(Geometry g, const unsigned* pos, const unsigned* cnt,
                             unsigned long long* eoff, unsigned long long limit,
@@ -373,7 +442,7 @@ __global__ void plan_frames(Geometry g, const unsigned* pos, const unsigned* cnt
   __shared__ unsigned long long fit_end;
   __shared__ unsigned failed;
   const unsigned nodes = pos[g.P];
-  if (cnt != nullptr) block_scan_counts(cnt, nodes, eoff);
+  if (cnt != nullptr) block_scan(cnt, nodes, eoff);
   if (threadIdx.x == 0) {
     fit_end = 0;
     failed = 0;
@@ -608,6 +677,22 @@ unsigned grid_for(unsigned long long items, int sms) {
       std::max<unsigned long long>(1, std::min<unsigned long long>(want, 8ull * sms)));
 }
 
+// Exclusive scan of src(0 .. n) into out[0 .. n] (out[n] = the total);
+// sums: scan_tile_count(n) + 1 tile sums.
+template <class Out>
+Status count_scan(CountSource src, unsigned long long n, unsigned long long* sums, Out* out,
+                  int sms, cudaStream_t stream) {
+  const unsigned long long tiles = scan_tile_count(n);
+  const unsigned grid = static_cast<unsigned>(
+      std::max<unsigned long long>(1, std::min<unsigned long long>(tiles, 8ull * sms)));
+  VHX_TRY(
+      launch("scan_tile_sums", scan_tile_sums, dim3(grid), dim3(kBlock), 0, stream, src, n, sums));
+  VHX_TRY(
+      launch("scan_sums", scan_sums<Out>, dim3(1), dim3(1024), 0, stream, sums, tiles, out + n));
+  return launch("scan_tiles", scan_tiles<Out>, dim3(grid), dim3(kBlock), 0, stream, src, n,
+                static_cast<const unsigned long long*>(sums), out);
+}
+
 }  // namespace
 
 Status write_empty_outcome(cuda::Outcome* oc, int frames, int kind, std::uint64_t capacity,
@@ -617,15 +702,8 @@ Status write_empty_outcome(cuda::Outcome* oc, int frames, int kind, std::uint64_
 }
 
 Status graph_scan_temp_bytes(std::uint64_t items, std::size_t* bytes) {
-  const unsigned n = static_cast<unsigned>(items);
-  std::size_t a = 0, b = 0;
-  CountIter ci(thrust::counting_iterator<unsigned>(0), EdgeCount{});
-  // The line counts (at most `items` of them) and the node edge counts.
-  VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(nullptr, a, static_cast<const unsigned*>(nullptr),
-                                             static_cast<unsigned*>(nullptr), n));
-  VHX_CUDA_TRY(
-      cub::DeviceScan::ExclusiveSum(nullptr, b, ci, static_cast<unsigned long long*>(nullptr), n));
-  *bytes = std::max(a, b);
+  // The tile sums of count_scan over at most `items` items, and their total.
+  *bytes = static_cast<std::size_t>(8 * (scan_tile_count(items) + 1));
   return Status::Ok();
 }
 
@@ -687,11 +765,9 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   VHX_TRY(launch("segment_counts", segment_counts, dim3(grid_for(32ull * sg.count, sms)),
                  dim3(kBlock), 0, stream, g, in, sg, seg_cnt));
   const bool direct = sg.count <= kDirectSegs;
-  std::size_t temp = w.scan_bytes;
+  unsigned long long* tile_sums = static_cast<unsigned long long*>(w.scan_temp);
   if (!direct) {
-    VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp, temp,
-                                               static_cast<const unsigned*>(seg_cnt), seg_off,
-                                               static_cast<unsigned>(sg.count + 1), stream));
+    VHX_TRY(count_scan(CountSource{seg_cnt, nullptr}, sg.count, tile_sums, seg_off, sms, stream));
   }
   const unsigned scatter_grid = static_cast<unsigned>(
       std::min<unsigned long long>((sg.count + kSegsPerBlock - 1) / kSegsPerBlock, 0x7fffffffull));
@@ -705,16 +781,15 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   VHX_TRY(launch("count_edges", count_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
                  win, w.pos, w.node_pix, w.node_d, w.node_rgb, w.cnt));
   // Few pixels: plan_frames scans the node counts in its one block; many:
-  // CUB scans them (up to every pixel, a node or not).
-  const bool block_scan = g.P <= kBlockScanPixels;
-  if (!block_scan) {
-    CountIter counts(thrust::counting_iterator<unsigned>(0), EdgeCount{w.cnt, w.pos + g.P});
-    temp = w.scan_bytes;
-    VHX_CUDA_TRY(cub::DeviceScan::ExclusiveSum(w.scan_temp, temp, counts, w.eoff, g.P + 1, stream));
+  // count_scan scans them (over every pixel, a node or not: the node count
+  // is known only on the device).
+  const bool one_block = g.P <= kBlockScanPixels;
+  if (!one_block) {
+    VHX_TRY(count_scan(CountSource{w.cnt, w.pos + g.P}, g.P, tile_sums, w.eoff, sms, stream));
   }
-  VHX_TRY(launch("plan_frames", plan_frames, dim3(1), dim3(block_scan ? 1024 : 256), 0, stream, g,
+  VHX_TRY(launch("plan_frames", plan_frames, dim3(1), dim3(one_block ? 1024 : 256), 0, stream, g,
                  static_cast<const unsigned*>(w.pos),
-                 block_scan ? static_cast<const unsigned*>(w.cnt) : nullptr, w.eoff, limit,
+                 one_block ? static_cast<const unsigned*>(w.cnt) : nullptr, w.eoff, limit,
                  static_cast<unsigned long long>(capacity),
                  static_cast<unsigned long long>(options.max_edges), w.outcome, w.usable));
   VHX_TRY(launch("write_edges", write_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,

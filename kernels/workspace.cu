@@ -99,7 +99,10 @@ Status Workspace::Impl::ensure(ConstHintMapView hints, std::uint64_t edges, Rank
   s.frames = have ? std::max(cur.frames, hints.frames) : hints.frames;
   std::uint64_t p = 0;
   VHX_TRY(detail::check_pixel_count("workspace", s.rows, s.cols, s.frames, &p));
-  s.edge_capacity = std::max(edges, have ? cur.edge_capacity : default_edges(p));
+  // `edges` > 0: the capacity asked for (reserve(), or what a call needed);
+  // 0: the default for a first plan. A plan never shrinks.
+  s.edge_capacity =
+      have ? std::max(edges, cur.edge_capacity) : (edges > 0 ? edges : default_edges(p));
   s.rank_mode = (mode == RankMode::kSort || (have && cur.rank_mode == RankMode::kSort))
                     ? RankMode::kSort
                     : RankMode::kKey;

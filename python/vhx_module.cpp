@@ -398,9 +398,11 @@ py::dict stereo(const py::dict& left_d, const py::dict& right_d, const py::objec
   vhx::StereoStats st;
   vhx::Status s;
   if (ld.device == "cpu") {
+    // Python objects are read before the GIL is released (reading `opts`
+    // without it crashed Python 3.12 on the GPU machine).
+    const vhx::Backend backend = backend_of(opts["backend"].cast<std::string>());
     py::gil_scoped_release nogil;
-    s = vhx::stereo_match(lv, rv, has_hints ? &chv : nullptr, ov, o, &st,
-                          backend_of(opts["backend"].cast<std::string>()));
+    s = vhx::stereo_match(lv, rv, has_hints ? &chv : nullptr, ov, o, &st, backend);
   } else {
 #if VHX_PY_WITH_CUDA
     py::gil_scoped_release nogil;

@@ -49,12 +49,15 @@ if [ "${SKIP_SOAK:-0}" = 0 ]; then
 fi
 if [ "${SKIP_BENCH:-0}" = 0 ]; then
   step bench
+  # Which GPU the benchmark binary sees (its header), and how many CUDA cases it registered.
+  $B/bench/vhx_bench --benchmark_filter=guidance/cpu/downsample_nearest --benchmark_min_time=0.01 2>&1 | grep -E "^gpu|^vhx" | head -3
+  echo "cuda cases: $($B/bench/vhx_bench --benchmark_list_tests --benchmark_filter=cuda 2>/dev/null | wc -l)"
   timeout ${BENCH_TIMEOUT:-200} $B/bench/vhx_bench --benchmark_filter="${BENCH_FILTER:-cuda}" --benchmark_min_time=${BENCH_MIN_TIME:-0.1} \
     --benchmark_out="$OUT/bench.json" --benchmark_out_format=json > "$OUT/bench.txt" 2>&1; echo "bench rc=$?"
   grep -E "cuda|gpu:" "$OUT/bench.txt" | cut -c1-140
   if [ -x .devcarry/old/vhx_bench ]; then  # an earlier build, for a same-machine comparison
     step bench-old
-    timeout ${BENCH_TIMEOUT:-200} .devcarry/old/vhx_bench --benchmark_filter="${BENCH_FILTER:-cuda}" \
+    timeout ${BENCH_TIMEOUT:-200} .devcarry/old/vhx_bench --benchmark_filter="${BENCH_OLD_FILTER:-${BENCH_FILTER:-cuda}}" \
       --benchmark_min_time=${BENCH_MIN_TIME:-0.1} --benchmark_out="$OUT/bench-old.json" \
       --benchmark_out_format=json > "$OUT/bench-old.txt" 2>&1; echo "bench-old rc=$?"
     grep -E "cuda|gpu:" "$OUT/bench-old.txt" | cut -c1-140

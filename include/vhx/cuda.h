@@ -60,7 +60,8 @@ enum class RankMode {
   // from the scratch) and takes each pixel's atomic minimum of the sorted
   // position. The sort needs the edge count on the host, so this mode
   // synchronises the stream once per call (and cannot be captured). Same
-  // output as kKey.
+  // output as kKey. Thrust's and CUB's error checks read (and so clear) an
+  // error the application left pending; kKey calls vhx's own kernels only.
   kSort,
 };
 
