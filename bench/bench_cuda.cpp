@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 #include <cuda_runtime_api.h>
 
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -190,7 +191,12 @@ std::string short_scene(const std::string& scene) {
 }  // namespace
 
 void register_cuda_benchmarks() {
-  if (!vhx::cuda_status().ok()) return;
+  const vhx::Status gpu = vhx::cuda_status();
+  if (!gpu.ok()) {
+    // Said on stderr, so that a run with no CUDA case says why.
+    std::fprintf(stderr, "vhx_bench: no CUDA benchmarks registered: %s\n", gpu.to_string().c_str());
+    return;
+  }
   using vhx::cuda::RankMode;
   struct G {
     const char* set;
