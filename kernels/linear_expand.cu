@@ -21,12 +21,45 @@ Status write_empty_outcome(cuda::Outcome* oc, int frames, int kind, std::uint64_
 
 namespace {
 
-struct TilePass {
+// A pass's source and destination stacks: the source is the input for the
+// first pass, the output (in place) for the later ones.
+struct Maps {
   const char* src;
   std::size_t src_pitch, src_stride;
   char* dst;
   std::size_t dst_pitch, dst_stride;
-  int rows, cols, tile;
+  int rows, cols;
+  __device__ const char* src_at(unsigned f, int y, int x) const {
+    return src + f * src_stride + static_cast<std::size_t>(y) * src_pitch +
+           static_cast<std::size_t>(x) * sizeof(float);
+  }
+  __device__ char* dst_at(unsigned f, int y, int x) const {
+    return dst + f * dst_stride + static_cast<std::size_t>(y) * dst_pitch +
+           static_cast<std::size_t>(x) * sizeof(float);
+  }
+};
+
+Maps maps_of(ConstHintMapView hints, HintMapView out, bool from_input) {
+  Maps m;
+  m.src = reinterpret_cast<const char*>(from_input ? hints.data : out.data);
+  m.src_pitch = from_input ? hints.pitch : out.pitch;
+  m.src_stride = from_input ? hints.stride() : out.stride();
+  m.dst = reinterpret_cast<char*>(out.data);
+  m.dst_pitch = out.pitch;
+  m.dst_stride = out.stride();
+  m.rows = hints.rows;
+  m.cols = hints.cols;
+  return m;
+}
+
+// Tiles of size t along n pixels (the last one may be partial).
+unsigned tiles_along(int n, int t) {
+  return static_cast<unsigned>((static_cast<long long>(n) + t - 1) / t);
+}
+
+struct TilePass {
+  Maps m;
+  int tile;
   unsigned tiles_x, tiles_y;
   unsigned long long tiles;  // tiles_x * tiles_y * frames
   bool first;                // reads the input: sanitises it and counts its hints
@@ -73,7 +106,7 @@ __global__ void tile_pass(TilePass t) {
     const unsigned by = static_cast<unsigned>(fy % t.tiles_y);
     const unsigned f = static_cast<unsigned>(fy / t.tiles_y);
     const int y0 = static_cast<int>(by) * t.tile, x0 = static_cast<int>(bx) * t.tile;
-    const int h = min(t.tile, t.rows - y0), w = min(t.tile, t.cols - x0);
+    const int h = min(t.tile, t.m.rows - y0), w = min(t.tile, t.m.cols - x0);
     const bool whole = h == t.tile && w == t.tile;
     const bool process = t.process && (whole || t.border_tiles);
     uint2* slot = t.slots + b;
@@ -82,8 +115,7 @@ __global__ void tile_pass(TilePass t) {
       continue;
     }
 
-    char* dtile = t.dst + f * t.dst_stride + static_cast<std::size_t>(y0) * t.dst_pitch +
-                  static_cast<std::size_t>(x0) * sizeof(float);
+    char* dtile = t.m.dst_at(f, y0, x0);
     float* tile;
     long long tp;  // the tile's pitch, in floats
     if (t.in_shared) {
@@ -91,13 +123,12 @@ __global__ void tile_pass(TilePass t) {
       tp = w + 1;  // odd: a warp walking rows touches 32 different banks
     } else {
       tile = reinterpret_cast<float*>(dtile);
-      tp = static_cast<long long>(t.dst_pitch / sizeof(float));
+      tp = static_cast<long long>(t.m.dst_pitch / sizeof(float));
     }
     if (threadIdx.x < 2) counts[threadIdx.x] = 0;
     __syncthreads();
 
-    const char* stile = t.src + f * t.src_stride + static_cast<std::size_t>(y0) * t.src_pitch +
-                        static_cast<std::size_t>(x0) * sizeof(float);
+    const char* stile = t.m.src_at(f, y0, x0);
     // Each thread issues all its loads of a batch before any store: the tile
     // may alias the source (in place, in global memory), so the compiler would
     // otherwise wait out a memory latency per element.
@@ -113,8 +144,8 @@ __global__ void tile_pass(TilePass t) {
         vals[k] = 0.f;
         if (i < n) {
           const long long u = i / w, v = i - u * w;
-          vals[k] =
-              reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.src_pitch)[v];
+          vals[k] = reinterpret_cast<const float*>(stile +
+                                                   static_cast<std::size_t>(u) * t.m.src_pitch)[v];
         }
       }
 #pragma unroll
@@ -150,7 +181,7 @@ __global__ void tile_pass(TilePass t) {
       const float val = tile[u * tp + v];
       after += val > 0.f;
       if (t.in_shared)
-        reinterpret_cast<float*>(dtile + static_cast<std::size_t>(u) * t.dst_pitch)[v] = val;
+        reinterpret_cast<float*>(dtile + static_cast<std::size_t>(u) * t.m.dst_pitch)[v] = val;
     }
     atomicAdd(&counts[1], after);
     __syncthreads();
@@ -169,11 +200,8 @@ __global__ void tile_pass(TilePass t) {
 constexpr int kMaxFused = 8;
 constexpr int kMaxInner = 256;  // tiles of one pass inside one outer tile
 struct FusedPasses {
-  const char* src;
-  std::size_t src_pitch, src_stride;
-  char* dst;
-  std::size_t dst_pitch, dst_stride;
-  int rows, cols, passes;
+  Maps m;
+  int passes;
   int tile[kMaxFused];
   unsigned tiles_x[kMaxFused], tiles_y[kMaxFused];
   unsigned long long slot0[kMaxFused];  // the pass's first slot in `slots`
@@ -212,15 +240,14 @@ __global__ void fused_passes(FusedPasses t) {
     const unsigned by = static_cast<unsigned>(fy % oty);
     const unsigned f = static_cast<unsigned>(fy / oty);
     const int y0 = static_cast<int>(by) * S, x0 = static_cast<int>(bx) * S;
-    const int H = min(S, t.rows - y0), W = min(S, t.cols - x0);
+    const int H = min(S, t.m.rows - y0), W = min(S, t.m.cols - x0);
     const long long tp = W + 1;  // odd pitch: rows and columns spread over the banks
     const int n = H * W;
-    const char* stile = t.src + f * t.src_stride + static_cast<std::size_t>(y0) * t.src_pitch +
-                        static_cast<std::size_t>(x0) * sizeof(float);
+    const char* stile = t.m.src_at(f, y0, x0);
     for (int i = threadIdx.x; i < n; i += blockDim.x) {
       const int u = i / W, v = i - u * W;
       smem[u * tp + v] = sanitize(
-          reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.src_pitch)[v]);
+          reinterpret_cast<const float*>(stile + static_cast<std::size_t>(u) * t.m.src_pitch)[v]);
     }
     __syncthreads();
     for (int k = 0; k < K; ++k) {
@@ -262,11 +289,10 @@ __global__ void fused_passes(FusedPasses t) {
       }
       __syncthreads();  // `before` and `cnt` are reused by the next pass
     }
-    char* dtile = t.dst + f * t.dst_stride + static_cast<std::size_t>(y0) * t.dst_pitch +
-                  static_cast<std::size_t>(x0) * sizeof(float);
+    char* dtile = t.m.dst_at(f, y0, x0);
     for (int i = threadIdx.x; i < n; i += blockDim.x) {
       const int u = i / W, v = i - u * W;
-      reinterpret_cast<float*>(dtile + static_cast<std::size_t>(u) * t.dst_pitch)[v] =
+      reinterpret_cast<float*>(dtile + static_cast<std::size_t>(u) * t.m.dst_pitch)[v] =
           smem[u * tp + v];
     }
     __syncthreads();  // the region is reused by the next outer tile
@@ -388,24 +414,15 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
   }
   if (fuse) {
     FusedPasses t;
-    t.src = reinterpret_cast<const char*>(hints.data);
-    t.src_pitch = hints.pitch;
-    t.src_stride = hints.stride();
-    t.dst = reinterpret_cast<char*>(out.data);
-    t.dst_pitch = out.pitch;
-    t.dst_stride = out.stride();
-    t.rows = hints.rows;
-    t.cols = hints.cols;
+    t.m = maps_of(hints, out, true);
     t.passes = static_cast<int>(tiles.size());
     t.extrapolate = options.extrapolate;
     t.border_tiles = options.border_tiles;
     t.slots = w.slots;
     for (std::size_t k = 0; k < tiles.size(); ++k) {
       t.tile[k] = tiles[k];
-      t.tiles_x[k] =
-          static_cast<unsigned>((static_cast<long long>(hints.cols) + tiles[k] - 1) / tiles[k]);
-      t.tiles_y[k] =
-          static_cast<unsigned>((static_cast<long long>(hints.rows) + tiles[k] - 1) / tiles[k]);
+      t.tiles_x[k] = tiles_along(hints.cols, tiles[k]);
+      t.tiles_y[k] = tiles_along(hints.rows, tiles[k]);
       t.slot0[k] = slot;
       offsets.push_back(slot);
       per_frame.push_back(static_cast<unsigned long long>(t.tiles_x[k]) * t.tiles_y[k]);
@@ -428,17 +445,10 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
   for (std::size_t k = 0; !fuse && k < tiles.size(); ++k) {
     TilePass t;
     t.first = k == 0;
-    t.src = reinterpret_cast<const char*>(t.first ? hints.data : out.data);
-    t.src_pitch = t.first ? hints.pitch : out.pitch;
-    t.src_stride = t.first ? hints.stride() : out.stride();
-    t.dst = reinterpret_cast<char*>(out.data);
-    t.dst_pitch = out.pitch;
-    t.dst_stride = out.stride();
-    t.rows = hints.rows;
-    t.cols = hints.cols;
+    t.m = maps_of(hints, out, t.first);
     t.tile = tiles[k];  // as given: a tile larger than the map is a partial tile
-    t.tiles_x = static_cast<unsigned>((static_cast<long long>(hints.cols) + t.tile - 1) / t.tile);
-    t.tiles_y = static_cast<unsigned>((static_cast<long long>(hints.rows) + t.tile - 1) / t.tile);
+    t.tiles_x = tiles_along(hints.cols, t.tile);
+    t.tiles_y = tiles_along(hints.rows, t.tile);
     t.tiles = static_cast<unsigned long long>(t.tiles_x) * t.tiles_y * hints.frames;
     t.process = !copy_only;
     t.extrapolate = options.extrapolate;
