@@ -50,7 +50,8 @@ Status carve_scratch(const cuda::Plan& plan, cuda::Scratch scratch, ScratchCarve
 // with 32 x 32 tiles).
 std::uint64_t linear_slots(int rows, int cols, int frames, const std::vector<int>& tiles);
 
-// CUB's temporary bytes for the two scans over `items` items (current device).
+// The scans' temporary bytes (tile sums) for up to `items` items; the sort's
+// (Thrust/CUB, RankMode::kSort) for `edges` keys on the current device.
 Status graph_scan_temp_bytes(std::uint64_t items, std::size_t* bytes);
 Status graph_sort_temp_bytes(std::uint64_t edges, std::size_t* bytes);
 

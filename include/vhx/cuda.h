@@ -139,8 +139,8 @@ class Plan {
   // Validates the shape and sizes its scratch. Allocates nothing. Shapes
   // vhx cannot hold (2^32 - 1 pixels or more in a call, more than 2^32 - 1
   // edges, a scratch size that overflows) are refused here, with the number
-  // that is too large. Needs the CUDA runtime (the CUB scan's temporary size
-  // is asked of the current device).
+  // that is too large. With RankMode::kSort it needs the CUDA runtime (the
+  // sort's temporary size is asked of the current device).
   static Status create(const PlanShape& shape, Plan* plan);
 
   const PlanShape& shape() const { return shape_; }
