@@ -2,50 +2,54 @@
 # Runs on the GPU machine: the GPU tests, the Python module's tests,
 # compute-sanitizer (memcheck and racecheck on a subset), the CPU-vs-CUDA soak
 # and the benchmarks, from a build made elsewhere (carried in .devcarry/).
-# Logs go to $OUT. Each step is time-boxed; set SKIP_<STEP>=1 to leave one out.
+# Logs go to $LOG, packed into $OUT/logs.tgz. Each step is time-boxed; set SKIP_<STEP>=1 to leave one out.
 set -u
 OUT=${OUT:-/tmp/vhx-out}
-mkdir -p "$OUT"
+# The device tool brings back at most 8 files from $OUT: the logs are written
+# to $LOG and packed into $OUT/logs.tgz after every step, so that a run cut
+# off part-way still returns what it had.
+LOG=${LOG:-/tmp/vhx-logs}
+mkdir -p "$OUT" "$LOG"
 B=.devcarry/build
 export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-}
 export VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
-step() { echo "=== $* ($(date +%T))"; }
+step() { tar czf "$LOG/logs.tgz" -C "$LOG" . 2>/dev/null; echo "=== $* ($(date +%T))"; }
 {
   step machine
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm --format=csv
   nvcc --version | tail -2
-} 2>&1 | tee "$OUT/machine.txt"
+} 2>&1 | tee "$LOG/machine.txt"
 step tests
 for t in vhx_tests vhx_cuda_tests; do
-  timeout ${TEST_TIMEOUT:-200} $B/tests/$t > "$OUT/$t.log" 2>&1; echo "$t rc=$?"
-  echo "  $(grep -c '^\[       OK \]' "$OUT/$t.log") ok, $(grep -c '^\[  FAILED  \]' "$OUT/$t.log") failed lines, $(grep -c '^\[  SKIPPED \]' "$OUT/$t.log") skipped; last: $(grep '^\[ RUN' "$OUT/$t.log" | tail -1)"
-  tail -2 "$OUT/$t.log"
+  timeout ${TEST_TIMEOUT:-200} $B/tests/$t > "$LOG/$t.log" 2>&1; echo "$t rc=$?"
+  echo "  $(grep -c '^\[       OK \]' "$LOG/$t.log") ok, $(grep -c '^\[  FAILED  \]' "$LOG/$t.log") failed lines, $(grep -c '^\[  SKIPPED \]' "$LOG/$t.log") skipped; last: $(grep '^\[ RUN' "$LOG/$t.log" | tail -1)"
+  tail -2 "$LOG/$t.log"
 done
-grep -E "FAILED|Failure" -A6 "$OUT/vhx_tests.log" "$OUT/vhx_cuda_tests.log" | head -60
+grep -E "FAILED|Failure" -A6 "$LOG/vhx_tests.log" "$LOG/vhx_cuda_tests.log" | head -60
 if [ "${SKIP_PYTHON:-0}" = 0 ]; then
   step python
-  timeout 150 bash scripts/device-python.sh; echo "python rc=$?"
+  OUT=$LOG timeout 150 bash scripts/device-python.sh; echo "python rc=$?"
 fi
 if [ "${SKIP_SANITIZER:-0}" = 0 ]; then
   step memcheck
   VHX_TEST_QUICK=1 timeout ${MEMCHECK_TIMEOUT:-150} compute-sanitizer --tool memcheck --leak-check full --error-exitcode 9 \
-    $B/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter="${MEMCHECK_FILTER:--*TwoGigabytes*}" > "$OUT/memcheck-cuda.log" 2>&1; echo "memcheck cuda rc=$?"
-  tail -3 "$OUT/memcheck-cuda.log"
+    $B/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter="${MEMCHECK_FILTER:--*TwoGigabytes*}" > "$LOG/memcheck-cuda.log" 2>&1; echo "memcheck cuda rc=$?"
+  tail -3 "$LOG/memcheck-cuda.log"
   VHX_TEST_QUICK=1 timeout ${MEMCHECK_TIMEOUT:-150} compute-sanitizer --tool memcheck --error-exitcode 9 \
-    $B/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:GuidanceCuda*' > "$OUT/memcheck-core.log" 2>&1; echo "memcheck core (incl. stereo) rc=$?"
-  tail -3 "$OUT/memcheck-core.log"
+    $B/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:GuidanceCuda*' > "$LOG/memcheck-core.log" 2>&1; echo "memcheck core (incl. stereo) rc=$?"
+  tail -3 "$LOG/memcheck-core.log"
   step racecheck
   VHX_TEST_QUICK=1 timeout ${RACECHECK_TIMEOUT:-150} compute-sanitizer --tool racecheck --error-exitcode 9 \
-    $B/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter="${RACECHECK_FILTER:--*TwoGigabytes*:*Threads*}" > "$OUT/racecheck-cuda.log" 2>&1; echo "racecheck rc=$?"
-  tail -3 "$OUT/racecheck-cuda.log"
+    $B/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter="${RACECHECK_FILTER:--*TwoGigabytes*:*Threads*}" > "$LOG/racecheck-cuda.log" 2>&1; echo "racecheck rc=$?"
+  tail -3 "$LOG/racecheck-cuda.log"
 fi
 if [ "${SKIP_SOAK:-0}" = 0 ]; then
   step soak
   timeout ${SOAK_TIMEOUT:-300} $B/vhx_soak --cases ${SOAK_CASES:-10000} --minutes ${SOAK_MINUTES:-2} \
     --phase1-seconds ${SOAK_PHASE1_SECONDS:-0} \
-    > "$OUT/soak.log" 2>&1; echo "soak rc=$?"
-  grep -E "^phase|DIFF|vhx_soak" "$OUT/soak.log" | head -20
-  tail -2 "$OUT/soak.log"
+    > "$LOG/soak.log" 2>&1; echo "soak rc=$?"
+  grep -E "^phase|DIFF|vhx_soak" "$LOG/soak.log" | head -20
+  tail -2 "$LOG/soak.log"
 fi
 if [ "${SKIP_BENCH:-0}" = 0 ]; then
   step bench
@@ -53,14 +57,14 @@ if [ "${SKIP_BENCH:-0}" = 0 ]; then
   $B/bench/vhx_bench --benchmark_filter=guidance/cpu/downsample_nearest --benchmark_min_time=0.01 2>&1 | grep -E "^gpu|^vhx" | head -3
   echo "cuda cases: $($B/bench/vhx_bench --benchmark_list_tests --benchmark_filter=cuda 2>/dev/null | wc -l)"
   timeout ${BENCH_TIMEOUT:-200} $B/bench/vhx_bench --benchmark_filter="${BENCH_FILTER:-cuda}" --benchmark_min_time=${BENCH_MIN_TIME:-0.1} \
-    --benchmark_out="$OUT/bench.json" --benchmark_out_format=json > "$OUT/bench.txt" 2>&1; echo "bench rc=$?"
-  grep -E "cuda|gpu:" "$OUT/bench.txt" | cut -c1-140
+    --benchmark_out="$LOG/bench.json" --benchmark_out_format=json > "$LOG/bench.txt" 2>&1; echo "bench rc=$?"
+  grep -E "cuda|gpu:" "$LOG/bench.txt" | cut -c1-140
   if [ -x .devcarry/old/vhx_bench ]; then  # an earlier build, for a same-machine comparison
     step bench-old
     timeout ${BENCH_TIMEOUT:-200} .devcarry/old/vhx_bench --benchmark_filter="${BENCH_OLD_FILTER:-${BENCH_FILTER:-cuda}}" \
-      --benchmark_min_time=${BENCH_MIN_TIME:-0.1} --benchmark_out="$OUT/bench-old.json" \
-      --benchmark_out_format=json > "$OUT/bench-old.txt" 2>&1; echo "bench-old rc=$?"
-    grep -E "cuda|gpu:" "$OUT/bench-old.txt" | cut -c1-140
+      --benchmark_min_time=${BENCH_MIN_TIME:-0.1} --benchmark_out="$LOG/bench-old.json" \
+      --benchmark_out_format=json > "$LOG/bench-old.txt" 2>&1; echo "bench-old rc=$?"
+    grep -E "cuda|gpu:" "$LOG/bench-old.txt" | cut -c1-140
   fi
 fi
 if [ "${SKIP_PROFILE:-1}" = 0 ]; then
@@ -74,9 +78,9 @@ if [ "${SKIP_PROFILE:-1}" = 0 ]; then
       name=$(echo "$f" | tr -c 'A-Za-z0-9\n' _)
       timeout ${PROFILE_TIMEOUT:-60} ncu --csv --launch-skip 40 --launch-count 24 \
         --metrics gpu__time_duration.sum,dram__throughput.avg.pct_of_peak_sustained_elapsed,sm__throughput.avg.pct_of_peak_sustained_elapsed \
-        "$bin" --benchmark_filter="$f" --benchmark_min_time=0.01 > "$OUT/ncu-$tag-$name.csv" 2> "$OUT/ncu-$tag-$name.err"
+        "$bin" --benchmark_filter="$f" --benchmark_min_time=0.01 > "$LOG/ncu-$tag-$name.csv" 2> "$LOG/ncu-$tag-$name.err"
       echo "ncu $tag $f rc=$?"
-      python3 - "$OUT/ncu-$tag-$name.csv" <<'PY'
+      python3 - "$LOG/ncu-$tag-$name.csv" <<'PY'
 import csv, sys, collections
 rows = [r for r in csv.reader(open(sys.argv[1])) if len(r) > 10]
 if not rows: sys.exit()
