@@ -205,25 +205,34 @@ if(VHX_OPENCV_ENABLED)
   target_include_directories(vhx_eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   vhx_set_compile_flags(vhx_eval)
   list(APPEND VHX_EXPORTED_TARGETS vhx_eval)
+endif()
 
-  if(VHX_BUILD_APPS)
-    add_executable(vhx_cli
-      apps/vhx/main.cpp
-      apps/vhx/args.cpp
-      apps/vhx/cmd_expand.cpp
-      apps/vhx/cmd_stereo.cpp
-      apps/vhx/cmd_expand_dir.cpp
+# ---- the vhx tool: expand, stereo, colorize and info need only the I/O layer
+#      (PFM, NPY, CSV, PPM/PGM without OpenCV); demo, eval, metrics and hints need
+#      the evaluation layer, so OpenCV ----------------------------------------------
+if(VHX_BUILD_APPS)
+  add_executable(vhx_cli
+    apps/vhx/main.cpp
+    apps/vhx/args.cpp
+    apps/vhx/cmd_expand.cpp
+    apps/vhx/cmd_stereo.cpp
+    apps/vhx/cmd_expand_dir.cpp
+    apps/vhx/cmd_info.cpp)
+  set_target_properties(vhx_cli PROPERTIES OUTPUT_NAME vhx)
+  if(VHX_OPENCV_ENABLED)
+    target_sources(vhx_cli PRIVATE
       apps/vhx/cmd_demo.cpp
       apps/vhx/cmd_metrics.cpp
       apps/vhx/cmd_eval.cpp
-      apps/vhx/cmd_hints.cpp
-      apps/vhx/cmd_info.cpp)
-    set_target_properties(vhx_cli PROPERTIES OUTPUT_NAME vhx)
+      apps/vhx/cmd_hints.cpp)
     target_link_libraries(vhx_cli PRIVATE vhx_eval)
-    target_include_directories(vhx_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-    vhx_set_compile_flags(vhx_cli)
-    install(TARGETS vhx_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  else()
+    target_link_libraries(vhx_cli PRIVATE vhx_io)
   endif()
+  target_compile_definitions(vhx_cli PRIVATE VHX_CLI_WITH_EVAL=${VHX_OPENCV_ENABLED})
+  target_include_directories(vhx_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  vhx_set_compile_flags(vhx_cli)
+  install(TARGETS vhx_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 
 # ---- install and export ----------------------------------------------------------

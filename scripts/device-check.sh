@@ -51,6 +51,11 @@ if [ "${SKIP_SOAK:-0}" = 0 ]; then
   grep -E "^phase|DIFF|vhx_soak" "$LOG/soak.log" | head -20
   tail -2 "$LOG/soak.log"
 fi
+if [ "${SKIP_DATASET:-0}" = 0 ]; then
+  step dataset
+  timeout ${DATASET_TIMEOUT:-120} scripts/bench-dataset.sh $B/vhx .devcarry/bench-inputs ${DATASET_FRAMES:-3000} /tmp/vhx-dataset 2>&1 | tee "$LOG/dataset.log"
+  rm -rf /tmp/vhx-dataset
+fi
 if [ "${SKIP_BENCH:-0}" = 0 ]; then
   step bench
   # Which GPU the benchmark binary sees (its header), and how many CUDA cases it registered.

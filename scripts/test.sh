@@ -74,8 +74,19 @@ sanitized_tests() {
     UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ctest --output-on-failure -j "$jobs" --timeout 900)
 }
 
+# The tool built without OpenCV (a Jetson or container with none): the core
+# library, the I/O layer's own formats and the commands that need no more.
+without_opencv() {
+  echo "=== no-opencv: the vhx tool without OpenCV"
+  cmake -S . -B "$work/no-opencv" -G Ninja -DCMAKE_BUILD_TYPE=Release -DVHX_WITH_CUDA=OFF \
+    -DVHX_WITH_OPENCV=OFF -DVHX_BUILD_BENCH=OFF -DVHX_WITH_PYTHON=OFF > "$work/no-opencv-configure.log"
+  cmake --build "$work/no-opencv" -j "$jobs" --target vhx_cli
+  (cd "$work/no-opencv" && ctest --output-on-failure -R vhx_cli_without_opencv)
+}
+
 check_format
 build_and_test cpu -DVHX_WITH_CUDA=OFF
+without_opencv
 sanitized_tests
 echo "=== fuzz: kept crashes replayed, every parser fuzzed for ${VHX_FUZZ_SECONDS:-20} s"
 VHX_FUZZ_DIR="$work/fuzz" scripts/fuzz.sh

@@ -32,7 +32,12 @@ if(VHX_OPENCV_ENABLED)
 endif()
 
 # The command-line tool, run as a user runs it.
-if(TARGET vhx_cli)
+if(TARGET vhx_cli AND NOT VHX_OPENCV_ENABLED)
+  # The tool without OpenCV: the built-in formats only (tests/cli_without_opencv.sh).
+  add_test(NAME vhx_cli_without_opencv
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_without_opencv.sh $<TARGET_FILE:vhx_cli>)
+endif()
+if(TARGET vhx_cli AND VHX_OPENCV_ENABLED)
   vhx_add_test_binary(vhx_cli_tests test_cli.cpp)
   target_link_libraries(vhx_cli_tests PRIVATE vhx_io GTest::gtest GTest::gtest_main)
   target_compile_definitions(vhx_cli_tests PRIVATE VHX_CLI_PATH="$<TARGET_FILE:vhx_cli>")

@@ -13,6 +13,7 @@
 #include <random>
 #include <sstream>
 
+#include "vhx/backend.h"
 #include "vhx/graph.h"
 #include "vhx/io.h"
 
@@ -300,6 +301,35 @@ TEST_F(Cli, ExpandsAWholeFolderResumesAndReportsFailures) {
   EXPECT_NE(r.err.find("never overwritten"), std::string::npos) << r.err;
   r = vhx("expand --hints-dir set --out o.pfm");
   EXPECT_EQ(r.code, 2);
+}
+
+// --batch: the batched path (the GPU's, here on the CPU backend), whose
+// writers run on threads of their own, gives the same files as the per-file
+// path, and reports the broken file the same way.
+TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
+  fs::create_directories(dir_ / "set");
+  for (int k = 0; k < 9; ++k)
+    fs::copy_file(file("hints.pfm"), dir_ / "set" / ("f" + std::to_string(k) + ".pfm"));
+  std::ofstream(dir_ / "set" / "broken.pfm") << "Pf\n30 20\n-1\nxx";
+  Result a = vhx("expand --hints-dir set --out-dir one --radius 5 --jobs 2");
+  Result b = vhx("expand --hints-dir set --out-dir many --radius 5 --jobs 3 --batch 4");
+  EXPECT_EQ(a.code, 1);
+  EXPECT_EQ(b.code, 1);
+  EXPECT_NE(b.err.find("broken.pfm"), std::string::npos) << b.err;
+  EXPECT_EQ(lines(b.err), 1) << b.err;
+  EXPECT_NE(b.out.find("9 file(s) expanded"), std::string::npos) << b.out;
+  for (int k = 0; k < 9; ++k) {
+    const std::string name = "f" + std::to_string(k) + ".pfm";
+    EXPECT_EQ(slurp((dir_ / "many" / name).string()), slurp((dir_ / "one" / name).string()))
+        << name;
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "many" / "broken.pfm"));
+  if (!vhx::cuda_status().ok()) {  // without a GPU, --backend cuda fails once, up front
+    Result c = vhx("expand --hints-dir set --out-dir gpu --backend cuda");
+    EXPECT_EQ(c.code, 1);
+    EXPECT_EQ(lines(c.err), 1) << c.err;
+    EXPECT_FALSE(fs::exists(dir_ / "gpu"));
+  }
 }
 
 TEST_F(Cli, NeverOverwritesAnInput) {

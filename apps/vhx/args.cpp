@@ -191,9 +191,8 @@ Status Args::get_fraction(const std::string& name, double fallback, double* out)
 }
 
 int fail(const std::string& command, const Status& status) {
-  const int code = status.code() == Code::kInvalidArgument ? 1 : 1;
   std::fprintf(stderr, "vhx %s: error: %s\n", command.c_str(), status.message().c_str());
-  return code;
+  return 1;
 }
 
 int fail(const std::string& command, const std::string& message, int code) {

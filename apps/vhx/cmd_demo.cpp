@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "apps/vhx/commands.h"
+#include "apps/vhx/eval_options.h"
 #include "vhx/eval.h"
 #include "vhx/io.h"
 #include "vhx/viz.h"

@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "apps/vhx/commands.h"
+#include "apps/vhx/eval_options.h"
 #include "io/json.h"
 #include "vhx/config.h"
 #include "vhx/io.h"

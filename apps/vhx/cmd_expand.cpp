@@ -87,7 +87,9 @@ int cmd_expand(int argc, char** argv) {
   a.option("images-dir", "DIR", "with --hints-dir: left images DIR/<same path>.{png,jpg,ppm}");
   a.option("format", "pfm|npy|png", "with --out-dir: the outputs' format (default pfm)");
   a.option("jobs", "N", "with --hints-dir: worker threads (default: all cores)");
-  a.option("batch", "B", "with --hints-dir and --backend cuda: frames per GPU call (default 32)");
+  a.option("batch", "B",
+           "with --hints-dir: frames of one size per expansion call (default 32 on cuda; on "
+           "cpu each worker expands its own files unless --batch is given)");
   a.flag("progress", "with --hints-dir: show the progress line also when stderr is no terminal");
   Status s = a.parse(argc, argv, 2);
   if (!s.ok()) return fail("expand", s.message(), kExitUsage);

@@ -12,11 +12,13 @@
 #include <cstdio>
 #include <deque>
 #include <filesystem>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <vector>
 
 #include "apps/vhx/commands.h"
+#include "vhx/backend.h"
 #include "vhx/io.h"
 
 namespace fs = std::filesystem;
@@ -102,6 +104,10 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
                 1, 256, &jobs_n);
   if (s.ok()) s = a.get_int("batch", 32, 1, 4096, &batch);
   if (!s.ok()) return fail("expand", s.message(), kExitUsage);
+  if (backend == vhx::Backend::kCuda) {  // say it once, not once per file
+    const Status gpu = vhx::cuda_status();
+    if (!gpu.ok()) return fail("expand", "--backend cuda: " + gpu.message());
+  }
   std::error_code ec;
   if (!fs::is_directory(in_dir, ec)) {
     return fail("expand", "--hints-dir " + in_dir.string() + ": not a folder");
@@ -190,13 +196,13 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     }
     return l;
   };
-  auto write = [&](const Job& j, const vhx::HintMap& m) {
+  auto write = [&](const Job& j, vhx::ConstHintMapView m) {
     const Status st = guarded([&]() -> Status {
       std::error_code e2;
       fs::create_directories(j.out.parent_path(), e2);
       if (e2)
         return Status(vhx::Code::kIoError, j.out.parent_path().string() + ": " + e2.message());
-      return vhx::write_hints(j.out.string(), m.view(), out_format);
+      return vhx::write_hints(j.out.string(), m, out_format);
     });
     if (!st.ok()) report(j, st);
     ++done;
@@ -212,7 +218,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     });
   };
 
-  if (backend == vhx::Backend::kCpu) {
+  if (backend == vhx::Backend::kCpu && !a.has("batch")) {
     // All cores: each worker reads, expands and writes its files.
     std::atomic<std::size_t> next{0};
     std::vector<std::thread> pool;
@@ -227,7 +233,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
             ++done;
             continue;
           }
-          write(jobs[k], out);
+          write(jobs[k], out.view());
         }
       });
     }
@@ -237,7 +243,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     }
     for (std::thread& t : pool) t.join();
   } else {
-    // GPU: workers decode into a bounded queue; the main thread expands runs
+    // GPU (or --batch): workers decode into a bounded queue; the main thread expands runs
     // of frames of one size (and one kind of image) in one batched call.
     std::mutex mu;
     std::condition_variable cv;
@@ -255,6 +261,34 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
           queue.push_back(std::move(l));
           ++produced;
           cv.notify_all();
+        }
+      });
+    }
+    // Writers: encoding and writing a frame takes longer than its share of a
+    // GPU batch, so they run on threads of their own, not on this one.
+    struct Write {
+      std::size_t job;
+      std::shared_ptr<const vhx::HintMap> batch;
+      vhx::ConstHintMapView frame;
+    };
+    std::mutex wmu;
+    std::condition_variable wcv;
+    std::deque<Write> writes;
+    bool closed = false;
+    std::vector<std::thread> writers;
+    for (long long t = 0; t < jobs_n; ++t) {
+      writers.emplace_back([&] {
+        for (;;) {
+          Write w;
+          {
+            std::unique_lock<std::mutex> lk(wmu);
+            wcv.wait(lk, [&] { return closed || !writes.empty(); });
+            if (writes.empty()) return;
+            w = std::move(writes.front());
+            writes.pop_front();
+            wcv.notify_all();
+          }
+          write(jobs[w.job], w.frame);
         }
       });
     }
@@ -290,10 +324,10 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       const int rows = run[0].hints.rows(), cols = run[0].hints.cols();
       const int n = static_cast<int>(run.size());
       const std::size_t plane = static_cast<std::size_t>(rows) * cols;
-      vhx::HintMap out;
+      auto out = std::make_shared<vhx::HintMap>();
       const Status st = guarded([&]() -> Status {
         vhx::HintMap in(rows * n, cols);
-        out = vhx::HintMap(rows * n, cols);
+        *out = vhx::HintMap(rows * n, cols);
         const int ch = run[0].image.empty() ? 0 : run[0].image.channels();
         vhx::Image imgs(ch ? rows * n : 0, cols, ch ? ch : 1);
         for (int f = 0; f < n; ++f) {
@@ -304,7 +338,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
                       imgs.data() + plane * ch * f);
         }
         const vhx::HintMapView iv{in.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
-        const vhx::HintMapView ov{out.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
+        const vhx::HintMapView ov{out->data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
         const vhx::ImageView im{imgs.data(),
                                 rows,
                                 cols,
@@ -315,29 +349,29 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
                    ? vhx::graph_expand(iv, ch ? &im : nullptr, ov, gopt, nullptr, backend)
                    : vhx::linear_expand(iv, ov, lopt, nullptr, backend);
       });
-      for (int f = 0; f < n; ++f) {
-        if (!st.ok()) {
+      if (!st.ok()) {
+        for (int f = 0; f < n; ++f) {
           report(jobs[run[f].job], st);
           ++done;
-          continue;
         }
-        vhx::HintMap one;
-        const Status cs = guarded([&]() -> Status {
-          one = vhx::HintMap(rows, cols);
-          std::copy(out.values().begin() + static_cast<std::ptrdiff_t>(plane * f),
-                    out.values().begin() + static_cast<std::ptrdiff_t>(plane * (f + 1)),
-                    one.values().begin());
-          return Status::Ok();
-        });
-        if (!cs.ok()) {
-          report(jobs[run[f].job], cs);
-          ++done;
-          continue;
-        }
-        write(jobs[run[f].job], one);
+      } else {
+        // The writers take the frames; the batch's memory lives until its last
+        // frame is written.
+        const vhx::ConstHintMapView ov{out->data(), rows, cols, static_cast<std::size_t>(cols) * 4,
+                                       n};
+        std::unique_lock<std::mutex> lk(wmu);
+        wcv.wait(lk, [&] { return writes.size() < cap; });
+        for (int f = 0; f < n; ++f) writes.push_back(Write{run[f].job, out, ov.frame(f)});
+        wcv.notify_all();
       }
       progress.tick(done, failed);
     }
+    {
+      std::lock_guard<std::mutex> lk(wmu);
+      closed = true;
+    }
+    wcv.notify_all();
+    for (std::thread& t : writers) t.join();
     for (std::thread& t : pool) t.join();
   }
   progress.tick(done, failed);

@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "apps/vhx/commands.h"
+#include "apps/vhx/eval_options.h"
 #include "vhx/io.h"
 #include "vhx/viz.h"
 

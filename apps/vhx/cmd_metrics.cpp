@@ -1,7 +1,7 @@
 // vhx metrics: one disparity map against its ground truth.
 #include <cstdio>
 
-#include "apps/vhx/commands.h"
+#include "apps/vhx/eval_options.h"
 #include "vhx/eval.h"
 
 namespace vhx_cli {
