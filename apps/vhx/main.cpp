@@ -30,7 +30,8 @@ void usage(std::FILE* f) {
       "  colorize   a picture of disparity or hint maps, one colour scale\n"
       "  info       what this build contains, and the GPU it would use\n",
       VHX_VERSION_STRING,
-      VHX_CLI_WITH_EVAL ? "" : "(built without OpenCV: demo, eval, metrics and hints are left out)\n");
+      VHX_CLI_WITH_EVAL ? ""
+                        : "(built without OpenCV: demo, eval, metrics and hints are left out)\n");
 }
 
 int run(int argc, char** argv) {
@@ -56,9 +57,10 @@ int run(int argc, char** argv) {
   if (cmd == "hints") return vhx_cli::cmd_hints(argc, argv);
 #else
   if (cmd == "demo" || cmd == "eval" || cmd == "metrics" || cmd == "hints")
-    return vhx_cli::fail(cmd, "this vhx was built without OpenCV, which the evaluation commands need "
-                              "(install libopencv-dev and rebuild); expand, stereo, colorize and "
-                              "info work with PFM, NPY, CSV and binary PPM/PGM files",
+    return vhx_cli::fail(cmd,
+                         "this vhx was built without OpenCV, which the evaluation commands need "
+                         "(install libopencv-dev and rebuild); expand, stereo, colorize and "
+                         "info work with PFM, NPY, CSV and binary PPM/PGM files",
                          1);
 #endif
   if (cmd == "colorize") return vhx_cli::cmd_colorize(argc, argv);
