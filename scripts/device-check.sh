@@ -99,4 +99,24 @@ PY
     done
   done
 fi
+if [ "${SOAK_BACKGROUND:-0}" = 1 ]; then
+  # The soak detached, to outlive this command on a machine kept warm for the
+  # next one, which collects it with SOAK_COLLECT=1 (/tmp/vhx-soak.log).
+  step soak-background
+  setsid nohup $B/vhx_soak --cases ${SOAK_CASES:-10000} --minutes ${SOAK_MINUTES:-10} \
+    > /tmp/vhx-soak.log 2>&1 < /dev/null &
+  echo "soak started in the background, pid $!"
+fi
+if [ "${SOAK_COLLECT:-0}" = 1 ]; then
+  step soak-collect
+  if [ ! -f /tmp/vhx-soak.log ]; then
+    echo "no background soak on this machine (a fresh one)"
+  else
+    while pgrep -x vhx_soak > /dev/null && [ $SECONDS -lt ${SOAK_WAIT_UNTIL:-560} ]; do sleep 5; done
+    pgrep -x vhx_soak > /dev/null && echo "soak still running at ${SECONDS} s"
+    cp /tmp/vhx-soak.log "$LOG/soak.log"
+    grep -E "^phase|DIFF|vhx_soak|memory" /tmp/vhx-soak.log | head -30
+    tail -3 /tmp/vhx-soak.log
+  fi
+fi
 step done

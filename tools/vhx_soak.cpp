@@ -244,6 +244,8 @@ int main(int argc, char** argv) {
       o.cases = std::atol(v.c_str());
     else if (arg(argc, argv, &i, "--minutes", &v))
       o.minutes = std::atof(v.c_str());
+    else if (arg(argc, argv, &i, "--phase1-seconds", &v))
+      o.phase1_seconds = std::atof(v.c_str());
     else if (arg(argc, argv, &i, "--seed", &v))
       o.seed = static_cast<unsigned>(std::atol(v.c_str()));
     else if (arg(argc, argv, &i, "--max-side", &v))
@@ -251,9 +253,9 @@ int main(int argc, char** argv) {
     else if (arg(argc, argv, &i, "--threads", &v))
       o.threads = std::atoi(v.c_str());
     else {
-      std::fprintf(
-          stderr,
-          "usage: vhx_soak [--cases N] [--minutes M] [--seed S] [--max-side P] [--threads T]\n");
+      std::fprintf(stderr,
+                   "usage: vhx_soak [--cases N] [--minutes M] [--phase1-seconds S] [--seed S] "
+                   "[--max-side P] [--threads T]\n");
       return 2;
     }
   }
