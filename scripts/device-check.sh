@@ -19,13 +19,15 @@ step() { tar czf "$LOG/logs.tgz" -C "$LOG" . 2>/dev/null; echo "=== $* ($(date +
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm --format=csv
   nvcc --version | tail -2
 } 2>&1 | tee "$LOG/machine.txt"
-step tests
-for t in vhx_tests vhx_cuda_tests; do
-  timeout ${TEST_TIMEOUT:-200} $B/tests/$t > "$LOG/$t.log" 2>&1; echo "$t rc=$?"
-  echo "  $(grep -c '^\[       OK \]' "$LOG/$t.log") ok, $(grep -c '^\[  FAILED  \]' "$LOG/$t.log") failed lines, $(grep -c '^\[  SKIPPED \]' "$LOG/$t.log") skipped; last: $(grep '^\[ RUN' "$LOG/$t.log" | tail -1)"
-  tail -2 "$LOG/$t.log"
-done
-grep -E "FAILED|Failure" -A6 "$LOG/vhx_tests.log" "$LOG/vhx_cuda_tests.log" | head -60
+if [ "${SKIP_TESTS:-0}" = 0 ]; then
+  step tests
+  for t in vhx_tests vhx_cuda_tests; do
+    timeout ${TEST_TIMEOUT:-200} $B/tests/$t > "$LOG/$t.log" 2>&1; echo "$t rc=$?"
+    echo "  $(grep -c '^\[       OK \]' "$LOG/$t.log") ok, $(grep -c '^\[  FAILED  \]' "$LOG/$t.log") failed lines, $(grep -c '^\[  SKIPPED \]' "$LOG/$t.log") skipped; last: $(grep '^\[ RUN' "$LOG/$t.log" | tail -1)"
+    tail -2 "$LOG/$t.log"
+  done
+  grep -E "FAILED|Failure" -A6 "$LOG/vhx_tests.log" "$LOG/vhx_cuda_tests.log" | head -60
+fi
 if [ "${SKIP_PYTHON:-0}" = 0 ]; then
   step python
   OUT=$LOG timeout 150 bash scripts/device-python.sh; echo "python rc=$?"
@@ -104,6 +106,7 @@ if [ "${SOAK_BACKGROUND:-0}" = 1 ]; then
   # next one, which collects it with SOAK_COLLECT=1 (/tmp/vhx-soak.log).
   step soak-background
   setsid nohup $B/vhx_soak --cases ${SOAK_CASES:-10000} --minutes ${SOAK_MINUTES:-10} \
+    --phase1-seconds ${SOAK_PHASE1_SECONDS:-0} \
     > /tmp/vhx-soak.log 2>&1 < /dev/null &
   echo "soak started in the background, pid $!"
 fi
