@@ -1,5 +1,6 @@
 // Images in files: OpenCV (PNG, JPEG, PPM/PGM) when built with it, and a
 // small binary PNM codec that needs nothing.
+#include <algorithm>
 #include <cctype>
 #include <cstdint>
 #include <cstring>
@@ -79,6 +80,21 @@ Status decode_pnm(const std::string& b, const std::string& name, RawImage* out) 
   }
   img.data.resize(need);
   const auto* src = reinterpret_cast<const unsigned char*>(b.data()) + p;
+  if (img.depth == 1) {  // 8-bit: a copy, RGB turned into BGR
+    const std::size_t n = static_cast<std::size_t>(w) * h;
+    std::uint8_t* dst = img.data.data();
+    if (channels == 1) {
+      std::copy(src, src + n, dst);
+    } else {
+      for (std::size_t i = 0; i < n; ++i) {
+        dst[3 * i] = src[3 * i + 2];
+        dst[3 * i + 1] = src[3 * i + 1];
+        dst[3 * i + 2] = src[3 * i];
+      }
+    }
+    *out = std::move(img);
+    return Status::Ok();
+  }
   for (long long r = 0; r < h; ++r) {
     for (long long c = 0; c < w; ++c) {
       for (int ch = 0; ch < channels; ++ch) {
@@ -226,10 +242,14 @@ Status read_image_impl(const std::string& path, Image* out) {
   }
   const int channels = raw.channels == 2 ? 1 : raw.channels;  // grey+alpha: keep grey
   Image img(raw.rows, raw.cols, channels);
-  for (int r = 0; r < raw.rows; ++r) {
-    for (int c = 0; c < raw.cols; ++c) {
-      for (int ch = 0; ch < channels; ++ch)
-        img.px(r, c)[ch] = static_cast<std::uint8_t>(raw.at(r, c, ch));
+  if (channels == raw.channels) {  // the same layout: one copy
+    std::copy(raw.data.begin(), raw.data.end(), img.data());
+  } else {
+    for (int r = 0; r < raw.rows; ++r) {
+      for (int c = 0; c < raw.cols; ++c) {
+        for (int ch = 0; ch < channels; ++ch)
+          img.px(r, c)[ch] = static_cast<std::uint8_t>(raw.at(r, c, ch));
+      }
     }
   }
   *out = std::move(img);
