@@ -3,10 +3,12 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <new>
 #include <sstream>
 
 #include "vhx/io.h"
@@ -28,13 +30,13 @@ std::string temp_name_for(const std::string& path) {
   return os.str();
 }
 
-Status write_whole(const std::string& path, const std::string& bytes) {
+Status write_whole(const std::string& path, const std::string& bytes, bool sync) {
   std::FILE* f = std::fopen(path.c_str(), "wb");
   if (f == nullptr) return Status(Code::kIoError, path + ": cannot create: " + errno_text());
   const std::size_t n = bytes.empty() ? 0 : std::fwrite(bytes.data(), 1, bytes.size(), f);
   const bool write_ok = n == bytes.size();
   const int saved = errno;
-  const bool flush_ok = std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+  const bool flush_ok = std::fflush(f) == 0 && (!sync || ::fsync(::fileno(f)) == 0);
   const bool close_ok = std::fclose(f) == 0;
   if (!write_ok || !flush_ok || !close_ok) {
     errno = saved;
@@ -46,22 +48,53 @@ Status write_whole(const std::string& path, const std::string& bytes) {
 
 }  // namespace
 
-Status read_file(const std::string& path, std::string* bytes) {
+namespace {
+
+Status read_file_impl(const std::string& path, std::string* bytes) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) return Status(Code::kIoError, path + ": is a directory");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status(Code::kIoError, path + ": cannot open: " + errno_text());
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return Status(Code::kIoError, path + ": read failed");
-  *bytes = ss.str();
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return Status(Code::kIoError, path + ": cannot open: " + errno_text());
+  // One read of the size the file has, then whatever more it turns out to
+  // hold (a pipe, a file that grew).
+  std::string data;
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (!ec && size > 0 && size < (std::uintmax_t{1} << 40))
+    data.resize(static_cast<std::size_t>(size));
+  std::size_t got = data.empty() ? 0 : std::fread(&data[0], 1, data.size(), f);
+  data.resize(got);
+  char chunk[65536];
+  for (std::size_t n; (n = std::fread(chunk, 1, sizeof chunk, f)) > 0;) data.append(chunk, n);
+  const bool bad = std::ferror(f) != 0;
+  std::fclose(f);
+  if (bad) return Status(Code::kIoError, path + ": read failed: " + errno_text());
+  *bytes = std::move(data);
   return Status::Ok();
 }
 
-Status write_file_atomic(const std::string& path, const std::string& bytes) {
-  OutputSet set;
-  set.stage(path, bytes);
-  return set.commit();
+}  // namespace
+
+Status read_file(const std::string& path, std::string* bytes) {
+  try {
+    return read_file_impl(path, bytes);
+  } catch (const std::bad_alloc&) {
+    return Status(Code::kOutOfMemory, path + ": out of host memory reading the file");
+  }
+}
+
+Status write_file_atomic(const std::string& path, const std::string& bytes,
+                         const WriteOptions& options) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) return Status(Code::kIoError, path + ": is a directory");
+  const std::string tmp = temp_name_for(path);
+  Status s = write_whole(tmp, bytes, options.sync);
+  if (!s.ok()) return Status(Code::kIoError, path + ": " + s.message());
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = errno_text();
+    std::remove(tmp.c_str());
+    return Status(Code::kIoError, path + ": cannot move the new file into place: " + why);
+  }
+  return Status::Ok();
 }
 
 void OutputSet::stage(const std::string& path, std::string bytes) {
@@ -98,7 +131,7 @@ Status OutputSet::check_against(const std::vector<std::string>& inputs) const {
   return Status::Ok();
 }
 
-Status OutputSet::commit() {
+Status OutputSet::commit(const WriteOptions& options) {
   std::vector<std::string> temps;
   for (const auto& [path, bytes] : files_) {
     std::error_code ec;
@@ -107,7 +140,7 @@ Status OutputSet::commit() {
       return Status(Code::kIoError, path + ": is a directory");
     }
     const std::string tmp = temp_name_for(path);
-    Status s = write_whole(tmp, bytes);
+    Status s = write_whole(tmp, bytes, options.sync);
     if (!s.ok()) {
       for (const std::string& t : temps) std::remove(t.c_str());
       return Status(Code::kIoError, path + ": " + s.message());

@@ -581,7 +581,8 @@ Status read_hints(const std::string& path, HintMap* out, const HintReadOptions& 
   return decode_hints(bytes, f, path, out, options);
 }
 
-Status write_hints(const std::string& path, ConstHintMapView map, HintFormat format) {
+Status write_hints(const std::string& path, ConstHintMapView map, HintFormat format,
+                   const WriteOptions& options) {
   if (format == HintFormat::kAuto) format = format_from_path(path);
   if (format == HintFormat::kAuto) {
     return Status(Code::kInvalidArgument,
@@ -590,7 +591,7 @@ Status write_hints(const std::string& path, ConstHintMapView map, HintFormat for
   std::string bytes;
   Status s = encode_hints(map, format, &bytes);
   if (!s.ok()) return s;
-  return write_file_atomic(path, bytes);
+  return write_file_atomic(path, bytes, options);
 }
 
 Status parse_encoding(const std::string& text, DisparityEncoding* out) {

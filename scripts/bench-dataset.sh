@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Data-set throughput of `vhx expand --hints-dir`: N frames made from one
 # prepared bench input (hard links, so the files are distinct but the page
-# cache holds them: this measures decode, expansion and writing, not the disk),
+# cache holds them: reads come from memory; writes are flushed to the disk
+# (fsync) unless --no-fsync, so the two kinds of run tell the disk's share),
 # expanded on the CPU (all cores) and, where there is a GPU, in CUDA batches.
 # Usage: scripts/bench-dataset.sh VHX INPUTS_DIR [N] [WORK]
 #   INPUTS_DIR: from scripts/prepare-bench-inputs.sh (kp600/kitti2015/000046_10.csv and kp560/.../000046_10.left.ppm
@@ -33,6 +34,8 @@ keep() {  # tag: keep the first output for comparisons, remove the rest (disk)
 run cpu-graph --images-dir "$work/img" --radius 20
 run cpu-graph --images-dir "$work/img" --radius 20   # again: every output is complete, all skipped
 keep cpu-graph
+run cpu-graph-nofsync --images-dir "$work/img" --radius 20 --no-fsync
+keep cpu-graph-nofsync
 run cpu-graph-1job --images-dir "$work/img" --radius 20 --jobs 1
 keep cpu-graph-1job
 run cpu-linear --method linear
@@ -40,6 +43,8 @@ keep cpu-linear
 if nvidia-smi -L > /dev/null 2>&1; then
   run cuda-graph --images-dir "$work/img" --radius 20 --backend cuda
   keep cuda-graph
+  run cuda-graph-nofsync --images-dir "$work/img" --radius 20 --backend cuda --no-fsync
+  keep cuda-graph-nofsync
   run cuda-graph-batch64 --images-dir "$work/img" --radius 20 --backend cuda --batch 64
   keep cuda-graph-batch64
   run cuda-linear --method linear --backend cuda

@@ -312,7 +312,7 @@ TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
     fs::copy_file(file("hints.pfm"), dir_ / "set" / ("f" + std::to_string(k) + ".pfm"));
   std::ofstream(dir_ / "set" / "broken.pfm") << "Pf\n30 20\n-1\nxx";
   Result a = vhx("expand --hints-dir set --out-dir one --radius 5 --jobs 2");
-  Result b = vhx("expand --hints-dir set --out-dir many --radius 5 --jobs 3 --batch 4");
+  Result b = vhx("expand --hints-dir set --out-dir many --radius 5 --jobs 3 --batch 4 --no-fsync");
   EXPECT_EQ(a.code, 1);
   EXPECT_EQ(b.code, 1);
   EXPECT_NE(b.err.find("broken.pfm"), std::string::npos) << b.err;

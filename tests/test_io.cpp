@@ -453,6 +453,32 @@ TEST(Files, WriteAndReadEveryFormatByExtension) {
   EXPECT_NE(s.message().find("missing.pfm"), std::string::npos);
 }
 
+// Without the flush to disk a write is still atomic and whole; read_file reads
+// files of every size, an empty one and a directory's error included.
+TEST(Files, UnsyncedWritesAndWholeReads) {
+  TempDir dir;
+  HintMap m = sample_map(31, 47, 9, true);
+  vhx::WriteOptions w;
+  w.sync = false;
+  ASSERT_TRUE(vhx::write_hints(dir.file("u.pfm"), m.view(), vhx::HintFormat::kAuto, w).ok());
+  HintMap back;
+  ASSERT_TRUE(vhx::read_hints(dir.file("u.pfm"), &back).ok());
+  EXPECT_TRUE(vhx_test::SameBits(back.view(), m.view()));
+  for (std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{65535}, std::size_t{65537},
+                        std::size_t{300000}}) {
+    std::string bytes(n, '\0');
+    for (std::size_t i = 0; i < n; ++i) bytes[i] = static_cast<char>(i * 7 + 3);
+    ASSERT_TRUE(vhx::write_file_atomic(dir.file("b.bin"), bytes, w).ok());
+    std::string got = "stale";
+    ASSERT_TRUE(vhx::read_file(dir.file("b.bin"), &got).ok());
+    EXPECT_EQ(got, bytes) << n;
+  }
+  std::string got;
+  EXPECT_EQ(vhx::read_file(dir.file(""), &got).code(), Code::kIoError);
+  EXPECT_EQ(vhx::write_file_atomic(dir.file(""), "x").code(), Code::kIoError);
+  EXPECT_EQ(vhx::read_file(dir.file("none"), &got).code(), Code::kIoError);
+}
+
 TEST(Files, OutputSetWritesAllOrNothing) {
   TempDir dir;
   {

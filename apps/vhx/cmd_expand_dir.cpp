@@ -141,6 +141,8 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     }
   }
   const vhx::HintFormat out_format = vhx::format_from_path(("x." + fmt));
+  vhx::WriteOptions wopt;
+  wopt.sync = !a.has("no-fsync");
   const bool show = ::isatty(2) != 0 || a.has("progress");
   Progress progress(jobs.size(), show);
   std::atomic<std::size_t> done{0}, failed{0};
@@ -202,7 +204,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       fs::create_directories(j.out.parent_path(), e2);
       if (e2)
         return Status(vhx::Code::kIoError, j.out.parent_path().string() + ": " + e2.message());
-      return vhx::write_hints(j.out.string(), m, out_format);
+      return vhx::write_hints(j.out.string(), m, out_format, wopt);
     });
     if (!st.ok()) report(j, st);
     ++done;

@@ -46,11 +46,21 @@ struct HintReadOptions {
   int cols = 0;
 };
 
+// How files are written. Every write is atomic (a temporary file, then a
+// rename): a reader, or a run that stopped, sees the old file or the whole new
+// one. `sync` also flushes the file to the disk before the rename (fsync), so
+// that this holds after a power loss too; without it an output written just
+// before one may come back empty. A data set written on a fast machine is
+// bound by that flush (vhx expand --hints-dir ... --no-fsync turns it off).
+struct WriteOptions {
+  bool sync = true;
+};
+
 // Reads a hint map (or a disparity map) in the format its extension names.
 Status read_hints(const std::string& path, HintMap* out, const HintReadOptions& options = {});
 // Writes a hint map atomically (temporary file, then rename).
 Status write_hints(const std::string& path, ConstHintMapView map,
-                   HintFormat format = HintFormat::kAuto);
+                   HintFormat format = HintFormat::kAuto, const WriteOptions& options = {});
 
 // In-memory codecs (`name` is the file name used in error messages).
 Status encode_hints(ConstHintMapView map, HintFormat format, std::string* bytes);
@@ -83,7 +93,8 @@ bool io_has_opencv();
 Status read_file(const std::string& path, std::string* bytes);
 // Writes `bytes` to a temporary file beside `path`, then renames it over
 // `path`: readers see the old file or the whole new one, never a part.
-Status write_file_atomic(const std::string& path, const std::string& bytes);
+Status write_file_atomic(const std::string& path, const std::string& bytes,
+                         const WriteOptions& options = {});
 
 // Several outputs of one command: staged in memory, then written together by
 // commit(). commit() writes every file to a temporary name first and renames
@@ -94,7 +105,7 @@ class OutputSet {
   // Refuses (kInvalidArgument) an output that is one of `inputs` or that two
   // outputs share.
   Status check_against(const std::vector<std::string>& inputs) const;
-  Status commit();
+  Status commit(const WriteOptions& options = {});
   bool empty() const { return files_.empty(); }
 
  private:
