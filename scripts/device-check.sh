@@ -115,8 +115,10 @@ if [ "${SOAK_COLLECT:-0}" = 1 ]; then
   if [ ! -f /tmp/vhx-soak.log ]; then
     echo "no background soak on this machine (a fresh one)"
   else
-    while pgrep -x vhx_soak > /dev/null && [ $SECONDS -lt ${SOAK_WAIT_UNTIL:-560} ]; do sleep 5; done
-    pgrep -x vhx_soak > /dev/null && echo "soak still running at ${SECONDS} s"
+    # SOAK_DEADLINE: the epoch second to stop waiting at (default: 540 s from now).
+    deadline=${SOAK_DEADLINE:-$(( $(date +%s) + 540 ))}
+    while pgrep -x vhx_soak > /dev/null && [ "$(date +%s)" -lt "$deadline" ]; do sleep 5; done
+    pgrep -x vhx_soak > /dev/null && echo "soak still running; its log so far:"
     cp /tmp/vhx-soak.log "$LOG/soak.log"
     grep -E "^phase|DIFF|vhx_soak|memory" /tmp/vhx-soak.log | head -30
     tail -3 /tmp/vhx-soak.log
