@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <new>
 #include <sstream>
 
@@ -46,9 +45,25 @@ Status write_whole(const std::string& path, const std::string& bytes, bool sync)
   return Status::Ok();
 }
 
-}  // namespace
+// Writes `bytes` to a new temporary file beside `path` and names it in *tmp
+// (nothing is left behind on failure).
+Status write_beside(const std::string& path, const std::string& bytes, bool sync,
+                    std::string* tmp) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) return Status(Code::kIoError, path + ": is a directory");
+  *tmp = temp_name_for(path);
+  const Status s = write_whole(*tmp, bytes, sync);
+  if (!s.ok()) return Status(Code::kIoError, path + ": " + s.message());
+  return Status::Ok();
+}
 
-namespace {
+// Renames the temporary file over `path`; on failure removes it.
+Status move_into_place(const std::string& tmp, const std::string& path, const char* note) {
+  if (std::rename(tmp.c_str(), path.c_str()) == 0) return Status::Ok();
+  const std::string why = errno_text();
+  std::remove(tmp.c_str());
+  return Status(Code::kIoError, path + ": cannot move the new file into place: " + why + note);
+}
 
 Status read_file_impl(const std::string& path, std::string* bytes) {
   std::error_code ec;
@@ -84,17 +99,9 @@ Status read_file(const std::string& path, std::string* bytes) {
 
 Status write_file_atomic(const std::string& path, const std::string& bytes,
                          const WriteOptions& options) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) return Status(Code::kIoError, path + ": is a directory");
-  const std::string tmp = temp_name_for(path);
-  Status s = write_whole(tmp, bytes, options.sync);
-  if (!s.ok()) return Status(Code::kIoError, path + ": " + s.message());
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = errno_text();
-    std::remove(tmp.c_str());
-    return Status(Code::kIoError, path + ": cannot move the new file into place: " + why);
-  }
-  return Status::Ok();
+  std::string tmp;
+  const Status s = write_beside(path, bytes, options.sync, &tmp);
+  return s.ok() ? move_into_place(tmp, path, "") : s;
 }
 
 void OutputSet::stage(const std::string& path, std::string bytes) {
@@ -134,25 +141,20 @@ Status OutputSet::check_against(const std::vector<std::string>& inputs) const {
 Status OutputSet::commit(const WriteOptions& options) {
   std::vector<std::string> temps;
   for (const auto& [path, bytes] : files_) {
-    std::error_code ec;
-    if (fs::is_directory(path, ec)) {
-      for (const std::string& t : temps) std::remove(t.c_str());
-      return Status(Code::kIoError, path + ": is a directory");
-    }
-    const std::string tmp = temp_name_for(path);
-    Status s = write_whole(tmp, bytes, options.sync);
+    std::string tmp;
+    const Status s = write_beside(path, bytes, options.sync, &tmp);
     if (!s.ok()) {
       for (const std::string& t : temps) std::remove(t.c_str());
-      return Status(Code::kIoError, path + ": " + s.message());
+      return s;
     }
     temps.push_back(tmp);
   }
   for (std::size_t k = 0; k < files_.size(); ++k) {
-    if (std::rename(temps[k].c_str(), files_[k].first.c_str()) != 0) {
-      const std::string why = errno_text();
-      for (std::size_t m = k; m < temps.size(); ++m) std::remove(temps[m].c_str());
-      return Status(Code::kIoError, files_[k].first + ": cannot move the new file into place: " +
-                                        why + (k > 0 ? " (earlier outputs were written)" : ""));
+    const Status s =
+        move_into_place(temps[k], files_[k].first, k > 0 ? " (earlier outputs were written)" : "");
+    if (!s.ok()) {
+      for (std::size_t m = k + 1; m < temps.size(); ++m) std::remove(temps[m].c_str());
+      return s;
     }
   }
   files_.clear();
