@@ -296,6 +296,13 @@ TEST_F(Cli, ExpandsAWholeFolderResumesAndReportsFailures) {
   EXPECT_FALSE(fs::exists(dir_ / "out" / "a" / "broken.npy"));
   r = vhx("expand --hints-dir set --out-dir out --format npy");
   EXPECT_NE(r.out.find("6 already done and skipped"), std::string::npos) << r.out;
+  // An empty output (what a power loss can leave after --no-fsync) is redone.
+  std::ofstream(dir_ / "out" / "a" / "f1.npy", std::ios::trunc).close();
+  r = vhx("expand --hints-dir set --out-dir out --format npy");
+  EXPECT_NE(r.out.find("1 file(s) expanded"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("5 already done and skipped"), std::string::npos) << r.out;
+  ASSERT_TRUE(vhx::read_hints((dir_ / "out" / "a" / "f1.npy").string(), &got).ok());
+  EXPECT_EQ(got.values(), want.values());
   r = vhx("expand --hints-dir set --out-dir set");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("never overwritten"), std::string::npos) << r.err;

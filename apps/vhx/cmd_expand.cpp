@@ -92,7 +92,7 @@ int cmd_expand(int argc, char** argv) {
            "cpu each worker expands its own files unless --batch is given)");
   a.flag("no-fsync",
          "with --hints-dir: do not flush each output to the disk before its rename (faster; "
-         "after a power loss the last outputs may be empty; delete those before resuming)");
+         "after a power loss the last outputs may be empty, and a resumed run redoes those)");
   a.flag("progress", "with --hints-dir: show the progress line also when stderr is no terminal");
   Status s = a.parse(argc, argv, 2);
   if (!s.ok()) return fail("expand", s.message(), kExitUsage);

@@ -134,7 +134,11 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
   std::vector<Job> jobs;
   std::size_t skipped = 0;
   for (Job& j : all) {
-    if (fs::exists(j.out)) {  // written atomically: present means complete
+    // Written atomically: present means complete, unless empty (what a power
+    // loss can leave of a file written with --no-fsync).
+    std::error_code se;
+    const auto size = fs::file_size(j.out, se);
+    if (!se && size > 0) {
       ++skipped;
     } else {
       jobs.push_back(std::move(j));
