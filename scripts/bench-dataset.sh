@@ -5,8 +5,8 @@
 # (fsync) unless --no-fsync, so the two kinds of run tell the disk's share),
 # expanded on the CPU (all cores) and, where there is a GPU, in CUDA batches.
 # Usage: scripts/bench-dataset.sh VHX INPUTS_DIR [N] [WORK]
-#   INPUTS_DIR: from scripts/prepare-bench-inputs.sh (kp600/kitti2015/000046_10.csv and kp560/.../000046_10.left.ppm
-#   are used). Prints one line per run.
+#   INPUTS_DIR: from scripts/prepare-bench-inputs.sh; its kp600/kitti2015/000046_10.csv
+#   and kp560/kitti2015/000046_10.left.ppm are used. Prints one line per run.
 set -euo pipefail
 vhx=$1
 inputs=$2

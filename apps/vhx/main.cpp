@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
 #if defined(__GLIBC__)
   // A frame's buffers (1-2 MB each) are above glibc's default mmap threshold,
   // so each one was mapped, page-faulted in and unmapped again: on a data set
-  // that was most of the time (23.6 -> 117 KITTI frames/s on one core of the
+  // that was most of the time (23.6 -> 134.6 KITTI frames/s on one core of the
   // build VM). Keep them on the heap, and keep freed memory for the next frame.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's largest
   mallopt(M_TRIM_THRESHOLD, 256 << 20);
