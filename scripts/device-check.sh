@@ -13,7 +13,7 @@ mkdir -p "$OUT" "$LOG"
 B=.devcarry/build
 export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-}
 export VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
-step() { tar czf "$LOG/logs.tgz" -C "$LOG" . 2>/dev/null; echo "=== $* ($(date +%T))"; }
+step() { tar czf "$OUT/logs.tgz" -C "$LOG" . 2>/dev/null; echo "=== $* ($(date +%T))"; }
 {
   step machine
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm --format=csv
@@ -105,8 +105,10 @@ if [ "${SOAK_BACKGROUND:-0}" = 1 ]; then
   # The soak detached, to outlive this command on a machine kept warm for the
   # next one, which collects it with SOAK_COLLECT=1 (/tmp/vhx-soak.log).
   step soak-background
+  # SOAK_THREADS: phase 1's CPU threads (default all cores; fewer leaves cores
+  # to what this machine runs beside it).
   setsid nohup $B/vhx_soak --cases ${SOAK_CASES:-10000} --minutes ${SOAK_MINUTES:-10} \
-    --phase1-seconds ${SOAK_PHASE1_SECONDS:-0} \
+    --phase1-seconds ${SOAK_PHASE1_SECONDS:-0} --threads ${SOAK_THREADS:-0} \
     > /tmp/vhx-soak.log 2>&1 < /dev/null &
   echo "soak started in the background, pid $!"
 fi
