@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# One device call that does everything scripts/device-check.sh can, within
+# TOTAL seconds (default 530, under the device tool's 10-minute limit):
+#   1. the soak starts in the background (SOAK_PHASE1 s of seeded CPU-vs-CUDA
+#      cases, then SOAK_MINUTES of random frames through one workspace);
+#   2. beside it, the correctness steps: the C++ tests, the Python tests,
+#      memcheck and racecheck (their results do not depend on timing);
+#   3. once the soak has ended, on a quiet GPU: the benchmarks (new and, when
+#      carried, old), ncu per-kernel times and the data-set run.
+# Logs: $OUT/logs.tgz (packed after every step).
+set -u
+T0=$(date +%s)
+TOTAL=${TOTAL:-530}
+OUT=${OUT:-/tmp/vhx-out}
+export OUT LOG=${LOG:-/tmp/vhx-logs}
+left() { echo $(( T0 + TOTAL - $(date +%s) )); }
+check() { bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "; }
+export MEMCHECK_FILTER=${MEMCHECK_FILTER:-'-*TwoGigabytes*:*PendingError*'}
+
+SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 \
+  SOAK_BACKGROUND=1 SOAK_PHASE1_SECONDS=${SOAK_PHASE1:-150} SOAK_MINUTES=${SOAK_MINUTES:-2.5} \
+  SOAK_THREADS=${SOAK_THREADS:-8} check
+
+SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 TEST_TIMEOUT=${TEST_TIMEOUT:-90} \
+  MEMCHECK_TIMEOUT=${MEMCHECK_TIMEOUT:-60} RACECHECK_TIMEOUT=${RACECHECK_TIMEOUT:-45} \
+  timeout $(( $(left) - 200 )) bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
+bash tests/cli_without_opencv.sh .devcarry/build/vhx 2>&1 | tail -2
+echo "elapsed $(( $(date +%s) - T0 )) s"
+
+# Wait for the soak, but leave the measurements at least 190 s.
+SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 \
+  SOAK_COLLECT=1 SOAK_DEADLINE=$(( T0 + TOTAL - 190 )) check
+pkill -x vhx_soak 2>/dev/null && echo "soak stopped: out of time"
+echo "elapsed $(( $(date +%s) - T0 )) s"
+
+SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_PROFILE=0 \
+  BENCH_MIN_TIME=${BENCH_MIN_TIME:-0.05} BENCH_FILTER=${BENCH_FILTER:-cuda} \
+  BENCH_OLD_FILTER=${BENCH_OLD_FILTER:-'(graph|linear)/cuda'} BENCH_TIMEOUT=${BENCH_TIMEOUT:-50} \
+  PROFILE_TIMEOUT=${PROFILE_TIMEOUT:-15} DATASET_TIMEOUT=${DATASET_TIMEOUT:-30} \
+  DATASET_FRAMES=${DATASET_FRAMES:-600} timeout $(( $(left) )) bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
+echo "elapsed $(( $(date +%s) - T0 )) s"
+tar czf "$OUT/logs.tgz" -C "$LOG" .
