@@ -11,6 +11,7 @@
 set -u
 T0=$(date +%s)
 TOTAL=${TOTAL:-530}
+RESERVE=${RESERVE:-190}  # seconds kept for the measurements at the end
 OUT=${OUT:-/tmp/vhx-out}
 export OUT LOG=${LOG:-/tmp/vhx-logs}
 left() { echo $(( T0 + TOTAL - $(date +%s) )); }
@@ -23,13 +24,13 @@ SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENC
 
 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 TEST_TIMEOUT=${TEST_TIMEOUT:-90} \
   MEMCHECK_TIMEOUT=${MEMCHECK_TIMEOUT:-60} RACECHECK_TIMEOUT=${RACECHECK_TIMEOUT:-45} \
-  timeout $(( $(left) - 200 )) bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
+  timeout $(( $(left) - RESERVE - 10 )) bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
 bash tests/cli_without_opencv.sh .devcarry/build/vhx 2>&1 | tail -2
 echo "elapsed $(( $(date +%s) - T0 )) s"
 
-# Wait for the soak, but leave the measurements at least 190 s.
+# Wait for the soak, but leave the measurements RESERVE seconds.
 SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 \
-  SOAK_COLLECT=1 SOAK_DEADLINE=$(( T0 + TOTAL - 190 )) check
+  SOAK_COLLECT=1 SOAK_DEADLINE=$(( T0 + TOTAL - RESERVE )) check
 pkill -x vhx_soak 2>/dev/null && echo "soak stopped: out of time"
 echo "elapsed $(( $(date +%s) - T0 )) s"
 
