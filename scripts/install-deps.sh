@@ -11,7 +11,8 @@ pkgs=(build-essential cmake ninja-build pkg-config git
       python3-dev pybind11-dev python3-numpy python3-pytest)
 missing=()
 for p in "${pkgs[@]}"; do
-  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  # Compared whole, not through `| grep -q` (which can fail under pipefail).
+  [ "$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)" = "install ok installed" ] || missing+=("$p")
 done
 if [ ${#missing[@]} -gt 0 ]; then
   echo "install-deps: installing ${missing[*]}"

@@ -52,11 +52,17 @@ downstream_shared_cudart() {
   cmake -S examples/downstream -B "$work/cuda-downstream-shared" -G Ninja \
     -DCMAKE_PREFIX_PATH="$work/cuda-install" -DVHX_CUDA_RUNTIME=Shared > /dev/null
   cmake --build "$work/cuda-downstream-shared"
-  if ! ldd "$work/cuda-downstream-shared/vhx_downstream" | grep -q libcudart; then
+  # ldd's output is captured before it is searched: `ldd | grep -q` under
+  # pipefail fails whenever grep exits before ldd has written its last line
+  # (SIGPIPE), about one run in four on the build VM.
+  local shared static
+  shared=$(ldd "$work/cuda-downstream-shared/vhx_downstream")
+  static=$(ldd "$work/cuda-downstream/vhx_downstream")
+  if [[ $shared != *libcudart* ]]; then
     echo "test: VHX_CUDA_RUNTIME=Shared did not link the shared CUDA runtime"
     return 1
   fi
-  if ldd "$work/cuda-downstream/vhx_downstream" | grep -q libcudart; then
+  if [[ $static == *libcudart* ]]; then
     echo "test: the default (Static) linked the shared CUDA runtime"
     return 1
   fi
