@@ -15,6 +15,8 @@ RESERVE=${RESERVE:-190}  # seconds kept for the measurements at the end
 OUT=${OUT:-/tmp/vhx-out}
 export OUT LOG=${LOG:-/tmp/vhx-logs}
 left() { echo $(( T0 + TOTAL - $(date +%s) )); }
+# A timeout of at least 1 s: `timeout 0` would mean no limit at all.
+limit() { local s=$1; [ "$s" -ge 1 ] || s=1; echo "$s"; }
 check() { bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "; }
 export MEMCHECK_FILTER=${MEMCHECK_FILTER:-'-*TwoGigabytes*:*PendingError*'}
 
@@ -24,7 +26,7 @@ SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENC
 
 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 TEST_TIMEOUT=${TEST_TIMEOUT:-90} \
   MEMCHECK_TIMEOUT=${MEMCHECK_TIMEOUT:-60} RACECHECK_TIMEOUT=${RACECHECK_TIMEOUT:-45} \
-  timeout $(( $(left) - RESERVE - 10 )) bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
+  timeout "$(limit $(( $(left) - RESERVE - 10 )))" bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
 bash tests/cli_without_opencv.sh .devcarry/build/vhx 2>&1 | tail -2
 echo "elapsed $(( $(date +%s) - T0 )) s"
 
@@ -38,6 +40,6 @@ SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_PROFILE=0 \
   BENCH_MIN_TIME=${BENCH_MIN_TIME:-0.05} BENCH_FILTER=${BENCH_FILTER:-cuda} \
   BENCH_OLD_FILTER=${BENCH_OLD_FILTER:-'(graph|linear)/cuda'} BENCH_TIMEOUT=${BENCH_TIMEOUT:-50} \
   PROFILE_TIMEOUT=${PROFILE_TIMEOUT:-15} DATASET_TIMEOUT=${DATASET_TIMEOUT:-30} \
-  DATASET_FRAMES=${DATASET_FRAMES:-600} timeout $(( $(left) )) bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
+  DATASET_FRAMES=${DATASET_FRAMES:-600} timeout "$(limit "$(left)")" bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
 echo "elapsed $(( $(date +%s) - T0 )) s"
 tar czf "$OUT/logs.tgz" -C "$LOG" .
