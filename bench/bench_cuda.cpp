@@ -51,6 +51,7 @@ struct DeviceFrames {
       if (e == cudaSuccess)
         e = cudaMemcpy(image + img_n * f, src.image.data(), img_n, cudaMemcpyHostToDevice);
     }
+    if (e == cudaSuccess) e = cudaDeviceSynchronize();  // the timed streams are non-blocking
     in = vhx::ConstHintMapView{hints, rows, cols, static_cast<std::size_t>(cols) * 4, frames};
     o = vhx::HintMapView{out, rows, cols, static_cast<std::size_t>(cols) * 4, frames};
     img = vhx::ImageView{image, rows, cols, ch, static_cast<std::size_t>(cols) * ch, frames};

@@ -147,6 +147,7 @@ struct DevBuf {
   explicit DevBuf(const std::vector<float>& v) {
     cudaMalloc(reinterpret_cast<void**>(&p), v.size() * 4);
     cudaMemcpy(p, v.data(), v.size() * 4, cudaMemcpyHostToDevice);
+    cudaDeviceSynchronize();  // the timed stream is non-blocking
   }
   explicit DevBuf(std::size_t n) { cudaMalloc(reinterpret_cast<void**>(&p), n * 4); }
   ~DevBuf() { cudaFree(p); }

@@ -133,6 +133,7 @@ void stereo_cuda(benchmark::State& st, std::string scene, int paths, bool guided
   cudaMemcpy(dl, p->left.data(), n, cudaMemcpyHostToDevice);
   cudaMemcpy(dr, p->right.data(), n, cudaMemcpyHostToDevice);
   cudaMemcpy(dh, p->hints.data(), 4 * n, cudaMemcpyHostToDevice);
+  cudaDeviceSynchronize();  // the timed stream is non-blocking
   const vhx::ImageView L{dl, rows, cols, 1, static_cast<std::size_t>(cols)};
   const vhx::ImageView R{dr, rows, cols, 1, static_cast<std::size_t>(cols)};
   const vhx::ConstHintMapView H{dh, rows, cols, static_cast<std::size_t>(cols) * 4};

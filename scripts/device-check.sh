@@ -81,7 +81,7 @@ if [ "${SKIP_PROFILE:-1}" = 0 ]; then
   for pair in "new:$B/bench/vhx_bench" "old:.devcarry/old/vhx_bench"; do
     tag=${pair%%:*}; bin=${pair#*:}
     [ -x "$bin" ] || continue
-    for f in ${PROFILE_FILTERS:-graph/cuda/kitti1242x375/kp600/R20$ linear/cuda/kitti1242x375/kp600/tiles8,16$}; do
+    for f in ${PROFILE_FILTERS:-graph/cuda/kitti1242x375/kp600/R20/manual_time$ graph/cuda/kitti1242x375/lidar5/R8/manual_time$ graph/cuda/kitti1242x375/kp600/R20/batch64/manual_time$ linear/cuda/kitti1242x375/kp600/tiles8,16/manual_time$}; do
       name=$(echo "$f" | tr -c 'A-Za-z0-9\n' _)
       timeout ${PROFILE_TIMEOUT:-60} ncu --csv --launch-skip 40 --launch-count 24 \
         --metrics gpu__time_duration.sum,dram__throughput.avg.pct_of_peak_sustained_elapsed,sm__throughput.avg.pct_of_peak_sustained_elapsed \

@@ -32,6 +32,10 @@ namespace {
 #define CUDA_OK(call) ASSERT_EQ((call), cudaSuccess) << #call
 
 // A stack of maps in device memory with padded rows and gaps between frames.
+// The helpers copy on the legacy default stream, which a non-blocking stream
+// (the fixture's) does not wait for, and a pageable upload may still be in
+// flight when cudaMemcpy returns: each helper therefore ends with a device
+// synchronisation, so the work queued after it sees the data.
 struct DevMaps {
   char* base = nullptr;
   int rows = 0, cols = 0, frames = 1;
@@ -46,6 +50,7 @@ struct DevMaps {
   ~DevMaps() { cudaFree(base); }
   void fill_bytes(int v) {
     EXPECT_EQ(cudaMemset(base, v, std::max<std::size_t>(1, stride * frames)), cudaSuccess);
+    EXPECT_EQ(cudaDeviceSynchronize(), cudaSuccess);
   }
   vhx::HintMapView view() const {
     return vhx::HintMapView{reinterpret_cast<float*>(base), rows, cols, pitch, frames, stride};
@@ -54,6 +59,7 @@ struct DevMaps {
     EXPECT_EQ(cudaMemcpy2D(base + stride * f, pitch, m.data(), cols * sizeof(float),
                            cols * sizeof(float), rows, cudaMemcpyHostToDevice),
               cudaSuccess);
+    EXPECT_EQ(cudaDeviceSynchronize(), cudaSuccess);
   }
   HintMap download(int f) const {
     HintMap m(rows, cols);
@@ -93,6 +99,7 @@ struct DevImage {
                              a.cols() * a.channels(), a.rows(), cudaMemcpyHostToDevice),
                 cudaSuccess);
     }
+    EXPECT_EQ(cudaDeviceSynchronize(), cudaSuccess);  // see DevMaps
     view = vhx::ImageView{
         base, a.rows(), a.cols(), a.channels(), pitch, static_cast<int>(frames.size()), 0};
   }
@@ -545,6 +552,7 @@ TEST_F(CudaTest, PlanWithCallerScratchEqualsTheCpu) {
     vhx::cuda::Outcome* dev_oc = nullptr;
     CUDA_OK(cudaMalloc(reinterpret_cast<void**>(&dev_oc), vhx::cuda::outcome_bytes(frames)));
     CUDA_OK(cudaMemset(raw, 0xA5, plan.scratch_bytes() + offset));
+    CUDA_OK(cudaDeviceSynchronize());  // the memset ran on the legacy stream
     ASSERT_TRUE(vhx::cuda::graph_expand(plan, scratch, d_in.view(), &d_img.view, d_g.view(), go,
                                         pinned.p, stream_)
                     .ok());
@@ -851,6 +859,7 @@ TEST_F(CudaTest, ABatchOfMoreThanTwoGigabytes) {
     CUDA_OK(cudaMemcpy(reinterpret_cast<char*>(d_in) + frame_bytes * f, kinds[f % 3].data(),
                        frame_bytes, cudaMemcpyHostToDevice));
   }
+  CUDA_OK(cudaDeviceSynchronize());  // see DevMaps
   const vhx::ConstHintMapView in{d_in, rows, cols, static_cast<std::size_t>(cols) * 4, frames};
   const vhx::HintMapView out{d_out, rows, cols, static_cast<std::size_t>(cols) * 4, frames};
   std::vector<HintMap> g(3, HintMap(rows, cols)), l(3, HintMap(rows, cols));

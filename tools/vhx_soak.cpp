@@ -84,7 +84,10 @@ bool same_bits(const vhx::HintMap& a, const vhx::HintMap& b) {
          std::memcmp(a.data(), b.data(), a.values().size() * 4) == 0;
 }
 
-// A stack of frames in device memory with padded rows and gaps.
+// A stack of frames in device memory with padded rows and gaps. Its copies
+// and fills run on the legacy default stream, which the soak's non-blocking
+// stream does not wait for (and a pageable upload may still be in flight when
+// cudaMemcpy returns), so each ends with a device synchronisation.
 struct Dev {
   char* base = nullptr;
   int rows, cols, frames;
@@ -97,6 +100,7 @@ struct Dev {
       base = nullptr;
     } else {
       cudaMemset(base, 0xA5, std::max<std::size_t>(1, stride * f));
+      cudaDeviceSynchronize();
     }
   }
   ~Dev() { cudaFree(base); }
@@ -106,6 +110,7 @@ struct Dev {
   void up(int f, const vhx::HintMap& m) {
     cudaMemcpy2D(base + stride * f, pitch, m.data(), cols * 4, cols * 4, rows,
                  cudaMemcpyHostToDevice);
+    cudaDeviceSynchronize();
   }
   vhx::HintMap down(int f) const {
     vhx::HintMap m(rows, cols);
@@ -196,6 +201,7 @@ int run_case(const Case& c, vhx::cuda::Workspace& ws, cudaStream_t stream, std::
     cudaMalloc(reinterpret_cast<void**>(&d_img), std::max<std::size_t>(1, row * c.rows * c.frames));
     for (int f = 0; f < c.frames; ++f)
       cudaMemcpy(d_img + row * c.rows * f, c.img[f].data(), row * c.rows, cudaMemcpyHostToDevice);
+    cudaDeviceSynchronize();
     iv = vhx::ImageView{d_img, c.rows, c.cols, c.channels, row, c.frames, 0};
   }
   const Dev& target = c.in_place ? in : out;
@@ -223,12 +229,35 @@ int run_case(const Case& c, vhx::cuda::Workspace& ws, cudaStream_t stream, std::
   }
   int bad = 0;
   for (int f = 0; f < c.frames; ++f) {
-    if (!same_bits(target.down(f), c.want[f])) {
+    const vhx::HintMap got = target.down(f);
+    if (!same_bits(got, c.want[f])) {
       ++bad;
-      *why = "output of frame " + std::to_string(f);
+      // Where and how: the count of differing pixels and the first of them.
+      long n = 0, first = -1;
+      for (std::size_t k = 0; k < got.values().size(); ++k) {
+        if (std::memcmp(&got.values()[k], &c.want[f].values()[k], 4) != 0) {
+          if (first < 0) first = static_cast<long>(k);
+          ++n;
+        }
+      }
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "output of frame %d (%ld pixels, first (%ld,%ld): %g, CPU %g)",
+                    f, n, first / c.cols, first % c.cols, got.values()[first],
+                    c.want[f].values()[first]);
+      *why = buf;
     } else if (ws.stats(f) != c.want_st[f]) {
       ++bad;
-      *why = "statistics of frame " + std::to_string(f);
+      const vhx::ExpandStats g = ws.stats(f), w = c.want_st[f];
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "statistics of frame %d (nodes/edges/filled %llu/%llu/%llu, CPU %llu/%llu/%llu)",
+                    f, static_cast<unsigned long long>(g.nodes),
+                    static_cast<unsigned long long>(g.edges),
+                    static_cast<unsigned long long>(g.filled),
+                    static_cast<unsigned long long>(w.nodes),
+                    static_cast<unsigned long long>(w.edges),
+                    static_cast<unsigned long long>(w.filled));
+      *why = buf;
     }
   }
   return bad;

@@ -35,7 +35,9 @@ static int plan_api_example(const vhx::HintMap& hints) {
       cudaStreamCreateWithFlags(&stream, cudaStreamNonBlocking)) {
     return std::fprintf(stderr, "CUDA allocation failed\n"), 1;
   }
-  cudaMemcpy(d_in, hints.data(), bytes, cudaMemcpyHostToDevice);
+  // On the stream that expands: a plain cudaMemcpy runs on the legacy default
+  // stream, which a non-blocking stream does not wait for.
+  cudaMemcpyAsync(d_in, hints.data(), bytes, cudaMemcpyHostToDevice, stream);
   const std::size_t pitch = static_cast<std::size_t>(hints.cols()) * sizeof(float);
   s = vhx::cuda::graph_expand(
       plan, {scratch, plan.scratch_bytes()},

@@ -199,7 +199,7 @@ def test_work_queued_on_a_side_stream_is_ordered_on_it():
     assert np.array_equal(got2.cpu().numpy(), vhx.linear_expand(h))
 
 
-def test_psmnet_sized_gsm_modulation_equals_the_formula_in_pytorch():
+def test_psmnet_sized_gsm_modulation_equals_the_cpu_and_the_formula():
     torch = torch_cuda()
     # PSMNet's quarter-resolution volume for a 256x512 crop: [1][64][48][64][128].
     g = torch.Generator(device="cuda").manual_seed(0)
@@ -208,13 +208,23 @@ def test_psmnet_sized_gsm_modulation_equals_the_formula_in_pytorch():
     mask = torch.rand((1, 64, 128), device="cuda", generator=g) < 0.05
     hints[mask] = torch.rand(int(mask.sum()), device="cuda", generator=g) * 47
     got = vhx.gsm_modulate(vol, hints, k=10.0, c=1.0)
+    # The documented contract (vhx/guidance.h): CUDA equals vhx's CPU operator
+    # within 8 ulps, 2^-20 of the larger magnitude, taken as at least 2^-100.
+    cpu = vhx.gsm_modulate(vol.cpu().numpy(), hints.cpu().numpy(), k=10.0, c=1.0)
+    g64, c64 = got.double().cpu().numpy(), cpu.astype(np.float64)
+    scale = np.maximum(np.maximum(np.abs(g64), np.abs(c64)), 2.0 ** -100)
+    assert np.all(np.abs(g64 - c64) <= scale * 2.0 ** -20)
+    # Against the formula in float64: float32 evaluation rounds the exponent
+    # x = (d - h)^2 / (2 c^2), which moves exp(-x) by about x * 2^-23 relative,
+    # so the bound grows with x (below 1e-30 the error is compared absolutely).
     d = torch.arange(48, device="cuda", dtype=torch.float64).view(1, 1, 48, 1, 1)
     h = hints.double()[:, None, None]
     v = (h > 0).double()
-    want = (1 - v + v * 10.0 * torch.exp(-((d - h) ** 2) / 2.0)) * vol.double()
-    rel = ((got.double() - want).abs() / want.abs().clamp_min(1e-30)).max().item()
-    # The documented tolerance of the CUDA operator: 8 ulps (2^-20 relative).
-    assert rel <= 2.0 ** -20, rel
+    x = v * (d - h) ** 2 / 2.0
+    want = (1 - v + v * 10.0 * torch.exp(-x)) * vol.double()
+    err = (got.double() - want).abs()
+    bound = (want.abs() * (x + 8.0) * 2.0 ** -22).clamp_min(1e-30)
+    assert bool((err <= bound).all()), (err / bound).max().item()
     inplace = vhx.gsm_modulate(vol, hints, out=vol)
     assert inplace.data_ptr() == vol.data_ptr()
 
