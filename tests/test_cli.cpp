@@ -312,11 +312,21 @@ TEST_F(Cli, ExpandsAWholeFolderResumesAndReportsFailures) {
 
 // --batch: the batched path (the GPU's, here on the CPU backend), whose
 // writers run on threads of their own, gives the same files as the per-file
-// path, and reports the broken file the same way.
+// path, and reports the broken file the same way. Two shapes, interleaved, and
+// partial batches: its reused batch buffers change shape mid-run.
 TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
   fs::create_directories(dir_ / "set");
   for (int k = 0; k < 9; ++k)
     fs::copy_file(file("hints.pfm"), dir_ / "set" / ("f" + std::to_string(k) + ".pfm"));
+  std::mt19937 rng(5);
+  for (int k = 0; k < 7; ++k) {
+    vhx::HintMap h(17, 23);
+    for (float& v : h.values())
+      if (rng() % 7 == 0) v = 1.f + static_cast<float>(rng() % 300) / 10.f;
+    ASSERT_TRUE(
+        vhx::write_hints((dir_ / "set" / ("g" + std::to_string(k) + ".pfm")).string(), h.view())
+            .ok());
+  }
   std::ofstream(dir_ / "set" / "broken.pfm") << "Pf\n30 20\n-1\nxx";
   Result a = vhx("expand --hints-dir set --out-dir one --radius 5 --jobs 2");
   Result b = vhx("expand --hints-dir set --out-dir many --radius 5 --jobs 3 --batch 4 --no-fsync");
@@ -324,11 +334,12 @@ TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
   EXPECT_EQ(b.code, 1);
   EXPECT_NE(b.err.find("broken.pfm"), std::string::npos) << b.err;
   EXPECT_EQ(lines(b.err), 1) << b.err;
-  EXPECT_NE(b.out.find("9 file(s) expanded"), std::string::npos) << b.out;
-  for (int k = 0; k < 9; ++k) {
-    const std::string name = "f" + std::to_string(k) + ".pfm";
-    EXPECT_EQ(slurp((dir_ / "many" / name).string()), slurp((dir_ / "one" / name).string()))
-        << name;
+  EXPECT_NE(b.out.find("16 file(s) expanded"), std::string::npos) << b.out;
+  for (int k = 0; k < 16; ++k) {
+    const std::string name = (k < 9 ? "f" : "g") + std::to_string(k < 9 ? k : k - 9) + ".pfm";
+    const std::string want = slurp((dir_ / "one" / name).string());
+    EXPECT_FALSE(want.empty()) << name;
+    EXPECT_EQ(slurp((dir_ / "many" / name).string()), want) << name;
   }
   EXPECT_FALSE(fs::exists(dir_ / "many" / "broken.pfm"));
   if (!vhx::cuda_status().ok()) {  // without a GPU, --backend cuda fails once, up front

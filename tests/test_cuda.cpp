@@ -241,9 +241,9 @@ TEST_F(CudaTest, DenseMapsAndLargeRadii) {
 
 // The node numbering and the edge-offset scan each have two paths: few row
 // segments of 256 pixels (the scatter kernel sums the segment counts itself)
-// or many (CUB scans them), few pixels (one block scans the node edge counts)
-// or many (CUB). Every combination that can occur, against the CPU, with rows
-// of one, several and a partial segment.
+// or many (vhx's multi-block scan), few pixels (one block scans the node edge
+// counts) or many (the multi-block scan, over the nodes only). Every combination that can occur,
+// against the CPU, with rows of one, several and a partial segment.
 TEST_F(CudaTest, EveryScanPathEqualsTheCpu) {
   std::mt19937 rng(77);
   vhx::cuda::Workspace ws;
@@ -252,7 +252,10 @@ TEST_F(CudaTest, EveryScanPathEqualsTheCpu) {
                         Case{300, 700, 2, 0.05, 8.f, 3, vhx::EdgeOrder::kLength3d, 2, 1},
                         Case{2100, 90, 3, 0.02, 8.f, 3, vhx::EdgeOrder::kLength2d, 0, 1},
                         Case{2048, 2049, 1, 0.004, 8.f, 0, vhx::EdgeOrder::kLength3d, 0, 0},
-                        Case{2100, 1100, 2, 0.004, 6.f, 3, vhx::EdgeOrder::kLength3d, 1, 1}}) {
+                        Case{2100, 1100, 2, 0.004, 6.f, 3, vhx::EdgeOrder::kLength3d, 1, 1},
+                        // many pixels, no node / nodes over many scan tiles
+                        Case{2100, 1100, 2, 0.0, 8.f, 0, vhx::EdgeOrder::kLength3d, 0, 0},
+                        Case{2050, 2050, 1, 0.3, 2.f, 0, vhx::EdgeOrder::kLength2d, 1, 0}}) {
     check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
     if (HasFatalFailure()) return;
   }

@@ -141,7 +141,9 @@ Case make_case(std::mt19937& rng, int max_side) {
   c.rows = side();
   c.cols = side();
   const double px = static_cast<double>(c.rows) * c.cols;
-  c.frames = px > 1e6 ? 1 : 1 + static_cast<int>(rng() % 4);
+  // Up to 4 frames; 1 or 2 above a megapixel (two reach the multi-block scan
+  // of edge offsets, above 2^22 pixels a call).
+  c.frames = 1 + static_cast<int>(rng() % (px > 1e6 ? 2 : 4));
   const double dens[] = {0.0, 0.0005, 0.002, 0.01, 0.05, 0.2, 0.6, 1.0};
   c.density = dens[rng() % 8];
   // Dense large maps make the CPU reference slow; keep those rarer.
@@ -249,14 +251,12 @@ int run_case(const Case& c, vhx::cuda::Workspace& ws, cudaStream_t stream, std::
       ++bad;
       const vhx::ExpandStats g = ws.stats(f), w = c.want_st[f];
       char buf[200];
-      std::snprintf(buf, sizeof buf,
-                    "statistics of frame %d (nodes/edges/filled %llu/%llu/%llu, CPU %llu/%llu/%llu)",
-                    f, static_cast<unsigned long long>(g.nodes),
-                    static_cast<unsigned long long>(g.edges),
-                    static_cast<unsigned long long>(g.filled),
-                    static_cast<unsigned long long>(w.nodes),
-                    static_cast<unsigned long long>(w.edges),
-                    static_cast<unsigned long long>(w.filled));
+      std::snprintf(
+          buf, sizeof buf,
+          "statistics of frame %d (nodes/edges/filled %llu/%llu/%llu, CPU %llu/%llu/%llu)", f,
+          static_cast<unsigned long long>(g.nodes), static_cast<unsigned long long>(g.edges),
+          static_cast<unsigned long long>(g.filled), static_cast<unsigned long long>(w.nodes),
+          static_cast<unsigned long long>(w.edges), static_cast<unsigned long long>(w.filled));
       *why = buf;
     }
   }

@@ -298,6 +298,36 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
         }
       });
     }
+    // Batch buffers live across batches: a fresh 100 MB allocation per batch
+    // costs its page faults and zero-fill on this one thread, which then bounds
+    // the GPU. The inputs are reused as they are (sized for `batch` frames of
+    // the shape); outputs, which writers hold, return to a pool when the last
+    // frame of their batch is written.
+    vhx::HintMap in_buf;
+    vhx::Image img_buf;
+    std::mutex pool_mu;
+    std::vector<std::unique_ptr<vhx::HintMap>> out_pool;
+    constexpr std::size_t kPoolMax = 64;  // batches in flight stay far fewer
+    out_pool.reserve(kPoolMax);           // so the deleter's push_back never allocates
+    auto take_out = [&](int rows, int cols) {
+      std::unique_ptr<vhx::HintMap> m;
+      {
+        std::lock_guard<std::mutex> lk(pool_mu);
+        if (!out_pool.empty()) {
+          m = std::move(out_pool.back());
+          out_pool.pop_back();
+        }
+      }
+      if (!m || m->rows() != rows || m->cols() != cols) {
+        m.reset();  // free the old one first
+        m = std::make_unique<vhx::HintMap>(rows, cols);
+      }
+      return std::shared_ptr<vhx::HintMap>(m.release(), [&](vhx::HintMap* p) {
+        std::unique_ptr<vhx::HintMap> back(p);
+        std::lock_guard<std::mutex> lk(pool_mu);
+        if (out_pool.size() < kPoolMax) out_pool.push_back(std::move(back));
+      });
+    };
     std::size_t consumed = 0;
     while (consumed < jobs.size()) {
       std::vector<Loaded> run;
@@ -330,22 +360,33 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       const int rows = run[0].hints.rows(), cols = run[0].hints.cols();
       const int n = static_cast<int>(run.size());
       const std::size_t plane = static_cast<std::size_t>(rows) * cols;
-      auto out = std::make_shared<vhx::HintMap>();
+      std::shared_ptr<vhx::HintMap> out;
       const Status st = guarded([&]() -> Status {
-        vhx::HintMap in(rows * n, cols);
-        *out = vhx::HintMap(rows * n, cols);
         const int ch = run[0].image.empty() ? 0 : run[0].image.channels();
-        vhx::Image imgs(ch ? rows * n : 0, cols, ch ? ch : 1);
+        // Room for the largest batch of this shape (at most kMaxMapPixels).
+        const std::size_t cap_frames = std::max<std::size_t>(
+            1, std::min<std::size_t>(static_cast<std::size_t>(batch), vhx::kMaxMapPixels / plane));
+        const int cap_rows = rows * static_cast<int>(cap_frames);
+        if (in_buf.rows() != cap_rows || in_buf.cols() != cols) {
+          in_buf = vhx::HintMap();
+          in_buf = vhx::HintMap(cap_rows, cols);
+        }
+        if (ch &&
+            (img_buf.rows() != cap_rows || img_buf.cols() != cols || img_buf.channels() != ch)) {
+          img_buf = vhx::Image();
+          img_buf = vhx::Image(cap_rows, cols, ch);
+        }
+        out = take_out(cap_rows, cols);
         for (int f = 0; f < n; ++f) {
           std::copy(run[f].hints.values().begin(), run[f].hints.values().end(),
-                    in.values().begin() + static_cast<std::ptrdiff_t>(plane * f));
+                    in_buf.values().begin() + static_cast<std::ptrdiff_t>(plane * f));
           if (ch)
             std::copy(run[f].image.data(), run[f].image.data() + plane * ch,
-                      imgs.data() + plane * ch * f);
+                      img_buf.data() + plane * ch * f);
         }
-        const vhx::HintMapView iv{in.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
+        const vhx::HintMapView iv{in_buf.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
         const vhx::HintMapView ov{out->data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
-        const vhx::ImageView im{imgs.data(),
+        const vhx::ImageView im{ch ? img_buf.data() : nullptr,
                                 rows,
                                 cols,
                                 ch ? ch : 1,
