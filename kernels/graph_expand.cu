@@ -312,11 +312,11 @@ __device__ __forceinline__ unsigned long long warp_inclusive_scan64(unsigned lon
 }
 
 // Exclusive scan of in[0 .. n) into out[0 .. n] (out[n] = the total) by one
-// block, 4 items a thread per round; out may be in (in place: a round reads
-// all its items before it writes any).
-template <class In, class Out>
+// block, kPer items a thread per round (a round's loads are issued together:
+// more items a round, fewer rounds of load latency and barriers); out may be
+// in (in place: a round reads all its items before it writes any).
+template <unsigned kPer, class In, class Out>
 __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
-  constexpr unsigned kPer = 4;
   __shared__ unsigned long long warp_excl[32];
   __shared__ unsigned long long carry;
   const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
@@ -326,11 +326,11 @@ __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
   for (unsigned long long c0 = 0; c0 < n;
        c0 += static_cast<unsigned long long>(kPer) * blockDim.x) {
     const unsigned long long i0 = c0 + static_cast<unsigned long long>(threadIdx.x) * kPer;
-    unsigned long long v[kPer];
+    In v[kPer];
     unsigned long long local = 0;
 #pragma unroll
     for (unsigned k = 0; k < kPer; ++k) {
-      v[k] = i0 + k < n ? static_cast<unsigned long long>(in[i0 + k]) : 0ull;
+      v[k] = i0 + k < n ? in[i0 + k] : In{0};
       local += v[k];
     }
     const unsigned long long incl = warp_inclusive_scan64(local, lane);
@@ -402,7 +402,7 @@ template <class Out>
 __global__ void scan_sums(CountSource src, unsigned long long* sums, Out* out) {
   const unsigned long long n = src.n();
   const unsigned long long tiles = (n + kScanTile - 1) / kScanTile;
-  block_scan(sums, tiles, sums);
+  block_scan<4>(sums, tiles, sums);
   if (threadIdx.x == 0) out[n] = static_cast<Out>(sums[tiles]);
 }
 
@@ -442,14 +442,16 @@ __global__ void scan_tiles(CountSource src, const unsigned long long* sums, Out*
 
 unsigned long long scan_tile_count(unsigned long long n) { return (n + kScanTile - 1) / kScanTile; }
 
-__global__ void plan_frames(Geometry g, const unsigned* pos, const unsigned* cnt,
-                            unsigned long long* eoff, unsigned long long limit,
-                            unsigned long long capacity, unsigned long long max_edges,
-                            cuda::Outcome* oc, unsigned long long* usable) {
+// Up to 1024 threads (its one-block scan: 16 counts a thread per round, so
+// 23,000 LiDAR nodes take 2 rounds, not 6).
+__global__ void __launch_bounds__(1024)
+    plan_frames(Geometry g, const unsigned* pos, const unsigned* cnt, unsigned long long* eoff,
+                unsigned long long limit, unsigned long long capacity, unsigned long long max_edges,
+                cuda::Outcome* oc, unsigned long long* usable) {
   __shared__ unsigned long long fit_end;
   __shared__ unsigned failed;
   const unsigned nodes = pos[g.P];
-  if (cnt != nullptr) block_scan(cnt, nodes, eoff);
+  if (cnt != nullptr) block_scan<16>(cnt, nodes, eoff);
   if (threadIdx.x == 0) {
     fit_end = 0;
     failed = 0;
