@@ -34,10 +34,12 @@ keep() {  # tag: keep the first output for comparisons, remove the rest (disk)
 run cpu-graph --images-dir "$work/img" --radius 20
 run cpu-graph --images-dir "$work/img" --radius 20   # again: every output is complete, all skipped
 keep cpu-graph
-run cpu-graph-nofsync --images-dir "$work/img" --radius 20 --no-fsync
-keep cpu-graph-nofsync
-run cpu-graph-1job --images-dir "$work/img" --radius 20 --jobs 1
-keep cpu-graph-1job
+if [ "${DATASET_CPU_EXTRA:-1}" = 1 ]; then  # 0: only the CPU runs the comparisons need
+  run cpu-graph-nofsync --images-dir "$work/img" --radius 20 --no-fsync
+  keep cpu-graph-nofsync
+  run cpu-graph-1job --images-dir "$work/img" --radius 20 --jobs 1
+  keep cpu-graph-1job
+fi
 run cpu-linear --method linear
 keep cpu-linear
 if nvidia-smi -L > /dev/null 2>&1; then
