@@ -242,7 +242,7 @@ TEST_F(CudaTest, DenseMapsAndLargeRadii) {
 // The node numbering and the edge-offset scan each have two paths: few row
 // segments of 256 pixels (the scatter kernel sums the segment counts itself)
 // or many (vhx's multi-block scan), few pixels (one block scans the node edge
-// counts) or many (the multi-block scan, over the nodes only). Every combination that can occur,
+// counts) or many (the multi-block scan). Every combination that can occur,
 // against the CPU, with rows of one, several and a partial segment.
 TEST_F(CudaTest, EveryScanPathEqualsTheCpu) {
   std::mt19937 rng(77);
