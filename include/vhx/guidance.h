@@ -15,6 +15,11 @@
 // 2^-20 of the larger magnitude; below 2^-100, where exp underflows into
 // subnormals, within 2^-120 absolute), and the confidence, which lies in
 // [0, 1], within 2^-21 absolute; tests/test_guidance.cpp checks both.
+// Against the exact formula (in float64) the modulation is within
+// (x + 8) * 2^-22 relative, x = (d - h)^2 / (2 c^2) the exponent (or 1e-30
+// absolute, where exp underflows): float32 rounding of x moves exp(-x) by
+// about x * 2^-23. python/tests/test_vhx.py checks that on a PSMNet-sized
+// volume on the GPU.
 #pragma once
 
 #include <cstdint>
