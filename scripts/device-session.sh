@@ -8,6 +8,15 @@
 #   3. once the soak has ended, on a quiet GPU: the benchmarks (new and, when
 #      carried, old), ncu per-kernel times and the data-set run.
 # Logs: $OUT/logs.tgz (packed after every step).
+#
+# The full soak issue 9 asks for (10,000 cases, then 10 minutes) outlasts one
+# call. SOAK_KEEP=1 leaves the soak running when this call ends (no waiting,
+# no measurements); a second call within the machine's 30 s idle window
+# collects it:
+#   SOAK_KEEP=1 SOAK_PHASE1=0 SOAK_MINUTES=10 SOAK_THREADS=14 TOTAL=560 RESERVE=0 \
+#     bash scripts/device-session.sh
+#   SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 \
+#     SKIP_BENCH=1 SOAK_COLLECT=1 bash scripts/device-check.sh
 set -u
 T0=$(date +%s)
 TOTAL=${TOTAL:-530}
@@ -29,6 +38,16 @@ SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 TEST_TIMEOUT=${TEST_TIMEOUT:-90} \
   timeout "$(limit $(( $(left) - RESERVE - 10 )))" bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
 bash tests/cli_without_opencv.sh .devcarry/build/vhx 2>&1 | tail -2
 echo "elapsed $(( $(date +%s) - T0 )) s"
+
+if [ "${SOAK_KEEP:-0}" = 1 ]; then
+  # Wait for the soak until TOTAL; if it is still running then, leave it.
+  SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 \
+    SOAK_COLLECT=1 SOAK_DEADLINE=$(( T0 + TOTAL )) check
+  pgrep -x vhx_soak > /dev/null && echo "soak left running for the next call (SOAK_COLLECT=1)"
+  echo "elapsed $(( $(date +%s) - T0 )) s"
+  tar czf "$OUT/logs.tgz" -C "$LOG" .
+  exit 0
+fi
 
 # Wait for the soak, but leave the measurements RESERVE seconds.
 SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 \
