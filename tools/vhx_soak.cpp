@@ -242,6 +242,7 @@ int run_case(const Case& c, vhx::cuda::Workspace& ws, cudaStream_t stream, std::
           ++n;
         }
       }
+      if (first < 0) first = 0;  // same values, different sizes: cannot happen, but no OOB read
       char buf[200];
       std::snprintf(buf, sizeof buf, "output of frame %d (%ld pixels, first (%ld,%ld): %g, CPU %g)",
                     f, n, first / c.cols, first % c.cols, got.values()[first],
