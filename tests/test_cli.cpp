@@ -327,6 +327,8 @@ TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
         vhx::write_hints((dir_ / "set" / ("g" + std::to_string(k) + ".pfm")).string(), h.view())
             .ok());
   }
+  // A map of no pixel (0 columns) is valid input, in a batch of its own shape.
+  std::ofstream(dir_ / "set" / "h0.pfm") << "Pf\n0 5\n-1\n";
   std::ofstream(dir_ / "set" / "broken.pfm") << "Pf\n30 20\n-1\nxx";
   Result a = vhx("expand --hints-dir set --out-dir one --radius 5 --jobs 2");
   Result b = vhx("expand --hints-dir set --out-dir many --radius 5 --jobs 3 --batch 4 --no-fsync");
@@ -334,9 +336,10 @@ TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
   EXPECT_EQ(b.code, 1);
   EXPECT_NE(b.err.find("broken.pfm"), std::string::npos) << b.err;
   EXPECT_EQ(lines(b.err), 1) << b.err;
-  EXPECT_NE(b.out.find("16 file(s) expanded"), std::string::npos) << b.out;
-  for (int k = 0; k < 16; ++k) {
-    const std::string name = (k < 9 ? "f" : "g") + std::to_string(k < 9 ? k : k - 9) + ".pfm";
+  EXPECT_NE(b.out.find("17 file(s) expanded"), std::string::npos) << b.out;
+  for (int k = 0; k < 17; ++k) {
+    const std::string name =
+        k == 16 ? "h0.pfm" : (k < 9 ? "f" : "g") + std::to_string(k < 9 ? k : k - 9) + ".pfm";
     const std::string want = slurp((dir_ / "one" / name).string());
     EXPECT_FALSE(want.empty()) << name;
     EXPECT_EQ(slurp((dir_ / "many" / name).string()), want) << name;
