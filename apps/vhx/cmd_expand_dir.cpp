@@ -363,10 +363,10 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       std::shared_ptr<vhx::HintMap> out;
       const Status st = guarded([&]() -> Status {
         const int ch = run[0].image.empty() ? 0 : run[0].image.channels();
-        // Room for the largest batch of this shape (at most kMaxMapPixels;
-        // a map of no pixel, which the readers accept, any number of frames).
-        const std::size_t per_call =
-            plane == 0 ? static_cast<std::size_t>(batch) : vhx::kMaxMapPixels / plane;
+        // Room for the largest batch of this shape (at most kMaxMapPixels, so
+        // rows * frames fits an int). Maps of no pixel, which the readers
+        // accept, hold no byte: one frame's buffer (of none) serves any count.
+        const std::size_t per_call = plane == 0 ? 1 : vhx::kMaxMapPixels / plane;
         const std::size_t cap_frames = std::max<std::size_t>(
             1, std::min<std::size_t>(static_cast<std::size_t>(batch), per_call));
         const int cap_rows = rows * static_cast<int>(cap_frames);
