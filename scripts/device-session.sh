@@ -29,7 +29,9 @@ limit() { local s=$1; [ "$s" -ge 1 ] || s=1; echo "$s"; }
 check() { bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "; }
 export MEMCHECK_FILTER=${MEMCHECK_FILTER:-'-*TwoGigabytes*:*PendingError*'}
 
-SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 \
+# SOAK_START=0: no new soak (a call that collects one left running and then
+# measures: SOAK_START=0 SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1).
+[ "${SOAK_START:-1}" = 1 ] && SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENCH=1 \
   SOAK_BACKGROUND=1 SOAK_PHASE1_SECONDS=${SOAK_PHASE1:-150} SOAK_MINUTES=${SOAK_MINUTES:-2.5} \
   SOAK_THREADS=${SOAK_THREADS:-8} check
 
