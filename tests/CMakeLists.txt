@@ -47,7 +47,9 @@ endif()
 # The CUDA backend's device-pointer API (skips without a GPU).
 if(VHX_CUDA_ENABLED)
   vhx_add_test_binary(vhx_cuda_tests test_cuda.cpp)
-  target_link_libraries(vhx_cuda_tests PRIVATE vhx GTest::gtest GTest::gtest_main Eigen3::Eigen nanoflann::nanoflann)
+  target_link_libraries(vhx_cuda_tests PRIVATE vhx vhx_io GTest::gtest GTest::gtest_main Eigen3::Eigen nanoflann::nanoflann)
+  # Real stereo pairs: scripts/prepare-bench-inputs.sh's output (or $VHX_BENCH_INPUTS).
+  target_compile_definitions(vhx_cuda_tests PRIVATE VHX_TEST_BENCH_INPUTS="${PROJECT_BINARY_DIR}/bench-inputs")
 endif()
 
 # The evaluation layer and `vhx eval` (real-data cases skip without ../shared/data).

@@ -14,6 +14,7 @@
 #include "test_util.h"
 #include "vhx/cuda.h"
 #include "vhx/cuda_stereo.h"
+#include "vhx/io.h"
 #include "vhx/stereo.h"
 
 using vhx::ExpandStats;
@@ -964,6 +965,67 @@ TEST_F(CudaTest, HintsExpandedAndMatchedOnTheDeviceEqualTheCpu) {
     EXPECT_EQ(oc.p->frame(0).stats.nodes, wst.guided);
     cudaFree(scratch);
   }
+}
+
+// Real pairs (the benchmark inputs of scripts/prepare-bench-inputs.sh: KITTI
+// 000046_10, 1242x375, and Middlebury Motorcycle at quarter size) at D = 128:
+// the CUDA matcher equals the CPU reference bit for bit, unguided and guided
+// (sparse corner hints and their graph expansion; GSM and range; 4 and 8
+// paths). Skips, saying why, without the inputs.
+TEST_F(CudaTest, StereoOnRealPairsEqualsTheCpu) {
+  const char* env = std::getenv("VHX_BENCH_INPUTS");
+  const std::string dir = env != nullptr ? env : VHX_TEST_BENCH_INPUTS;
+  const bool quick = std::getenv("VHX_TEST_QUICK") != nullptr;
+  int ran = 0;
+  for (const char* scene : {"kitti2015/000046_10", "middlebury2014/Motorcycle_Q"}) {
+    vhx::Image lc, rc, left, right;
+    if (!vhx::read_image(dir + "/kp560/" + scene + ".left.ppm", &lc).ok() ||
+        !vhx::read_image(dir + "/kp560/" + scene + ".right.ppm", &rc).ok())
+      continue;
+    ASSERT_TRUE(vhx::to_grey(lc.view(), &left).ok());
+    ASSERT_TRUE(vhx::to_grey(rc.view(), &right).ok());
+    HintMap sparse, dense(left.rows(), left.cols());
+    vhx::HintReadOptions ro;
+    ro.rows = left.rows();
+    ro.cols = left.cols();
+    ASSERT_TRUE(vhx::read_hints(dir + "/kp600/" + scene + ".csv", &sparse, ro).ok()) << scene;
+    const vhx::ImageView lcv = lc.view();
+    ASSERT_TRUE(vhx::graph_expand(sparse.view(), &lcv, dense.view(), GraphOptions{}).ok());
+    struct Run {
+      int paths;
+      vhx::StereoGuidance guidance;
+      const HintMap* hints;
+    };
+    std::vector<Run> runs = {{4, vhx::StereoGuidance::kNone, nullptr},
+                             {8, vhx::StereoGuidance::kGsm, &dense},
+                             {4, vhx::StereoGuidance::kRange, &sparse},
+                             {8, vhx::StereoGuidance::kNone, nullptr}};
+    if (quick) runs.resize(2);
+    for (const Run& r : runs) {
+      vhx::StereoOptions o;
+      o.max_disparity = 128;
+      o.paths = r.paths;
+      o.guidance = r.guidance;
+      vhx::ConstHintMapView hv;
+      if (r.hints != nullptr) hv = r.hints->view();
+      const vhx::ConstHintMapView* hp = r.hints != nullptr ? &hv : nullptr;
+      HintMap want(left.rows(), left.cols()), got(left.rows(), left.cols(), -7.f);
+      vhx::StereoStats ws, gs;
+      ASSERT_TRUE(vhx::stereo_match(left.view(), right.view(), hp, want.view(), o, &ws).ok());
+      const vhx::Status s = vhx::stereo_match(left.view(), right.view(), hp, got.view(), o, &gs,
+                                              vhx::Backend::kCuda);
+      ASSERT_TRUE(s.ok()) << s.to_string();
+      EXPECT_TRUE(vhx_test::SameBits(got.view(), want.view()))
+          << scene << ", " << r.paths << " paths, guidance " << static_cast<int>(r.guidance);
+      EXPECT_EQ(gs.valid, ws.valid) << scene;
+      EXPECT_EQ(gs.guided, ws.guided) << scene;
+      EXPECT_GT(ws.valid, want.rows() * want.cols() / 4) << scene << ": a real match";
+      ++ran;
+    }
+  }
+  if (ran == 0)
+    GTEST_SKIP() << "no stereo pairs under " << dir
+                 << " (run scripts/prepare-bench-inputs.sh, or set VHX_BENCH_INPUTS)";
 }
 
 }  // namespace

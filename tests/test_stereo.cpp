@@ -260,7 +260,10 @@ TEST_P(StereoBackends, EqualTheCpuOnRandomPairs) {
   std::mt19937 rng(2468);
   for (int k = 0; k < vhx_test::cases(60); ++k) {
     const int rows = 1 + static_cast<int>(rng() % 70), cols = 1 + static_cast<int>(rng() % 110);
-    const int D = std::vector<int>{1, 2, 7, 31, 32, 33, 64, 100, 128, 256}[rng() % 10];
+    // Every disparities-a-lane count K = ceil(D / 32) of the CUDA kernels, with
+    // D a multiple of K (vector loads) and not (65, 150, 250: K = 3, 5, 8).
+    const int D =
+        std::vector<int>{1, 2, 7, 31, 32, 33, 64, 65, 100, 128, 150, 250, 256}[rng() % 13];
     const int frames = 1 + static_cast<int>(rng() % 2);
     const StereoOptions o = random_options(rng, D);
     std::vector<Pair> pairs;
