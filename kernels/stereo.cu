@@ -331,31 +331,39 @@ __global__ void __launch_bounds__(128)
   }
 }
 
-// A warp per pixel: the left winner with its sub-pixel refinement, and the
-// right image's winner at the same position.
-__global__ void winner_kernel(Dims g, const std::uint16_t* S, bool subpixel, int* d16,
-                              int* dright) {
-  const unsigned lane = threadIdx.x & 31u;
-  const unsigned long long p =
-      (static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x) >> 5;
-  if (p >= g.P) return;
-  int f, y, x;
-  split(g, p, &f, &y, &x);
-  const std::size_t base = static_cast<std::size_t>(p) * g.D;
-  int kl = 0x7fffffff, kr = 0x7fffffff;
-  for (int d = static_cast<int>(lane); d < g.D; d += 32) {
-    kl = min(kl, static_cast<int>(S[base + d]) * 256 + d);
-    if (x + d < g.cols)
-      kr = min(kr, static_cast<int>(S[(static_cast<std::size_t>(p) + d) * g.D + d]) * 256 + d);
-  }
-  kl = warp_min(kl);
-  kr = warp_min(kr);
-  if (lane == 0) {
-    const int best = kl & 255;
-    d16[p] = (best > 0 && best < g.D - 1) ? subpixel16(best, S[base + best - 1], S[base + best],
-                                                       S[base + best + 1], subpixel)
-                                          : 16 * best;
-    dright[p] = kr & 255;
+// The left winner with its sub-pixel refinement, and the right image's
+// winner at the same position, a warp per pixel. A block takes kWinPixels
+// consecutive pixels (its 8 warps interleaved): the right winner of
+// pixel p reads S(p + d, d) for every d, a sector each, and the pixels of a
+// block share those sectors (p + 1 reads the same sector of row q at d - 1),
+// which then come from L1.
+constexpr int kWinPixels = 64;
+
+__global__ void __launch_bounds__(256)
+    winner_kernel(Dims g, const std::uint16_t* __restrict__ S, bool subpixel, int* d16,
+                  int* dright) {
+  const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  for (unsigned i = warp; i < kWinPixels; i += blockDim.x >> 5) {
+    const unsigned long long p = static_cast<unsigned long long>(blockIdx.x) * kWinPixels + i;
+    if (p >= g.P) return;
+    int f, y, x;
+    split(g, p, &f, &y, &x);
+    const std::size_t base = static_cast<std::size_t>(p) * g.D;
+    int kl = 0x7fffffff, kr = 0x7fffffff;
+    for (int d = static_cast<int>(lane); d < g.D; d += 32) {
+      kl = min(kl, static_cast<int>(S[base + d]) * 256 + d);
+      if (x + d < g.cols)
+        kr = min(kr, static_cast<int>(S[(static_cast<std::size_t>(p) + d) * g.D + d]) * 256 + d);
+    }
+    kl = warp_min(kl);
+    kr = warp_min(kr);
+    if (lane == 0) {
+      const int best = kl & 255;
+      d16[p] = (best > 0 && best < g.D - 1) ? subpixel16(best, S[base + best - 1], S[base + best],
+                                                         S[base + best + 1], subpixel)
+                                            : 16 * best;
+      dright[p] = kr & 255;
+    }
   }
 }
 
@@ -561,7 +569,7 @@ Status stereo_match_carved(const cuda::StereoShape& shape, void* scratch, const 
         break;
     }
     VHX_TRY(s);
-    VHX_TRY(launch("winner", winner_kernel, dim3(blocks(g.P * 32, 256)), dim3(256), 0, stream, g,
+    VHX_TRY(launch("winner", winner_kernel, dim3(blocks(g.P, kWinPixels)), dim3(256), 0, stream, g,
                    static_cast<const std::uint16_t*>(c.S), o.subpixel, c.d16, c.dright));
     VHX_TRY(launch("finish", finish_kernel, dim3(blocks(g.P, 256)), dim3(256), 0, stream, g,
                    static_cast<const int*>(c.d16), static_cast<const int*>(c.dright), o.median,
