@@ -2,14 +2,17 @@
 // arithmetic is core/detail/stereo_math.h, integers throughout.
 //
 //  1. census of both images, a thread per pixel;
-//  2. costs and guidance, a thread per (pixel, disparity), d fastest;
+//  2. costs and guidance, a warp per pixel, each lane K = ceil(D / 32)
+//     consecutive disparities (one vector store when D % K == 0);
 //  3. one launch per path direction: a warp per scanline walks the path, each
-//     lane holding K = ceil(D / 32) disparities in registers; neighbours come
-//     by shuffles, the minimum by a warp reduction; the path sums S are added
-//     in place (each (pixel, d) is one lane's in a launch, launches are
-//     ordered on the stream);
-//  4. a warp per pixel: the winner (left, with sub-pixel) and the right
-//     image's winner;
+//     lane holding its K disparities in registers; neighbours come by
+//     shuffles, the minimum by a warp reduction; the loads of the next 8
+//     pixels (4 when a lane's costs are not one vector) are in flight while
+//     a pixel is computed; the path sums S are added in place (each
+//     (pixel, d) is one lane's in a launch, launches are ordered on the
+//     stream);
+//  4. a warp per pixel, 64 consecutive pixels a block: the winner (left,
+//     with sub-pixel) and the right image's winner;
 //  5. a thread per pixel: median, left-right check, output, statistics.
 #include <algorithm>
 #include <vector>
