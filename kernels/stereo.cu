@@ -342,9 +342,8 @@ __global__ void __launch_bounds__(128)
 // which then come from L1.
 constexpr int kWinPixels = 64;
 
-__global__ void __launch_bounds__(256)
-    winner_kernel(Dims g, const std::uint16_t* __restrict__ S, bool subpixel, int* d16,
-                  int* dright) {
+__global__ void __launch_bounds__(256) winner_kernel(Dims g, const std::uint16_t* __restrict__ S,
+                                                     bool subpixel, int* d16, int* dright) {
   const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
   for (unsigned i = warp; i < kWinPixels; i += blockDim.x >> 5) {
     const unsigned long long p = static_cast<unsigned long long>(blockIdx.x) * kWinPixels + i;
@@ -475,8 +474,8 @@ Status launch_aggregate(const Dims& g, const StereoCarve& c, const Img& img, int
   const int starts = (dy != 0 ? g.cols : 0) + (dx != 0 ? g.rows : 0) - (dx != 0 && dy != 0 ? 1 : 0);
   const unsigned long long warps = static_cast<unsigned long long>(starts) * g.frames;
   return launch("sgm_aggregate", aggregate_kernel<K, kVec>, dim3(blocks(warps * 32, 128)),
-                dim3(128), 0, stream, g, static_cast<const std::uint8_t*>(c.cost), c.S, img, dx,
-                dy, o.p1, o.p2, o.adaptive_p2, first_path, starts);
+                dim3(128), 0, stream, g, static_cast<const std::uint8_t*>(c.cost), c.S, img, dx, dy,
+                o.p1, o.p2, o.adaptive_p2, first_path, starts);
 }
 
 // The cost volume and the path sums of one frame stack, for K disparities a
@@ -485,10 +484,9 @@ template <int K, bool kVec>
 Status costs_and_paths(const Dims& g, const StereoCarve& c, const Img& li, bool guided,
                        const Hints& hv, int mode, const GsmTable& table, const StereoOptions& o,
                        cudaStream_t stream) {
-  VHX_TRY(launch("cost", cost_kernel<K, kVec>, dim3(blocks(g.P * 32, 256)), dim3(256), 0, stream,
-                 g, static_cast<const std::uint64_t*>(c.cl),
-                 static_cast<const std::uint64_t*>(c.cr), guided, hv, mode, table, o.gsm_k,
-                 o.range_delta, c.cost));
+  VHX_TRY(launch("cost", cost_kernel<K, kVec>, dim3(blocks(g.P * 32, 256)), dim3(256), 0, stream, g,
+                 static_cast<const std::uint64_t*>(c.cl), static_cast<const std::uint64_t*>(c.cr),
+                 guided, hv, mode, table, o.gsm_k, o.range_delta, c.cost));
   for (int k = 0; k < o.paths; ++k) {
     int dx, dy;
     path_direction(k, &dx, &dy);

@@ -1012,8 +1012,8 @@ TEST_F(CudaTest, StereoOnRealPairsEqualsTheCpu) {
       HintMap want(left.rows(), left.cols()), got(left.rows(), left.cols(), -7.f);
       vhx::StereoStats ws, gs;
       ASSERT_TRUE(vhx::stereo_match(left.view(), right.view(), hp, want.view(), o, &ws).ok());
-      const vhx::Status s = vhx::stereo_match(left.view(), right.view(), hp, got.view(), o, &gs,
-                                              vhx::Backend::kCuda);
+      const vhx::Status s =
+          vhx::stereo_match(left.view(), right.view(), hp, got.view(), o, &gs, vhx::Backend::kCuda);
       ASSERT_TRUE(s.ok()) << s.to_string();
       EXPECT_TRUE(vhx_test::SameBits(got.view(), want.view()))
           << scene << ", " << r.paths << " paths, guidance " << static_cast<int>(r.guidance);
