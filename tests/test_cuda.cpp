@@ -977,11 +977,14 @@ TEST_F(CudaTest, StereoOnRealPairsEqualsTheCpu) {
   const std::string dir = env != nullptr ? env : VHX_TEST_BENCH_INPUTS;
   const bool quick = std::getenv("VHX_TEST_QUICK") != nullptr;
   int ran = 0;
+  std::string missing;
   for (const char* scene : {"kitti2015/000046_10", "middlebury2014/Motorcycle_Q"}) {
     vhx::Image lc, rc, left, right;
     if (!vhx::read_image(dir + "/kp560/" + scene + ".left.ppm", &lc).ok() ||
-        !vhx::read_image(dir + "/kp560/" + scene + ".right.ppm", &rc).ok())
+        !vhx::read_image(dir + "/kp560/" + scene + ".right.ppm", &rc).ok()) {
+      missing += std::string(missing.empty() ? "" : ", ") + scene;
       continue;
+    }
     ASSERT_TRUE(vhx::to_grey(lc.view(), &left).ok());
     ASSERT_TRUE(vhx::to_grey(rc.view(), &right).ok());
     HintMap sparse, dense(left.rows(), left.cols());
@@ -1026,6 +1029,8 @@ TEST_F(CudaTest, StereoOnRealPairsEqualsTheCpu) {
   if (ran == 0)
     GTEST_SKIP() << "no stereo pairs under " << dir
                  << " (run scripts/prepare-bench-inputs.sh, or set VHX_BENCH_INPUTS)";
+  // Some pairs but not all: a partial set of inputs would hide a scene.
+  EXPECT_TRUE(missing.empty()) << "stereo pairs missing under " << dir << ": " << missing;
 }
 
 }  // namespace
