@@ -107,8 +107,10 @@ if [ "${SOAK_BACKGROUND:-0}" = 1 ]; then
   step soak-background
   # SOAK_THREADS: phase 1's CPU threads (default all cores; fewer leaves cores
   # to what this machine runs beside it).
+  # SOAK_CONCURRENT=1: phase 2 beside phase 1 (vhx_soak --concurrent).
   setsid nohup $B/vhx_soak --cases ${SOAK_CASES:-10000} --minutes ${SOAK_MINUTES:-10} \
     --phase1-seconds ${SOAK_PHASE1_SECONDS:-0} --threads ${SOAK_THREADS:-0} \
+    $([ "${SOAK_CONCURRENT:-0}" = 1 ] && echo --concurrent) \
     > /tmp/vhx-soak.log 2>&1 < /dev/null &
   echo "soak started in the background, pid $!"
 fi

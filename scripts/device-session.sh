@@ -9,8 +9,9 @@
 #      carried, old), ncu per-kernel times and the data-set run.
 # Logs: $OUT/logs.tgz (packed after every step).
 #
-# The full soak issue 9 asks for (10,000 cases, then 10 minutes) outlasts one
-# call. SOAK_KEEP=1 leaves the soak running when this call ends (no waiting,
+# The full soak issue 9 asks for (10,000 cases and 10 minutes) outlasts one
+# call, even with its phases concurrent (SOAK_CONCURRENT=1, about 10 minutes
+# in all instead of 12 to 13). SOAK_KEEP=1 leaves the soak running when this call ends (no waiting,
 # no measurements); a second call within the machine's 30 s idle window
 # collects it:
 #   SOAK_KEEP=1 SOAK_PHASE1=0 SOAK_MINUTES=10 SOAK_THREADS=14 TOTAL=560 RESERVE=0 \
@@ -28,6 +29,18 @@ left() { echo $(( T0 + TOTAL - $(date +%s) )); }
 limit() { local s=$1; [ "$s" -ge 1 ] || s=1; echo "$s"; }
 check() { bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "; }
 export MEMCHECK_FILTER=${MEMCHECK_FILTER:-'-*TwoGigabytes*:*PendingError*'}
+
+export BENCH_MIN_TIME=${BENCH_MIN_TIME:-0.05} BENCH_FILTER=${BENCH_FILTER:-cuda} \
+  BENCH_OLD_FILTER=${BENCH_OLD_FILTER:-'(graph|linear)/cuda'} BENCH_TIMEOUT=${BENCH_TIMEOUT:-50}
+# BENCH_FIRST=1: the benchmarks first, on a quiet GPU, then the soak and the
+# rest (the end then skips them; BENCH_AT_END=0 skips them there too, for a
+# call that only collects a soak and then runs ncu and the data set). With the soak's phases concurrent
+# (SOAK_CONCURRENT=1), the call's device time is then about the benchmarks
+# plus the soak, not plus the soak's two phases in turn.
+if [ "${BENCH_FIRST:-0}" = 1 ]; then
+  SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 check
+  echo "elapsed $(( $(date +%s) - T0 )) s"
+fi
 
 # SOAK_START=0: no new soak (a call that collects one left running and then
 # measures: SOAK_START=0 SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1).
@@ -57,9 +70,7 @@ SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_DATASET=1 SKIP_BENC
 pkill -x vhx_soak 2>/dev/null && echo "soak stopped: out of time"
 echo "elapsed $(( $(date +%s) - T0 )) s"
 
-SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_PROFILE=0 \
-  BENCH_MIN_TIME=${BENCH_MIN_TIME:-0.05} BENCH_FILTER=${BENCH_FILTER:-cuda} \
-  BENCH_OLD_FILTER=${BENCH_OLD_FILTER:-'(graph|linear)/cuda'} BENCH_TIMEOUT=${BENCH_TIMEOUT:-50} \
+SKIP_BENCH=$([ "${BENCH_AT_END:-$(( 1 - ${BENCH_FIRST:-0} ))}" = 1 ] && echo 0 || echo 1) SKIP_TESTS=1 SKIP_PYTHON=1 SKIP_SANITIZER=1 SKIP_SOAK=1 SKIP_PROFILE=0 \
   PROFILE_TIMEOUT=${PROFILE_TIMEOUT:-15} DATASET_TIMEOUT=${DATASET_TIMEOUT:-30} \
   DATASET_FRAMES=${DATASET_FRAMES:-600} timeout "$(limit "$(left)")" bash scripts/device-check.sh 2>&1 | grep -v "^\s*File "
 echo "elapsed $(( $(date +%s) - T0 )) s"

@@ -1,6 +1,7 @@
 // vhx_soak: a reliability soak of the CUDA backend against the CPU reference.
 //
 //   vhx_soak [--cases N] [--minutes M] [--seed S] [--max-side P] [--threads T]
+//            [--phase1-seconds S] [--concurrent]
 //
 // Phase 1: N seeded random cases (default 10000): shapes from 1x1 to
 // max-side x max-side (log-uniform, default 2000), every density, radii,
@@ -12,6 +13,10 @@
 // with growth and deliberate edge overflow; every result is checked (an
 // overflowing frame must come back as its sanitised input), and the GPU's
 // free memory must be the same at the end as after the first minute.
+// --concurrent runs phase 2 on its own thread, stream and workspace beside
+// phase 1 (whose CPU references then take T - 1 threads by default), so the
+// whole soak takes max(phase 1, M minutes); the memory baseline is then read
+// after phase 1 has ended.
 // Prints a summary and exits 1 on any difference, 0 otherwise.
 #include <cuda_runtime_api.h>
 
@@ -40,6 +45,7 @@ struct Options {
   int max_side = 2000;
   int threads = 0;
   double phase1_seconds = 0;  // > 0: stop phase 1 after this long (reported)
+  bool concurrent = false;    // phase 2 beside phase 1, on its own thread and stream
 };
 
 bool arg(int argc, char** argv, int* i, const char* name, std::string* v) {
@@ -264,46 +270,19 @@ int run_case(const Case& c, vhx::cuda::Workspace& ws, cudaStream_t stream, std::
   return bad;
 }
 
-}  // namespace
+// Phase 1 on `stream`; its workspace is freed before this returns.
+struct Phase1 {
+  long diffs = 0;
+};
 
-int main(int argc, char** argv) {
-  Options o;
-  for (int i = 1; i < argc; ++i) {
-    std::string v;
-    if (arg(argc, argv, &i, "--cases", &v))
-      o.cases = std::atol(v.c_str());
-    else if (arg(argc, argv, &i, "--minutes", &v))
-      o.minutes = std::atof(v.c_str());
-    else if (arg(argc, argv, &i, "--phase1-seconds", &v))
-      o.phase1_seconds = std::atof(v.c_str());
-    else if (arg(argc, argv, &i, "--seed", &v))
-      o.seed = static_cast<unsigned>(std::atol(v.c_str()));
-    else if (arg(argc, argv, &i, "--max-side", &v))
-      o.max_side = std::max(1, std::atoi(v.c_str()));
-    else if (arg(argc, argv, &i, "--threads", &v))
-      o.threads = std::atoi(v.c_str());
-    else {
-      std::fprintf(stderr,
-                   "usage: vhx_soak [--cases N] [--minutes M] [--phase1-seconds S] [--seed S] "
-                   "[--max-side P] [--threads T]\n");
-      return 2;
-    }
-  }
-  const vhx::Status gpu = vhx::cuda_status();
-  if (!gpu.ok()) {
-    std::fprintf(stderr, "vhx_soak: %s\n", gpu.to_string().c_str());
-    return 1;
-  }
-  if (o.threads <= 0) o.threads = std::max(1u, std::thread::hardware_concurrency());
-  std::printf("vhx_soak on %s: %ld cases, %.1f minutes, seed %u\n",
-              vhx::cuda_device_description().c_str(), o.cases, o.minutes, o.seed);
-  cudaStream_t stream;
-  cudaStreamCreateWithFlags(&stream, cudaStreamNonBlocking);
+Phase1 run_phase1(const Options& o, cudaStream_t stream) {
+  Phase1 r;
   const auto t0 = std::chrono::steady_clock::now();
 
   // Phase 1, in batches: the CPU references of a batch on all threads, then
   // the GPU runs.
-  long diffs = 0, frames_checked = 0, graph_cases = 0, linear_cases = 0, pixels = 0;
+  long frames_checked = 0, graph_cases = 0, linear_cases = 0, pixels = 0;
+  long& diffs = r.diffs;
   vhx::cuda::Workspace ws;
   const long batch = 64;
   long done = 0;
@@ -352,15 +331,32 @@ int main(int argc, char** argv) {
       "phase 1: %ld cases (%ld graph, %ld linear), %ld frames, %ld pixels, %ld with "
       "differences, %.0f s\n",
       done, graph_cases, linear_cases, frames_checked, pixels, diffs, p1);
+  std::fflush(stdout);
 
+  return r;
+}
+
+// Phase 2 on `stream`. With phase1_done (phase 1 running beside it), the
+// memory baseline waits for phase 1's end.
+struct Phase2 {
+  long wrong = 0;
+  bool warm = false;
+  std::size_t free_after_warmup = 0;
+  long long drift = 0;
+};
+
+Phase2 run_phase2(const Options& o, cudaStream_t stream, const std::atomic<bool>* phase1_done) {
+  Phase2 r;
   // Phase 2: one workspace, random frames, growth and overflow, for M minutes.
   vhx::cuda::Workspace soak;
   std::mt19937 rng(o.seed ^ 0x5eed);
   const auto t1 = std::chrono::steady_clock::now();
   const double seconds = o.minutes * 60;
-  long calls = 0, overflows = 0, wrong = 0;
-  std::size_t free_after_warmup = 0, free_end = 0, total = 0;
-  bool warm = false;
+  long calls = 0, overflows = 0;
+  long& wrong = r.wrong;
+  std::size_t& free_after_warmup = r.free_after_warmup;
+  std::size_t free_end = 0, total = 0;
+  bool& warm = r.warm;
   while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count() < seconds) {
     const int rows = 1 + static_cast<int>(rng() % 400), cols = 1 + static_cast<int>(rng() % 600);
     const int frames = 1 + static_cast<int>(rng() % 3);
@@ -401,24 +397,92 @@ int main(int argc, char** argv) {
     }
     if (!same_bits(dout.down(f), want)) ++wrong;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-    if (!warm && el > std::min(60.0, seconds / 4)) {
+    // Concurrent with phase 1, the free memory after warm-up is read only once
+    // phase 1 has ended and freed its workspace.
+    if (!warm && el > std::min(60.0, seconds / 4) &&
+        (phase1_done == nullptr || phase1_done->load())) {
       cudaMemGetInfo(&free_after_warmup, &total);
       warm = true;
     }
   }
   cudaMemGetInfo(&free_end, &total);
-  const long long drift =
-      warm ? static_cast<long long>(free_after_warmup) - static_cast<long long>(free_end) : 0;
+  r.drift = warm ? static_cast<long long>(free_after_warmup) - static_cast<long long>(free_end) : 0;
   std::printf(
       "phase 2: %ld calls in %.1f min (%ld with overflow), %ld wrong; GPU free memory "
       "%.1f MiB after warm-up, %.1f MiB at the end (drift %lld bytes), workspace %.1f MiB\n",
       calls, o.minutes, overflows, wrong, free_after_warmup / 1048576.0, free_end / 1048576.0,
-      drift, soak.device_bytes() / 1048576.0);
-  cudaStreamDestroy(stream);
+      r.drift, soak.device_bytes() / 1048576.0);
+  std::fflush(stdout);
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    std::string v;
+    if (arg(argc, argv, &i, "--cases", &v))
+      o.cases = std::atol(v.c_str());
+    else if (arg(argc, argv, &i, "--minutes", &v))
+      o.minutes = std::atof(v.c_str());
+    else if (arg(argc, argv, &i, "--phase1-seconds", &v))
+      o.phase1_seconds = std::atof(v.c_str());
+    else if (arg(argc, argv, &i, "--seed", &v))
+      o.seed = static_cast<unsigned>(std::atol(v.c_str()));
+    else if (arg(argc, argv, &i, "--max-side", &v))
+      o.max_side = std::max(1, std::atoi(v.c_str()));
+    else if (arg(argc, argv, &i, "--threads", &v))
+      o.threads = std::atoi(v.c_str());
+    else if (std::strcmp(argv[i], "--concurrent") == 0)
+      o.concurrent = true;
+    else {
+      std::fprintf(stderr,
+                   "usage: vhx_soak [--cases N] [--minutes M] [--phase1-seconds S] [--seed S] "
+                   "[--max-side P] [--threads T] [--concurrent]\n");
+      return 2;
+    }
+  }
+  const vhx::Status gpu = vhx::cuda_status();
+  if (!gpu.ok()) {
+    std::fprintf(stderr, "vhx_soak: %s\n", gpu.to_string().c_str());
+    return 1;
+  }
+  if (o.threads <= 0)
+    o.threads =
+        std::max(1, static_cast<int>(std::thread::hardware_concurrency()) - (o.concurrent ? 1 : 0));
+  const bool concurrent = o.concurrent;
+  std::printf("vhx_soak on %s: %ld cases, %.1f minutes, seed %u%s\n",
+              vhx::cuda_device_description().c_str(), o.cases, o.minutes, o.seed,
+              concurrent ? ", phases 1 and 2 concurrent" : "");
+  cudaStream_t s1, s2;
+  cudaStreamCreateWithFlags(&s1, cudaStreamNonBlocking);
+  cudaStreamCreateWithFlags(&s2, cudaStreamNonBlocking);
+  Phase1 r1;
+  Phase2 r2;
+  if (concurrent) {
+    // Phase 2 on its own thread, stream and workspace, beside phase 1: the
+    // soak takes max(phase 1, M minutes) instead of their sum.
+    std::atomic<bool> phase1_done{false};
+    std::thread t2([&] { r2 = run_phase2(o, s2, &phase1_done); });
+    r1 = run_phase1(o, s1);
+    phase1_done = true;
+    t2.join();
+  } else {
+    r1 = run_phase1(o, s1);
+    r2 = run_phase2(o, s2, nullptr);
+  }
+  cudaStreamDestroy(s1);
+  cudaStreamDestroy(s2);
   // The workspace may grow during the soak to its largest shape; after
   // warm-up no memory may leak (a drift of more than what one growth could
-  // explain, 64 MiB, fails).
-  const bool ok = diffs == 0 && wrong == 0 && (!warm || drift < (64ll << 20));
+  // explain, 64 MiB, fails). Concurrent, a phase 1 that outlasts phase 2 leaves
+  // the drift unmeasured, which fails: the run proved less than it says.
+  const bool unmeasured = concurrent && o.minutes > 0 && !r2.warm;
+  if (unmeasured)
+    std::printf("memory drift not measured: phase 1 outlasted phase 2 (use more --minutes)\n");
+  const bool ok =
+      r1.diffs == 0 && r2.wrong == 0 && !unmeasured && (!r2.warm || r2.drift < (64ll << 20));
   std::printf("vhx_soak: %s\n", ok ? "PASS" : "FAIL");
   return ok ? 0 : 1;
 }
