@@ -27,6 +27,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
+#include <mutex>
 #include <random>
 #include <string>
 #include <thread>
@@ -270,6 +272,28 @@ int run_case(const Case& c, vhx::cuda::Workspace& ws, cudaStream_t stream, std::
   return bad;
 }
 
+// The first exception (a failed allocation, say) of several threads, kept to
+// be rethrown on the main thread: none may end the process from a thread.
+class FirstError {
+ public:
+  template <class F>
+  void guard(F&& f) {
+    try {
+      f();
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(m_);
+      if (!e_) e_ = std::current_exception();
+    }
+  }
+  void rethrow() {
+    if (e_) std::rethrow_exception(e_);
+  }
+
+ private:
+  std::mutex m_;
+  std::exception_ptr e_;
+};
+
 // Phase 1 on `stream`; its workspace is freed before this returns.
 struct Phase1 {
   long diffs = 0;
@@ -300,12 +324,16 @@ Phase1 run_phase1(const Options& o, cudaStream_t stream) {
       cases.push_back(make_case(rng, o.max_side));
     }
     std::atomic<long> next{0};
+    FirstError err;
     std::vector<std::thread> pool;
     for (int t = 0; t < o.threads; ++t)
       pool.emplace_back([&] {
-        for (long k; (k = next++) < n;) reference(cases[k]);
+        err.guard([&] {
+          for (long k; (k = next++) < n;) reference(cases[k]);
+        });
       });
     for (std::thread& th : pool) th.join();
+    err.rethrow();
     for (long k = 0; k < n; ++k) {
       std::string why;
       const int bad = run_case(cases[k], ws, stream, &why);
@@ -336,8 +364,9 @@ Phase1 run_phase1(const Options& o, cudaStream_t stream) {
   return r;
 }
 
-// Phase 2 on `stream`. With phase1_done (phase 1 running beside it), the
-// memory baseline waits for phase 1's end.
+// Phase 2 on `stream`. With phase1 (phase 1 running beside it: kRunning,
+// kDone or kFailed), the memory baseline waits for phase 1's end, and a failed
+// phase 1 ends phase 2 at once.
 struct Phase2 {
   long wrong = 0;
   bool warm = false;
@@ -345,7 +374,9 @@ struct Phase2 {
   long long drift = 0;
 };
 
-Phase2 run_phase2(const Options& o, cudaStream_t stream, const std::atomic<bool>* phase1_done) {
+enum Phase1State { kRunning, kDone, kFailed };
+
+Phase2 run_phase2(const Options& o, cudaStream_t stream, const std::atomic<int>* phase1) {
   Phase2 r;
   // Phase 2: one workspace, random frames, growth and overflow, for M minutes.
   vhx::cuda::Workspace soak;
@@ -358,6 +389,7 @@ Phase2 run_phase2(const Options& o, cudaStream_t stream, const std::atomic<bool>
   std::size_t free_end = 0, total = 0;
   bool& warm = r.warm;
   while (std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count() < seconds) {
+    if (phase1 != nullptr && phase1->load() == kFailed) break;
     const int rows = 1 + static_cast<int>(rng() % 400), cols = 1 + static_cast<int>(rng() % 600);
     const int frames = 1 + static_cast<int>(rng() % 3);
     const double density = std::vector<double>{0.001, 0.01, 0.05, 0.3}[rng() % 4];
@@ -400,7 +432,7 @@ Phase2 run_phase2(const Options& o, cudaStream_t stream, const std::atomic<bool>
     // Concurrent with phase 1, the free memory after warm-up is read only once
     // phase 1 has ended and freed its workspace.
     if (!warm && el > std::min(60.0, seconds / 4) &&
-        (phase1_done == nullptr || phase1_done->load())) {
+        (phase1 == nullptr || phase1->load() == kDone)) {
       cudaMemGetInfo(&free_after_warmup, &total);
       warm = true;
     }
@@ -418,7 +450,7 @@ Phase2 run_phase2(const Options& o, cudaStream_t stream, const std::atomic<bool>
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int soak(int argc, char** argv) {
   Options o;
   for (int i = 1; i < argc; ++i) {
     std::string v;
@@ -451,6 +483,7 @@ int main(int argc, char** argv) {
   if (o.threads <= 0)
     o.threads =
         std::max(1, static_cast<int>(std::thread::hardware_concurrency()) - (o.concurrent ? 1 : 0));
+  o.threads = std::min(o.threads, 256);  // a thread that fails to start would end the process
   const bool concurrent = o.concurrent;
   std::printf("vhx_soak on %s: %ld cases, %.1f minutes, seed %u%s\n",
               vhx::cuda_device_description().c_str(), o.cases, o.minutes, o.seed,
@@ -463,11 +496,17 @@ int main(int argc, char** argv) {
   if (concurrent) {
     // Phase 2 on its own thread, stream and workspace, beside phase 1: the
     // soak takes max(phase 1, M minutes) instead of their sum.
-    std::atomic<bool> phase1_done{false};
-    std::thread t2([&] { r2 = run_phase2(o, s2, &phase1_done); });
-    r1 = run_phase1(o, s1);
-    phase1_done = true;
+    std::atomic<int> phase1{kRunning};
+    FirstError err;
+    std::thread t2([&] { err.guard([&] { r2 = run_phase2(o, s2, &phase1); }); });
+    bool phase1_ok = false;
+    err.guard([&] {
+      r1 = run_phase1(o, s1);
+      phase1_ok = true;
+    });
+    phase1 = phase1_ok ? kDone : kFailed;
     t2.join();
+    err.rethrow();
   } else {
     r1 = run_phase1(o, s1);
     r2 = run_phase2(o, s2, nullptr);
@@ -485,4 +524,17 @@ int main(int argc, char** argv) {
       r1.diffs == 0 && r2.wrong == 0 && !unmeasured && (!r2.warm || r2.drift < (64ll << 20));
   std::printf("vhx_soak: %s\n", ok ? "PASS" : "FAIL");
   return ok ? 0 : 1;
+}
+
+int main(int argc, char** argv) {
+  // No exception (a failed allocation for a large --max-side, say) ends the
+  // soak without a message.
+  try {
+    return soak(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vhx_soak: error: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "vhx_soak: error: unknown exception\n");
+  }
+  return 1;
 }
