@@ -300,8 +300,8 @@ __global__ void count_edges(Geometry g, EdgeParams prm, Window w, const unsigned
 // the frame); `usable` = the edges of the frames that fit. One block.
 //
 // cnt != null: the block first scans the node edge counts itself (eoff[t] =
-// the edges of nodes before t, t = 0 .. nodes), which spares a CUB scan over
-// every pixel when the nodes are few.
+// the edges of nodes before t, t = 0 .. nodes), which spares the three
+// launches of count_scan when the pixels are few.
 __device__ __forceinline__ unsigned long long warp_inclusive_scan64(unsigned long long v,
                                                                     unsigned lane) {
   for (int o = 1; o < 32; o <<= 1) {
@@ -312,11 +312,11 @@ __device__ __forceinline__ unsigned long long warp_inclusive_scan64(unsigned lon
 }
 
 // Exclusive scan of in[0 .. n) into out[0 .. n] (out[n] = the total) by one
-// block, 4 items a thread per round; out may be in (in place: a round reads
-// all its items before it writes any).
-template <class In, class Out>
+// block, kPer items a thread per round (a round's loads are issued together:
+// more items a round, fewer rounds of load latency and barriers); out may be
+// in (in place: a round reads all its items before it writes any).
+template <unsigned kPer, class In, class Out>
 __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
-  constexpr unsigned kPer = 4;
   __shared__ unsigned long long warp_excl[32];
   __shared__ unsigned long long carry;
   const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
@@ -326,11 +326,11 @@ __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
   for (unsigned long long c0 = 0; c0 < n;
        c0 += static_cast<unsigned long long>(kPer) * blockDim.x) {
     const unsigned long long i0 = c0 + static_cast<unsigned long long>(threadIdx.x) * kPer;
-    unsigned long long v[kPer];
+    In v[kPer];
     unsigned long long local = 0;
 #pragma unroll
     for (unsigned k = 0; k < kPer; ++k) {
-      v[k] = i0 + k < n ? static_cast<unsigned long long>(in[i0 + k]) : 0ull;
+      v[k] = i0 + k < n ? in[i0 + k] : In{0};
       local += v[k];
     }
     const unsigned long long incl = warp_inclusive_scan64(local, lane);
@@ -363,23 +363,27 @@ __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
 constexpr unsigned kScanItems = 16;                  // per thread
 constexpr unsigned kScanTile = kBlock * kScanItems;  // per block
 
-// Item i: cnt[i], or 0 from *limit on (limit: a count on the device).
+// The items cnt[0 .. n): n = *count (a count on the device) when count is
+// given, capped by max, else max. Scanning only the n items that exist (the
+// nodes, not every pixel) keeps a batch's scan as small as its hints.
 struct CountSource {
   const unsigned* cnt;
-  const unsigned* limit;
-  __device__ unsigned operator()(unsigned long long i) const {
-    return (limit == nullptr || i < *limit) ? cnt[i] : 0u;
+  const unsigned* count;
+  unsigned long long max;
+  __device__ unsigned long long n() const {
+    return count == nullptr ? max : min(static_cast<unsigned long long>(*count), max);
   }
 };
 
-__global__ void scan_tile_sums(CountSource src, unsigned long long n, unsigned long long* sums) {
+__global__ void scan_tile_sums(CountSource src, unsigned long long* sums) {
   __shared__ unsigned long long part[kBlock / 32];
   const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  const unsigned long long n = src.n();
   for (unsigned long long b = blockIdx.x; b * kScanTile < n; b += gridDim.x) {
     unsigned long long v = 0;
     for (unsigned k = threadIdx.x; k < kScanTile; k += blockDim.x) {
       const unsigned long long i = b * kScanTile + k;
-      if (i < n) v += src(i);
+      if (i < n) v += src.cnt[i];
     }
     for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
     if (lane == 0) part[warp] = v;
@@ -393,17 +397,20 @@ __global__ void scan_tile_sums(CountSource src, unsigned long long n, unsigned l
   }
 }
 
+// The tile sums scanned in place; out[n] = the total.
 template <class Out>
-__global__ void scan_sums(unsigned long long* sums, unsigned long long tiles, Out* total) {
-  block_scan(sums, tiles, sums);
-  if (threadIdx.x == 0) *total = static_cast<Out>(sums[tiles]);
+__global__ void scan_sums(CountSource src, unsigned long long* sums, Out* out) {
+  const unsigned long long n = src.n();
+  const unsigned long long tiles = (n + kScanTile - 1) / kScanTile;
+  block_scan<4>(sums, tiles, sums);
+  if (threadIdx.x == 0) out[n] = static_cast<Out>(sums[tiles]);
 }
 
 template <class Out>
-__global__ void scan_tiles(CountSource src, unsigned long long n, const unsigned long long* sums,
-                           Out* out) {
+__global__ void scan_tiles(CountSource src, const unsigned long long* sums, Out* out) {
   __shared__ unsigned long long warp_excl[kBlock / 32];
   const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  const unsigned long long n = src.n();
   for (unsigned long long b = blockIdx.x; b * kScanTile < n; b += gridDim.x) {
     const unsigned long long i0 =
         b * kScanTile + static_cast<unsigned long long>(threadIdx.x) * kScanItems;
@@ -411,7 +418,7 @@ __global__ void scan_tiles(CountSource src, unsigned long long n, const unsigned
     unsigned long long local = 0;
 #pragma unroll
     for (unsigned k = 0; k < kScanItems; ++k) {
-      v[k] = i0 + k < n ? src(i0 + k) : 0u;
+      v[k] = i0 + k < n ? src.cnt[i0 + k] : 0u;
       local += v[k];
     }
     const unsigned long long incl = warp_inclusive_scan64(local, lane);
@@ -435,14 +442,16 @@ __global__ void scan_tiles(CountSource src, unsigned long long n, const unsigned
 
 unsigned long long scan_tile_count(unsigned long long n) { return (n + kScanTile - 1) / kScanTile; }
 
-__global__ void plan_frames(Geometry g, const unsigned* pos, const unsigned* cnt,
-                            unsigned long long* eoff, unsigned long long limit,
-                            unsigned long long capacity, unsigned long long max_edges,
-                            cuda::Outcome* oc, unsigned long long* usable) {
+// Up to 1024 threads (its one-block scan: 16 counts a thread per round, so
+// 23,000 LiDAR nodes take 2 rounds, not 6).
+__global__ void __launch_bounds__(1024)
+    plan_frames(Geometry g, const unsigned* pos, const unsigned* cnt, unsigned long long* eoff,
+                unsigned long long limit, unsigned long long capacity, unsigned long long max_edges,
+                cuda::Outcome* oc, unsigned long long* usable) {
   __shared__ unsigned long long fit_end;
   __shared__ unsigned failed;
   const unsigned nodes = pos[g.P];
-  if (cnt != nullptr) block_scan(cnt, nodes, eoff);
+  if (cnt != nullptr) block_scan<16>(cnt, nodes, eoff);
   if (threadIdx.x == 0) {
     fit_end = 0;
     failed = 0;
@@ -677,19 +686,18 @@ unsigned grid_for(unsigned long long items, int sms) {
       std::max<unsigned long long>(1, std::min<unsigned long long>(want, 8ull * sms)));
 }
 
-// Exclusive scan of src(0 .. n) into out[0 .. n] (out[n] = the total);
-// sums: scan_tile_count(n) + 1 tile sums.
+// Exclusive scan of src's items into out[0 .. n] (out[n] = the total), n as
+// the device says (at most src.max); sums: scan_tile_count(src.max) + 1 tile
+// sums. The grids are sized for src.max; blocks past n have nothing to do.
 template <class Out>
-Status count_scan(CountSource src, unsigned long long n, unsigned long long* sums, Out* out,
-                  int sms, cudaStream_t stream) {
-  const unsigned long long tiles = scan_tile_count(n);
+Status count_scan(CountSource src, unsigned long long* sums, Out* out, int sms,
+                  cudaStream_t stream) {
+  const unsigned long long tiles = scan_tile_count(src.max);
   const unsigned grid = static_cast<unsigned>(
       std::max<unsigned long long>(1, std::min<unsigned long long>(tiles, 8ull * sms)));
-  VHX_TRY(
-      launch("scan_tile_sums", scan_tile_sums, dim3(grid), dim3(kBlock), 0, stream, src, n, sums));
-  VHX_TRY(
-      launch("scan_sums", scan_sums<Out>, dim3(1), dim3(1024), 0, stream, sums, tiles, out + n));
-  return launch("scan_tiles", scan_tiles<Out>, dim3(grid), dim3(kBlock), 0, stream, src, n,
+  VHX_TRY(launch("scan_tile_sums", scan_tile_sums, dim3(grid), dim3(kBlock), 0, stream, src, sums));
+  VHX_TRY(launch("scan_sums", scan_sums<Out>, dim3(1), dim3(1024), 0, stream, src, sums, out));
+  return launch("scan_tiles", scan_tiles<Out>, dim3(grid), dim3(kBlock), 0, stream, src,
                 static_cast<const unsigned long long*>(sums), out);
 }
 
@@ -767,7 +775,7 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   const bool direct = sg.count <= kDirectSegs;
   unsigned long long* tile_sums = static_cast<unsigned long long*>(w.scan_temp);
   if (!direct) {
-    VHX_TRY(count_scan(CountSource{seg_cnt, nullptr}, sg.count, tile_sums, seg_off, sms, stream));
+    VHX_TRY(count_scan(CountSource{seg_cnt, nullptr, sg.count}, tile_sums, seg_off, sms, stream));
   }
   const unsigned scatter_grid = static_cast<unsigned>(
       std::min<unsigned long long>((sg.count + kSegsPerBlock - 1) / kSegsPerBlock, 0x7fffffffull));
@@ -781,11 +789,11 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   VHX_TRY(launch("count_edges", count_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
                  win, w.pos, w.node_pix, w.node_d, w.node_rgb, w.cnt));
   // Few pixels: plan_frames scans the node counts in its one block; many:
-  // count_scan scans them (over every pixel, a node or not: the node count
-  // is known only on the device).
+  // count_scan scans them, over the nodes only (their number, pos[P], is
+  // known only on the device; the grids are sized for every pixel a node).
   const bool one_block = g.P <= kBlockScanPixels;
   if (!one_block) {
-    VHX_TRY(count_scan(CountSource{w.cnt, w.pos + g.P}, g.P, tile_sums, w.eoff, sms, stream));
+    VHX_TRY(count_scan(CountSource{w.cnt, w.pos + g.P, g.P}, tile_sums, w.eoff, sms, stream));
   }
   VHX_TRY(launch("plan_frames", plan_frames, dim3(1), dim3(one_block ? 1024 : 256), 0, stream, g,
                  static_cast<const unsigned*>(w.pos),
