@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# A short device call that compares benchmark binaries on one GPU and checks
-# the first one: each binary runs the CUDA benchmarks twice, interleaved
-# (A B C A B C: the spread between a binary's two runs is the noise the
-# differences are read against), then the GPU tests of the build in
-# .devcarry/build (its stereo and scan cases), racecheck and memcheck of
-# them, within TOTAL seconds.
+# A short device call that compares benchmark binaries on one GPU, each
+# run twice, interleaved (A B C A B C: the spread between a binary's two
+# runs is the noise the differences are read against), then checks the
+# build in .devcarry/build: its CUDA test cases of vhx_tests, the stereo
+# and scan cases of vhx_cuda_tests, racecheck of the stereo and graph cases
+# and memcheck of them, within TOTAL seconds.
 #
 #   TOTAL=170 bash scripts/device-ab.sh new:.devcarry/build/bench/vhx_bench \
 #     old:.devcarry/old/vhx_bench alt:.devcarry/alt/vhx_bench
@@ -44,8 +44,8 @@ grep -E "FAILED|Failure" -A6 "$LOG"/vhx_*tests.log | head -30
 pack tests
 r=$(( $(left) - 30 )); [ $r -ge 10 ] || r=1
 VHX_TEST_QUICK=1 timeout $r compute-sanitizer --tool racecheck --error-exitcode 9 $B/tests/vhx_tests \
-  --gtest_brief=1 --gtest_filter='*Stereo*cuda*' > "$LOG/racecheck-stereo.log" 2>&1
-echo "racecheck (stereo) rc=$? (limit $r s)"; tail -2 "$LOG/racecheck-stereo.log"
+  --gtest_brief=1 --gtest_filter='*Stereo*cuda*:*GraphRules*cuda*' > "$LOG/racecheck-stereo.log" 2>&1
+echo "racecheck (stereo, graph) rc=$? (limit $r s)"; tail -2 "$LOG/racecheck-stereo.log"
 r=$(( $(left) - 12 )); [ $r -ge 10 ] || r=1
 VHX_TEST_QUICK=1 timeout $r compute-sanitizer --tool memcheck --error-exitcode 9 $B/tests/vhx_tests \
   --gtest_brief=1 --gtest_filter='*Stereo*cuda*:*GraphRules*cuda*' > "$LOG/memcheck-core.log" 2>&1
