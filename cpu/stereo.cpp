@@ -1,11 +1,20 @@
 // CPU reference of the guided semi-global matcher (include/vhx/stereo.h has
 // the formulas; core/detail/stereo_math.h the arithmetic both backends share).
 // Written for clarity: one frame at a time, a full cost volume, one path at a
-// time.
+// time. The inner loops over the disparities are kept free of branches and
+// aliasing so that the compiler vectorises them; their integer results are
+// the formulas' (the tests check them against a direct evaluation).
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <new>
 #include <vector>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "detail/stereo_checks.h"
 #include "detail/stereo_math.h"
@@ -38,25 +47,93 @@ std::vector<std::uint64_t> census(const ImageView& img, int f) {
   return out;
 }
 
+constexpr int kBig = 1 << 20;  // "no neighbour": larger than any L + P1
+
+// An uninitialised array of n values for the path sums (120 MB for KITTI at
+// D = 128), freshly mapped by every call: on Linux it asks for transparent
+// huge pages, so touching it first costs one fault per 2 MiB, not per 4 KiB
+// (the faults were a third of a KITTI frame's time). Throws std::bad_alloc.
+template <class T>
+class Buffer {
+ public:
+  explicit Buffer(std::size_t n) {
+    constexpr std::size_t kHuge = std::size_t{2} << 20;
+    const std::size_t bytes = (std::max<std::size_t>(n * sizeof(T), 1) + kHuge - 1) / kHuge * kHuge;
+    p_ = static_cast<T*>(std::aligned_alloc(kHuge, bytes));
+    if (p_ == nullptr) throw std::bad_alloc();
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+    madvise(p_, bytes, MADV_HUGEPAGE);  // advice only: without it, 4 KiB pages
+#endif
+  }
+  ~Buffer() { std::free(p_); }
+  Buffer(const Buffer&) = delete;
+  Buffer& operator=(const Buffer&) = delete;
+  T& operator[](std::size_t i) { return p_[i]; }
+
+ private:
+  T* p_ = nullptr;
+};
+
+// One pixel of a path: L(p, d) from the pixel's costs c and the previous
+// pixel's L (lq, with minimum m; null on the path's first pixel), into lp;
+// the path's L added to the sums s (or stored, on the first path). Returns
+// the minimum of L(p, .). D >= 1.
+int path_pixel(const std::uint8_t* __restrict c, const std::uint16_t* __restrict lq, int m, int p1,
+               int p2, int D, bool first_path, std::uint16_t* __restrict lp,
+               std::uint16_t* __restrict s) {
+  int mn = kBig;
+  auto put = [&](int d, int v) {
+    lp[d] = static_cast<std::uint16_t>(v);
+    mn = std::min(mn, v);
+    s[d] = static_cast<std::uint16_t>(first_path ? v : s[d] + v);
+  };
+  if (lq == nullptr) {
+    for (int d = 0; d < D; ++d) put(d, c[d]);
+    return mn;
+  }
+  if (D == 1) {
+    put(0, sgm_step(c[0], lq[0], kBig, kBig, m, p1, p2));
+    return mn;
+  }
+  put(0, sgm_step(c[0], lq[0], kBig, lq[1], m, p1, p2));
+  for (int d = 1; d < D - 1; ++d) put(d, sgm_step(c[d], lq[d], lq[d - 1], lq[d + 1], m, p1, p2));
+  put(D - 1, sgm_step(c[D - 1], lq[D - 1], lq[D - 2], kBig, m, p1, p2));
+  return mn;
+}
+
+// argmin over d of s[d], the smallest d among equal minima, as the key
+// s[d] * 256 + d (D <= 256).
+int winner_key(const std::uint16_t* __restrict s, int D) {
+  int key = INT_MAX;
+  for (int d = 0; d < D; ++d) key = std::min(key, static_cast<int>(s[d]) * 256 + d);
+  return key;
+}
+
 }  // namespace
 
-Status cpu_stereo_costs(const ImageView& left, const ImageView& right,
-                        const ConstHintMapView* hints, const StereoOptions& o, int f,
-                        std::vector<std::uint8_t>* cost_out, std::uint64_t* guided) {
+namespace {
+
+// Frame f's guided costs into cost[0 .. rows * cols * D); returns the number
+// of hinted pixels.
+std::uint64_t costs_into(const ImageView& left, const ImageView& right,
+                         const ConstHintMapView* hints, const StereoOptions& o, int f,
+                         std::uint8_t* cost) {
   const int rows = left.rows, cols = left.cols, D = o.max_disparity;
-  const std::size_t P = static_cast<std::size_t>(rows) * cols;
   const std::vector<int> table = gsm_table(o.gsm_c);
   const std::vector<std::uint64_t> cl = census(left, f), cr = census(right, f);
-  std::vector<std::uint8_t>& cost = *cost_out;
-  cost.resize(P * D);
   std::uint64_t n = 0;
   for (int y = 0; y < rows; ++y) {
     const float* hrow = hints != nullptr ? hints->row(f, y) : nullptr;
     for (int x = 0; x < cols; ++x) {
       const std::size_t p = static_cast<std::size_t>(y) * cols + x;
       std::uint8_t* c = &cost[p * D];
-      for (int d = 0; d < D; ++d)
-        c[d] = static_cast<std::uint8_t>(x - d < 0 ? kCostMax : census_cost(cl[p], cr[p - d]));
+      // d <= x: the right pixel x - d exists; beyond, the maximum cost.
+      const std::uint64_t code = cl[p];
+      const std::uint64_t* rp = &cr[p];
+      const int inside = std::min(D, x + 1);
+      for (int d = 0; d < inside; ++d)
+        c[d] = static_cast<std::uint8_t>(census_cost(code, rp[-static_cast<std::ptrdiff_t>(d)]));
+      for (int d = inside; d < D; ++d) c[d] = static_cast<std::uint8_t>(kCostMax);
       if (hrow == nullptr || o.guidance == StereoGuidance::kNone || !is_hint(hrow[x])) continue;
       const float h = hrow[x];
       ++n;
@@ -71,6 +148,16 @@ Status cpu_stereo_costs(const ImageView& left, const ImageView& right,
       }
     }
   }
+  return n;
+}
+
+}  // namespace
+
+Status cpu_stereo_costs(const ImageView& left, const ImageView& right,
+                        const ConstHintMapView* hints, const StereoOptions& o, int f,
+                        std::vector<std::uint8_t>* cost, std::uint64_t* guided) {
+  cost->resize(static_cast<std::size_t>(left.rows) * left.cols * o.max_disparity);
+  const std::uint64_t n = costs_into(left, right, hints, o, f, cost->data());
   if (guided != nullptr) *guided = n;
   return Status::Ok();
 }
@@ -81,19 +168,15 @@ Status cpu_stereo_match(const ImageView& left, const ImageView& right,
   const int rows = left.rows, cols = left.cols, D = o.max_disparity;
   const std::size_t P = static_cast<std::size_t>(rows) * cols;
   StereoStats sum;
-  std::vector<std::uint8_t> cost;
-  std::vector<std::uint16_t> S(P * D);
+  Buffer<std::uint8_t> cost(P * D);
+  // Not zero-filled: the first path stores its L, the others add theirs.
+  Buffer<std::uint16_t> S(P * D);
   std::vector<std::uint16_t> prev(static_cast<std::size_t>(cols) * D), cur(prev.size());
   std::vector<int> prev_min(cols), cur_min(cols);
   std::vector<int> d16(P), dright(P);
   for (int f = 0; f < left.frames; ++f) {
-    std::uint64_t guided = 0;
-    Status s = cpu_stereo_costs(left, right, hints, o, f, &cost, &guided);
-    if (!s.ok()) return s;
-    sum.guided += guided;
+    sum.guided += costs_into(left, right, hints, o, f, &cost[0]);
     // Aggregation.
-    std::fill(S.begin(), S.end(), std::uint16_t{0});
-    const int big = 1 << 20;
     for (int k = 0; k < o.paths; ++k) {
       int dx, dy;
       path_direction(k, &dx, &dy);
@@ -116,22 +199,8 @@ Status cpu_stereo_match(const ImageView& left, const ImageView& right,
           const int p2 =
               first ? o.p2
                     : path_p2(o.p1, o.p2, o.adaptive_p2, left.row(f, y)[x], left.row(f, qy)[qx]);
-          std::uint16_t* lp = &cur[static_cast<std::size_t>(x) * D];
-          int mn = big;
-          for (int d = 0; d < D; ++d) {
-            const int c = cost[p * D + d];
-            int v;
-            if (first) {
-              v = c;
-            } else {
-              const int lo = d > 0 ? lq[d - 1] : big, hi = d + 1 < D ? lq[d + 1] : big;
-              v = sgm_step(c, lq[d], lo, hi, m, o.p1, p2);
-            }
-            lp[d] = static_cast<std::uint16_t>(v);
-            mn = std::min(mn, v);
-            S[p * D + d] = static_cast<std::uint16_t>(S[p * D + d] + v);
-          }
-          cur_min[x] = mn;
+          cur_min[x] = path_pixel(&cost[p * D], lq, m, o.p1, p2, D, k == 0,
+                                  &cur[static_cast<std::size_t>(x) * D], &S[p * D]);
         }
         if (dy != 0) {
           prev.swap(cur);
@@ -139,20 +208,32 @@ Status cpu_stereo_match(const ImageView& left, const ImageView& right,
         }
       }
     }
-    // Winner, sub-pixel, right winner.
+    // Winner and sub-pixel: the smallest d of the minimum sum.
     for (std::size_t p = 0; p < P; ++p) {
       const std::uint16_t* s = &S[p * D];
-      int best = 0;
-      for (int d = 1; d < D; ++d)
-        if (s[d] < s[best]) best = d;
+      const int best = winner_key(s, D) & 255;
       d16[p] = (best > 0 && best < D - 1)
                    ? subpixel16(best, s[best - 1], s[best], s[best + 1], o.subpixel)
                    : 16 * best;
-      const int x = static_cast<int>(p % cols);
-      int rbest = 0;
-      for (int d = 1; d < D && x + d < cols; ++d)
-        if (S[(p + d) * D + d] < S[(p + rbest) * D + rbest]) rbest = d;
-      dright[p] = rbest;
+    }
+    // The right image's winner at x: the smallest d of the minimum of
+    // S(x + d, d) over x + d < cols. Visiting the pixels q = x + d of a row
+    // in order reads S one pixel at a time (not one pixel per disparity) and
+    // offers each x its d in increasing order.
+    std::vector<int> rkey(cols);
+    for (int y = 0; y < rows; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * cols;
+      std::fill(rkey.begin(), rkey.end(), INT_MAX);
+      for (int q = 0; q < cols; ++q) {
+        const std::uint16_t* s = &S[(row + q) * D];
+        int* key = &rkey[q];  // key[-d]: the pixel x = q - d
+        const int dn = std::min(D, q + 1);
+        for (int d = 0; d < dn; ++d) {
+          const int v = static_cast<int>(s[d]) * 256 + d;
+          key[-d] = std::min(key[-d], v);
+        }
+      }
+      for (int x = 0; x < cols; ++x) dright[row + x] = rkey[x] & 255;
     }
     // Median, left-right check, output.
     std::uint64_t valid = 0;

@@ -21,8 +21,19 @@ constexpr int kGsmTable = 1024;                       // entries of the GSM tabl
 VHX_HD int popcount64(std::uint64_t v) {
 #if defined(__CUDA_ARCH__)
   return __popcll(v);
-#else
+#elif defined(__POPCNT__) || defined(__aarch64__)
   return __builtin_popcountll(v);
+#else
+  // Without a popcount instruction (x86-64 baseline) GCC calls libgcc for
+  // the builtin; this inline form is the same count and lets the cost loop
+  // vectorise (no 64-bit multiply, which SSE2 lacks).
+  v = v - ((v >> 1) & 0x5555555555555555ull);
+  v = (v & 0x3333333333333333ull) + ((v >> 2) & 0x3333333333333333ull);
+  v = (v + (v >> 4)) & 0x0f0f0f0f0f0f0f0full;
+  v += v >> 8;
+  v += v >> 16;
+  v += v >> 32;
+  return static_cast<int>(v & 0x7f);
 #endif
 }
 
