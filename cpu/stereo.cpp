@@ -49,10 +49,11 @@ std::vector<std::uint64_t> census(const ImageView& img, int f) {
 
 constexpr int kBig = 1 << 20;  // "no neighbour": larger than any L + P1
 
-// An uninitialised array of n values for the path sums (120 MB for KITTI at
-// D = 128), freshly mapped by every call: on Linux it asks for transparent
-// huge pages, so touching it first costs one fault per 2 MiB, not per 4 KiB
-// (the faults were a third of a KITTI frame's time). Throws std::bad_alloc.
+// An uninitialised array of n values for the costs and the path sums (60 and
+// 120 MB for KITTI at D = 128), freshly mapped by every call: on Linux it
+// asks for transparent huge pages, so touching it first costs one fault per
+// 2 MiB, not per 4 KiB (the faults were a third of a KITTI frame's time).
+// Throws std::bad_alloc.
 template <class T>
 class Buffer {
  public:
@@ -108,10 +109,6 @@ int winner_key(const std::uint16_t* __restrict s, int D) {
   for (int d = 0; d < D; ++d) key = std::min(key, static_cast<int>(s[d]) * 256 + d);
   return key;
 }
-
-}  // namespace
-
-namespace {
 
 // Frame f's guided costs into cost[0 .. rows * cols * D); returns the number
 // of hinted pixels.
