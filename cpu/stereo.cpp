@@ -102,11 +102,10 @@ int path_pixel(const std::uint8_t* __restrict c, const std::uint16_t* __restrict
   return mn;
 }
 
-// argmin over d of s[d], the smallest d among equal minima, as the key
-// s[d] * 256 + d (D <= 256).
-int winner_key(const std::uint16_t* __restrict s, int D) {
+// The winner of the sums s[0 .. D), as its key (winner_key).
+int best_key(const std::uint16_t* __restrict s, int D) {
   int key = INT_MAX;
-  for (int d = 0; d < D; ++d) key = std::min(key, static_cast<int>(s[d]) * 256 + d);
+  for (int d = 0; d < D; ++d) key = std::min(key, winner_key(s[d], d));
   return key;
 }
 
@@ -208,7 +207,7 @@ Status cpu_stereo_match(const ImageView& left, const ImageView& right,
     // Winner and sub-pixel: the smallest d of the minimum sum.
     for (std::size_t p = 0; p < P; ++p) {
       const std::uint16_t* s = &S[p * D];
-      const int best = winner_key(s, D) & 255;
+      const int best = key_disparity(best_key(s, D));
       d16[p] = (best > 0 && best < D - 1)
                    ? subpixel16(best, s[best - 1], s[best], s[best + 1], o.subpixel)
                    : 16 * best;
@@ -226,11 +225,10 @@ Status cpu_stereo_match(const ImageView& left, const ImageView& right,
         int* key = &rkey[q];  // key[-d]: the pixel x = q - d
         const int dn = std::min(D, q + 1);
         for (int d = 0; d < dn; ++d) {
-          const int v = static_cast<int>(s[d]) * 256 + d;
-          key[-d] = std::min(key[-d], v);
+          key[-d] = std::min(key[-d], winner_key(s[d], d));
         }
       }
-      for (int x = 0; x < cols; ++x) dright[row + x] = rkey[x] & 255;
+      for (int x = 0; x < cols; ++x) dright[row + x] = key_disparity(rkey[x]);
     }
     // Median, left-right check, output.
     std::uint64_t valid = 0;

@@ -203,18 +203,17 @@ __global__ void winner_kernel(Dims g, const std::uint16_t* S, bool subpixel, int
   const std::size_t base = static_cast<std::size_t>(p) * g.D;
   int kl = 0x7fffffff, kr = 0x7fffffff;
   for (int d = static_cast<int>(lane); d < g.D; d += 32) {
-    kl = min(kl, static_cast<int>(S[base + d]) * 256 + d);
-    if (x + d < g.cols)
-      kr = min(kr, static_cast<int>(S[(static_cast<std::size_t>(p) + d) * g.D + d]) * 256 + d);
+    kl = min(kl, winner_key(S[base + d], d));
+    if (x + d < g.cols) kr = min(kr, winner_key(S[(static_cast<std::size_t>(p) + d) * g.D + d], d));
   }
   kl = warp_min(kl);
   kr = warp_min(kr);
   if (lane == 0) {
-    const int best = kl & 255;
+    const int best = key_disparity(kl);
     d16[p] = (best > 0 && best < g.D - 1) ? subpixel16(best, S[base + best - 1], S[base + best],
                                                        S[base + best + 1], subpixel)
                                           : 16 * best;
-    dright[p] = kr & 255;
+    dright[p] = key_disparity(kr);
   }
 }
 

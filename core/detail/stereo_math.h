@@ -83,6 +83,12 @@ VHX_HD int sgm_step(int c, int prev, int prev_lo, int prev_hi, int m, int p1, in
   return c + best - m;
 }
 
+// The winner's order, on both images: the smallest sum, then the smallest
+// disparity among equal sums. As one integer to minimise (sums < 2^16,
+// D <= 256): the key s * 256 + d, whose disparity is key_disparity(key).
+VHX_HD int winner_key(int s, int d) { return s * 256 + d; }
+VHX_HD int key_disparity(int key) { return key & 255; }
+
 // floor(a / b) for b > 0.
 VHX_HD int floor_div_int(int a, int b) {
   const int q = a / b;
