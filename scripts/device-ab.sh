@@ -15,15 +15,10 @@ set -u
 T0=$(date +%s)
 TOTAL=${TOTAL:-170}
 left() { echo $(( T0 + TOTAL - $(date +%s) )); }
-OUT=${OUT:-/tmp/vhx-out}
-LOG=${LOG:-/tmp/vhx-logs}
-mkdir -p "$OUT" "$LOG"
-B=.devcarry/build
-export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-}
-export VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
+. scripts/device-env.sh
 F=${BENCH_FILTER:-'(stereo|graph|linear)/cuda'}
 [ $# -ge 1 ] || { echo "usage: $0 tag:binary [tag:binary ...]" >&2; exit 2; }
-pack() { tar czf "$OUT/logs.tgz" -C "$LOG" . 2>/dev/null; echo "=== $* ($(( $(date +%s) - T0 )) s)"; }
+pack() { pack_logs; echo "=== $* ($(( $(date +%s) - T0 )) s)"; }
 nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm --format=csv | tee "$LOG/machine.txt"
 tags=()
 for run in 1 2; do

@@ -4,16 +4,8 @@
 # and the benchmarks, from a build made elsewhere (carried in .devcarry/).
 # Logs go to $LOG, packed into $OUT/logs.tgz. Each step is time-boxed; set SKIP_<STEP>=1 to leave one out.
 set -u
-OUT=${OUT:-/tmp/vhx-out}
-# The device tool brings back at most 8 files from $OUT: the logs are written
-# to $LOG and packed into $OUT/logs.tgz after every step, so that a run cut
-# off part-way still returns what it had.
-LOG=${LOG:-/tmp/vhx-logs}
-mkdir -p "$OUT" "$LOG"
-B=.devcarry/build
-export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-}
-export VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
-step() { tar czf "$OUT/logs.tgz" -C "$LOG" . 2>/dev/null; echo "=== $* ($(date +%T))"; }
+. scripts/device-env.sh
+step() { pack_logs; echo "=== $* ($(date +%T))"; }
 {
   step machine
   nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm --format=csv
