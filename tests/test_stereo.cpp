@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "detail/stereo_checks.h"
+#include "detail/stereo_math.h"
 #include "test_util.h"
 #include "vhx/stereo.h"
 
@@ -189,6 +190,27 @@ HintMap random_stereo_hints(std::mt19937& rng, const HintMap& gt, double density
       if (u(rng) < density)
         h.at(y, x) = gt.at(y, x) + std::uniform_real_distribution<float>(-0.7f, 0.7f)(rng) + 0.01f;
   return h;
+}
+
+// The census cost's popcount (inline where the target has no popcount
+// instruction) against counting the bits one by one.
+TEST(StereoReference, PopcountCountsEveryBit) {
+  auto bits = [](std::uint64_t v) {
+    int n = 0;
+    for (int i = 0; i < 64; ++i) n += static_cast<int>((v >> i) & 1u);
+    return n;
+  };
+  std::vector<std::uint64_t> vs = {0,
+                                   ~std::uint64_t{0},
+                                   0x8000000000000000ull,
+                                   1,
+                                   0x5555555555555555ull,
+                                   0xaaaaaaaaaaaaaaaaull,
+                                   0x3fffffffffffffffull};
+  for (int i = 0; i < 64; ++i) vs.push_back(std::uint64_t{1} << i);
+  std::mt19937_64 rng(64);
+  for (int i = 0; i < 10000; ++i) vs.push_back(rng() & rng());
+  for (std::uint64_t v : vs) ASSERT_EQ(vhx::detail::popcount64(v), bits(v)) << std::hex << v;
 }
 
 TEST(StereoReference, EqualsABruteForceEvaluationOfItsFormulas) {
