@@ -10,7 +10,8 @@
 #     old:.devcarry/old/vhx_bench alt:.devcarry/alt/vhx_bench
 #
 # Prints a table of real time (us) per case and run; logs in $OUT/logs.tgz.
-# BENCH_FILTER (default '(stereo|graph|linear)/cuda') picks the cases.
+# BENCH_FILTER (default '(stereo|graph|linear)/cuda') picks the cases;
+# PROFILE adds ncu per-kernel times (below).
 set -u
 T0=$(date +%s)
 TOTAL=${TOTAL:-170}
@@ -31,6 +32,22 @@ for run in 1 2; do
   done
 done
 pack bench
+# PROFILE="tag:filter ...": per-kernel times (ncu) of those cases, for the
+# binary of that tag.
+for pf in ${PROFILE:-}; do
+  ptag=${pf%%:*} pfil=${pf#*:}
+  for pair in "$@"; do
+    [ "${pair%%:*}" = "$ptag" ] && ncu_kernels "$ptag" "${pair#*:}" "$pfil"
+  done
+done
+# PROFILE_DETAIL="tag:filter:kernel_regex ...": where those kernels' time goes.
+for pd in ${PROFILE_DETAIL:-}; do
+  dtag=${pd%%:*} rest=${pd#*:}; dfil=${rest%%:*} dk=${rest#*:}
+  for pair in "$@"; do
+    [ "${pair%%:*}" = "$dtag" ] && ncu_detail "$dtag" "${pair#*:}" "$dfil" "$dk"
+  done
+done
+[ -n "${PROFILE:-}${PROFILE_DETAIL:-}" ] && pack profile
 timeout 40 $B/tests/vhx_tests --gtest_filter='*cuda*:*Cuda*' > "$LOG/vhx_tests.log" 2>&1
 echo "vhx_tests (CUDA cases) rc=$?"; tail -2 "$LOG/vhx_tests.log"
 timeout 50 $B/tests/vhx_cuda_tests --gtest_filter='*Stereo*:*Scan*' > "$LOG/vhx_cuda_tests.log" 2>&1

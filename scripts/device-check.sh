@@ -74,25 +74,7 @@ if [ "${SKIP_PROFILE:-1}" = 0 ]; then
     tag=${pair%%:*}; bin=${pair#*:}
     [ -x "$bin" ] || continue
     for f in ${PROFILE_FILTERS:-graph/cuda/kitti1242x375/kp600/R20/manual_time$ graph/cuda/kitti1242x375/lidar5/R8/manual_time$ graph/cuda/kitti1242x375/kp600/R20/batch64/manual_time$ linear/cuda/kitti1242x375/kp600/tiles8,16/manual_time$}; do
-      name=$(echo "$f" | tr -c 'A-Za-z0-9\n' _)
-      # A stereo case makes about 10 launches an iteration, and few
-      # iterations at this min_time: skip fewer of them.
-      skip=40; case "$f" in stereo*) skip=8 ;; esac
-      timeout ${PROFILE_TIMEOUT:-60} ncu --csv --launch-skip $skip --launch-count 24 \
-        --metrics gpu__time_duration.sum,dram__throughput.avg.pct_of_peak_sustained_elapsed,sm__throughput.avg.pct_of_peak_sustained_elapsed \
-        "$bin" --benchmark_filter="$f" --benchmark_min_time=0.01 > "$LOG/ncu-$tag-$name.csv" 2> "$LOG/ncu-$tag-$name.err"
-      echo "ncu $tag $f rc=$?"
-      python3 - "$LOG/ncu-$tag-$name.csv" <<'PY'
-import csv, sys, collections
-rows = [r for r in csv.reader(open(sys.argv[1])) if len(r) > 10]
-if not rows: sys.exit()
-h = rows[0]; k = h.index("Kernel Name"); m = h.index("Metric Name"); v = h.index("Metric Value"); i = h.index("ID")
-agg = collections.OrderedDict()
-for r in rows[1:]:
-    agg.setdefault((r[k][:40], r[m]), []).append(float(r[v].replace(",", "")))
-for (kn, mn), vals in agg.items():
-    print(f"  {kn:40s} {mn[:28]:28s} n={len(vals):2d} median={sorted(vals)[len(vals)//2]:.1f}")
-PY
+      ncu_kernels "$tag" "$bin" "$f"
     done
   done
 fi
