@@ -336,6 +336,46 @@ TEST_P(StereoBackends, EqualTheCpuOnRandomPairs) {
   }
 }
 
+// The largest path sums the options allow: P2 = 1024 and range guidance that
+// sets every cost but one to 255, the hinted disparity jumping between the
+// ends of the range from pixel to pixel, so that L reaches 255 + P2 along
+// every path and the 8 paths' sums reach about 10,000. The CUDA kernels add
+// the paths' 16-bit sums as fields of wider words, which is exact only while
+// no sum carries out of its 16 bits: this checks every backend against the
+// formulas evaluated in unbounded integers, at every lane layout
+// (K = ceil(D / 32) with and without vector sums).
+TEST_P(StereoBackends, EqualTheFormulasAtTheLargestSums) {
+  std::mt19937 rng(97);
+  for (const int D : {2, 7, 33, 128, 256}) {
+    const int rows = 5, cols = D + 14;
+    const Pair p = random_pair(rng, rows, cols, D);
+    HintMap hints(rows, cols);
+    for (int y = 0; y < rows; ++y)
+      for (int x = 0; x < cols; ++x)
+        hints.at(y, x) = (x + y) % 2 != 0 ? 1.f : static_cast<float>(D - 1);
+    StereoOptions o;
+    o.max_disparity = D;
+    o.paths = 8;
+    o.p1 = 1000;
+    o.p2 = 1024;
+    o.adaptive_p2 = false;
+    o.guidance = StereoGuidance::kRange;
+    o.range_delta = 0.f;
+    o.lr_tolerance = -1;
+    o.median = false;
+    HintMap out(rows, cols, -5.f);
+    const vhx::ImageView l = p.left.view(), r = p.right.view();
+    const vhx::ConstHintMapView hv = hints.view();
+    const vhx::Status s = vhx::stereo_match(l, r, &hv, out.view(), o, nullptr, backend());
+    ASSERT_TRUE(s.ok()) << s.to_string();
+    const std::vector<float> want = brute_force(p.left, p.right, &hints, o);
+    for (int y = 0; y < rows; ++y)
+      for (int x = 0; x < cols; ++x)
+        ASSERT_EQ(out.at(y, x), want[static_cast<std::size_t>(y) * cols + x])
+            << "pixel (" << y << "," << x << ") D=" << D;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, StereoBackends, testing::ValuesIn(vhx_test::built_backends()),
                          vhx_test::backend_param_name);
 
