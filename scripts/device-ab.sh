@@ -31,37 +31,7 @@ for run in 1 2; do
     echo "bench $tag ($bin) rc=$?"
   done
 done
-pack bench
-# PROFILE="tag:filter ...": per-kernel times (ncu) of those cases, for the
-# binary of that tag.
-for pf in ${PROFILE:-}; do
-  ptag=${pf%%:*} pfil=${pf#*:}
-  for pair in "$@"; do
-    [ "${pair%%:*}" = "$ptag" ] && ncu_kernels "$ptag" "${pair#*:}" "$pfil"
-  done
-done
-# PROFILE_DETAIL="tag:filter:kernel_regex ...": where those kernels' time goes.
-for pd in ${PROFILE_DETAIL:-}; do
-  dtag=${pd%%:*} rest=${pd#*:}; dfil=${rest%%:*} dk=${rest#*:}
-  for pair in "$@"; do
-    [ "${pair%%:*}" = "$dtag" ] && ncu_detail "$dtag" "${pair#*:}" "$dfil" "$dk"
-  done
-done
-[ -n "${PROFILE:-}${PROFILE_DETAIL:-}" ] && pack profile
-timeout 40 $B/tests/vhx_tests --gtest_filter='*cuda*:*Cuda*' > "$LOG/vhx_tests.log" 2>&1
-echo "vhx_tests (CUDA cases) rc=$?"; tail -2 "$LOG/vhx_tests.log"
-timeout 50 $B/tests/vhx_cuda_tests --gtest_filter='*Stereo*:*Scan*' > "$LOG/vhx_cuda_tests.log" 2>&1
-echo "vhx_cuda_tests (stereo, scans) rc=$?"; tail -2 "$LOG/vhx_cuda_tests.log"
-grep -E "FAILED|Failure" -A6 "$LOG"/vhx_*tests.log | head -30
-pack tests
-r=$(( $(left) - 30 )); [ $r -ge 10 ] || r=1
-VHX_TEST_QUICK=1 timeout $r compute-sanitizer --tool racecheck --error-exitcode 9 $B/tests/vhx_tests \
-  --gtest_brief=1 --gtest_filter='*Stereo*cuda*:*GraphRules*cuda*' > "$LOG/racecheck-stereo.log" 2>&1
-echo "racecheck (stereo, graph) rc=$? (limit $r s)"; tail -2 "$LOG/racecheck-stereo.log"
-r=$(( $(left) - 12 )); [ $r -ge 10 ] || r=1
-VHX_TEST_QUICK=1 timeout $r compute-sanitizer --tool memcheck --error-exitcode 9 $B/tests/vhx_tests \
-  --gtest_brief=1 --gtest_filter='*Stereo*cuda*:*GraphRules*cuda*' > "$LOG/memcheck-core.log" 2>&1
-echo "memcheck rc=$? (limit $r s)"; tail -2 "$LOG/memcheck-core.log"
+table() {
 python3 - "$LOG" "${tags[@]}" <<'PY'
 import json, sys
 log, tags = sys.argv[1], sys.argv[2:]
@@ -79,4 +49,37 @@ print("case".ljust(58) + "".join(t.rjust(9) for t in tags))
 for k in runs[tags[0]]:
     print(k[:58].ljust(58) + "".join(f"{runs[t][k]:9.1f}" if k in runs[t] else " " * 9 for t in tags))
 PY
+}
+table
+pack bench
+timeout 40 $B/tests/vhx_tests --gtest_filter='*cuda*:*Cuda*' > "$LOG/vhx_tests.log" 2>&1
+echo "vhx_tests (CUDA cases) rc=$?"; tail -2 "$LOG/vhx_tests.log"
+timeout 50 $B/tests/vhx_cuda_tests --gtest_filter='*Stereo*:*Scan*' > "$LOG/vhx_cuda_tests.log" 2>&1
+echo "vhx_cuda_tests (stereo, scans) rc=$?"; tail -2 "$LOG/vhx_cuda_tests.log"
+grep -E "FAILED|Failure" -A6 "$LOG"/vhx_*tests.log | head -30
+pack tests
+# PROFILE="tag:filter ...": per-kernel times (ncu) of those cases, for the
+# binary of that tag.
+for pf in ${PROFILE:-}; do
+  ptag=${pf%%:*} pfil=${pf#*:}
+  for pair in "$@"; do
+    [ "${pair%%:*}" = "$ptag" ] && ncu_kernels "$ptag" "${pair#*:}" "$pfil"
+  done
+done
+# PROFILE_DETAIL="tag:filter:kernel_regex ...": where those kernels' time goes.
+for pd in ${PROFILE_DETAIL:-}; do
+  dtag=${pd%%:*} rest=${pd#*:}; dfil=${rest%%:*} dk=${rest#*:}
+  for pair in "$@"; do
+    [ "${pair%%:*}" = "$dtag" ] && ncu_detail "$dtag" "${pair#*:}" "$dfil" "$dk"
+  done
+done
+[ -n "${PROFILE:-}${PROFILE_DETAIL:-}" ] && pack profile
+r=$(( $(left) - 30 )); [ $r -ge 10 ] || r=1
+VHX_TEST_QUICK=1 timeout $r compute-sanitizer --tool racecheck --error-exitcode 9 $B/tests/vhx_tests \
+  --gtest_brief=1 --gtest_filter='*Stereo*cuda*:*GraphRules*cuda*' > "$LOG/racecheck-stereo.log" 2>&1
+echo "racecheck (stereo, graph) rc=$? (limit $r s)"; tail -2 "$LOG/racecheck-stereo.log"
+r=$(( $(left) - 12 )); [ $r -ge 10 ] || r=1
+VHX_TEST_QUICK=1 timeout $r compute-sanitizer --tool memcheck --error-exitcode 9 $B/tests/vhx_tests \
+  --gtest_brief=1 --gtest_filter='*Stereo*cuda*:*GraphRules*cuda*' > "$LOG/memcheck-core.log" 2>&1
+echo "memcheck rc=$? (limit $r s)"; tail -2 "$LOG/memcheck-core.log"
 pack done
