@@ -100,27 +100,23 @@ int path_pixel(const std::uint8_t* __restrict c, const std::uint16_t* __restrict
   put(D - 1, sgm_step(c[D - 1], lq[D - 1], lq[D - 2], kBig, m, p1, p2));
   // The inner disparities in 16-bit lanes (8 a 128-bit vector, where SSE2
   // has a 16-bit minimum and no 32-bit one): sgm_step's arithmetic, whose
-  // every value fits. L <= 255 + P2 <= 1279 and m <= 1279, so
-  // lq + P1 < 2303, m + P2 <= 2303, c + best <= 2558 and the sums < 2^14.
-  const std::int16_t P1 = static_cast<std::int16_t>(p1), M = static_cast<std::int16_t>(m),
-                     MP2 = static_cast<std::int16_t>(m + p2);
-  std::int16_t mn16 = static_cast<std::int16_t>(mn);
+  // every value fits in 16 bits (see sgm_step).
+  using I16 = std::int16_t;
+  const I16 P1 = static_cast<I16>(p1), P2 = static_cast<I16>(p2), M = static_cast<I16>(m);
+  I16 mn16 = static_cast<I16>(mn);
   auto inner = [&](auto add) {
     for (int d = 1; d < D - 1; ++d) {
-      const std::int16_t a = static_cast<std::int16_t>(lq[d]),
-                         b = static_cast<std::int16_t>(lq[d - 1] + P1),
-                         e = static_cast<std::int16_t>(lq[d + 1] + P1);
-      const std::int16_t best = std::min(std::min(a, b), std::min(e, MP2));
-      const std::int16_t v = static_cast<std::int16_t>(c[d] + best - M);
+      const I16 v = sgm_step<I16>(c[d], static_cast<I16>(lq[d]), static_cast<I16>(lq[d - 1]),
+                                  static_cast<I16>(lq[d + 1]), M, P1, P2);
       lp[d] = static_cast<std::uint16_t>(v);
       mn16 = std::min(mn16, v);
       s[d] = add(s[d], v);
     }
   };
   if (first_path) {
-    inner([](std::uint16_t, std::int16_t v) { return static_cast<std::uint16_t>(v); });
+    inner([](std::uint16_t, I16 v) { return static_cast<std::uint16_t>(v); });
   } else {
-    inner([](std::uint16_t o, std::int16_t v) { return static_cast<std::uint16_t>(o + v); });
+    inner([](std::uint16_t o, I16 v) { return static_cast<std::uint16_t>(o + v); });
   }
   return mn16;
 }

@@ -74,13 +74,21 @@ VHX_HD int path_p2(int p1, int p2, bool adaptive, int ip, int iq) {
 // One SGM step at one disparity: c the (guided) cost, prev the previous
 // pixel's L at d, prev_lo / prev_hi at d - 1 / d + 1 (a large value where
 // they do not exist), m the previous pixel's minimum over d.
-VHX_HD int sgm_step(int c, int prev, int prev_lo, int prev_hi, int m, int p1, int p2) {
-  int best = prev;
-  const int a = prev_lo + p1, b = prev_hi + p1, e = m + p2;
+// T: int, or a 16-bit type where every value fits (the CPU's vector lanes:
+// L <= 255 + P2 <= 1279, so prev + p1 <= 2302, m + p2 <= 2303 and
+// c + best <= 2558).
+template <class T>
+VHX_HD T sgm_step(T c, T prev, T prev_lo, T prev_hi, T m, T p1, T p2) {
+  T best = prev;
+  const T a = static_cast<T>(prev_lo + p1), b = static_cast<T>(prev_hi + p1),
+          e = static_cast<T>(m + p2);
   if (a < best) best = a;
   if (b < best) best = b;
   if (e < best) best = e;
-  return c + best - m;
+  return static_cast<T>(c + best - m);
+}
+VHX_HD int sgm_step(int c, int prev, int prev_lo, int prev_hi, int m, int p1, int p2) {
+  return sgm_step<int>(c, prev, prev_lo, prev_hi, m, p1, p2);
 }
 
 // The winner's order, on both images: the smallest sum, then the smallest
