@@ -26,7 +26,7 @@ for run in 1 2; do
   for pair in "$@"; do
     tag=${pair%%:*}$run bin=${pair#*:}
     tags+=("$tag")
-    timeout 30 "$bin" --benchmark_filter="$F" --benchmark_min_time=0.05 \
+    timeout ${BENCH_RUN_TIMEOUT:-30} "$bin" --benchmark_filter="$F" --benchmark_min_time=0.05 \
       --benchmark_out="$LOG/bench-$tag.json" --benchmark_out_format=json > "$LOG/bench-$tag.txt" 2>&1
     echo "bench $tag ($bin) rc=$?"
   done
@@ -52,11 +52,16 @@ PY
 }
 table
 pack bench
-timeout 40 $B/tests/vhx_tests --gtest_filter='*cuda*:*Cuda*' > "$LOG/vhx_tests.log" 2>&1
-echo "vhx_tests (CUDA cases) rc=$?"; tail -2 "$LOG/vhx_tests.log"
-timeout 50 $B/tests/vhx_cuda_tests --gtest_filter='*Stereo*:*Scan*' > "$LOG/vhx_cuda_tests.log" 2>&1
-echo "vhx_cuda_tests (stereo, scans) rc=$?"; tail -2 "$LOG/vhx_cuda_tests.log"
-grep -E "FAILED|Failure" -A6 "$LOG"/vhx_*tests.log | head -30
+# TEST_BUILDS: the builds whose tests run (default $B); the sanitizers below
+# run $B's.
+for tb in ${TEST_BUILDS:-$B}; do
+  tn=$(basename "$tb")
+  timeout ${TEST_TIMEOUT:-40} $tb/tests/vhx_tests --gtest_filter="${TEST_FILTER:-*cuda*:*Cuda*}" > "$LOG/vhx_tests-$tn.log" 2>&1
+  echo "$tb vhx_tests (CUDA cases) rc=$?"; tail -2 "$LOG/vhx_tests-$tn.log"
+  timeout ${TEST_TIMEOUT:-50} $tb/tests/vhx_cuda_tests --gtest_filter="${CUDA_TEST_FILTER:-*Stereo*:*Scan*}" > "$LOG/vhx_cuda_tests-$tn.log" 2>&1
+  echo "$tb vhx_cuda_tests rc=$?"; tail -2 "$LOG/vhx_cuda_tests-$tn.log"
+  grep -E "FAILED|Failure" -A6 "$LOG"/vhx_*tests-$tn.log | head -30
+done
 pack tests
 # PROFILE="tag:filter ...": per-kernel times (ncu) of those cases, for the
 # binary of that tag.
@@ -74,12 +79,20 @@ for pd in ${PROFILE_DETAIL:-}; do
   done
 done
 [ -n "${PROFILE:-}${PROFILE_DETAIL:-}" ] && pack profile
-r=$(( $(left) - 30 )); [ $r -ge 10 ] || r=1
-VHX_TEST_QUICK=1 timeout $r compute-sanitizer --tool racecheck --error-exitcode 9 $B/tests/vhx_tests \
-  --gtest_brief=1 --gtest_filter='*Stereo*cuda*:*GraphRules*cuda*' > "$LOG/racecheck-stereo.log" 2>&1
-echo "racecheck (stereo, graph) rc=$? (limit $r s)"; tail -2 "$LOG/racecheck-stereo.log"
-r=$(( $(left) - 12 )); [ $r -ge 10 ] || r=1
-VHX_TEST_QUICK=1 timeout $r compute-sanitizer --tool memcheck --error-exitcode 9 $B/tests/vhx_tests \
-  --gtest_brief=1 --gtest_filter='*Stereo*cuda*:*GraphRules*cuda*' > "$LOG/memcheck-core.log" 2>&1
-echo "memcheck rc=$? (limit $r s)"; tail -2 "$LOG/memcheck-core.log"
+# SANITIZE="tool:binary:gtest_filter ..." (default: racecheck, then memcheck,
+# of $B's stereo and graph CUDA cases); each gets an equal share of the time
+# left (less 12 s), at most SAN_LIMIT s.
+SANITIZE=${SANITIZE:-"racecheck:$B/tests/vhx_tests:*Stereo*cuda*:*GraphRules*cuda* memcheck:$B/tests/vhx_tests:*Stereo*cuda*:*GraphRules*cuda*"}
+set -f; set -- $SANITIZE; set +f
+n=$#
+for sp in "$@"; do
+  tool=${sp%%:*} rest=${sp#*:}; sbin=${rest%%:*} sfil=${rest#*:}
+  r=$(( ($(left) - 12) / n )); n=$(( n - 1 ))
+  [ $r -le ${SAN_LIMIT:-600} ] || r=${SAN_LIMIT:-600}; [ $r -ge 10 ] || r=1
+  sname=$tool-$(basename "$(dirname "$(dirname "$sbin")")")-$(basename "$sbin")
+  VHX_TEST_QUICK=1 timeout $r compute-sanitizer --tool $tool --error-exitcode 9 "$sbin" \
+    --gtest_brief=1 --gtest_filter="$sfil" > "$LOG/$sname.log" 2>&1
+  echo "$tool $sbin $sfil rc=$? (limit $r s)"; tail -2 "$LOG/$sname.log"
+  pack_logs
+done
 pack done

@@ -8,7 +8,7 @@
 OUT=${OUT:-/tmp/vhx-out}
 LOG=${LOG:-/tmp/vhx-logs}
 mkdir -p "$OUT" "$LOG"
-B=.devcarry/build
+B=${B:-.devcarry/build}  # the build whose tests run (B=.devcarry/other for another)
 export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-}
 export VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
 pack_logs() { tar czf "$OUT/logs.tgz" -C "$LOG" . 2>/dev/null; }
