@@ -165,6 +165,11 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
   for (unsigned long long b = blockIdx.x; b * kSegsPerBlock < sg.count; b += gridDim.x) {
     const unsigned long long s0 = b * kSegsPerBlock;
     const unsigned long long s = s0 + warp;
+    // The segment's values first: their loads are in flight while the block
+    // sums the counts before it.
+    unsigned f = 0, r = 0, c0 = 0;
+    float v[kPerLane];
+    if (s < sg.count) load_segment(g, in, sg, s, lane, &f, &r, &c0, v);
     unsigned base = 0;
     if (off != nullptr) {
       if (s < sg.count) base = off[s];
@@ -179,9 +184,6 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
       __syncthreads();  // part is reused by the next group of segments
     }
     if (s >= sg.count) continue;
-    unsigned f, r, c0;
-    float v[kPerLane];
-    load_segment(g, in, sg, s, lane, &f, &r, &c0, v);
     const unsigned rowpix = f * g.rc + r * static_cast<unsigned>(g.cols);
 #pragma unroll
     for (unsigned k = 0; k < kPerLane; ++k) {
@@ -618,12 +620,15 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
   auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
   bool filled = false;
   if (inside) {
+    // The three loads are independent: issued together, a pixel waits one
+    // memory latency for them, not three in a row.
     const float v = *in.at(f, r, c);
+    const std::int32_t code = fo[f].code;
+    const unsigned long long w = owner[p];
     float o = 0.f;
     if (is_hint(v)) {
       o = v;
-    } else if (fo[f].code == 0) {
-      const unsigned long long w = owner[p];
+    } else if (code == 0) {
       if (w != kIdle) {
         const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
         const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);

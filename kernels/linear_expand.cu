@@ -299,6 +299,129 @@ __global__ void fused_passes(FusedPasses t) {
   }
 }
 
+// The fused passes when the outermost tile is at most 32 x 32 (the default
+// tiling, {8, 16}, among them): a thread per pixel of the outer tile, its
+// value in a register. A line of a tile is at most 32 pixels, so its hints
+// are one 32-bit mask (built with shared-memory atomicOr); each pixel finds
+// its line's previous and next hint from the mask and interpolates from
+// them in one step, instead of a thread walking the line. The values are
+// those of interp_in_place (the same lerp_hint of the same two hints; a
+// write never lands on a hint, and every read sees the line before the
+// step), so CPU = CUDA holds as for fused_passes. A pass whose inner tiles
+// all have fewer than 3 hints skips its interpolation (it would change
+// nothing), which is most passes of sparse hints.
+constexpr int kSmallOuter = 32;
+constexpr int kSmallPitch = kSmallOuter + 1;
+
+// A segment's bits: the len bits from bit a of m (len <= 32).
+__device__ __forceinline__ unsigned segment_bits(unsigned m, int a, int len) {
+  const unsigned lo = m >> a;
+  return len >= 32 ? lo : (lo & ((1u << len) - 1u));
+}
+
+// The new value of a non-hint pixel at position p of a line segment whose
+// hints are seg (at least 2), read from `line` (stride step), or `v` when
+// interp() leaves it.
+__device__ __forceinline__ float interp_at(unsigned seg, int p, const float* line, int step,
+                                           bool extrapolate, float v) {
+  const unsigned below = seg & ((1u << p) - 1u);
+  const unsigned above = p >= 31 ? 0u : seg & ~((2u << p) - 1u);
+  if (below != 0u && above != 0u) {
+    const int prev = 31 - __clz(below), next = __ffs(above) - 1;
+    return lerp_hint(line[prev * step], line[next * step], p - prev, next - prev);
+  }
+  if (!extrapolate) return v;
+  if (above != 0u) return line[(__ffs(seg) - 1) * step];  // before the first hint
+  return line[(31 - __clz(seg)) * step];                  // after the last
+}
+
+// cnt[ti] += 1 for every thread of the block with hint set (ti: its inner
+// tile), one shared atomic per tile a warp touches.
+__device__ __forceinline__ void count_hints(bool hint, int ti, unsigned* cnt) {
+  const unsigned peers = __match_any_sync(0xffffffffu, hint ? ti : -1);
+  const unsigned lane = threadIdx.x & 31u;
+  if (hint && (__ffs(peers) - 1) == static_cast<int>(lane)) atomicAdd(&cnt[ti], __popc(peers));
+}
+
+__global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
+  __shared__ float tile[kSmallOuter * kSmallPitch];
+  __shared__ unsigned mask[kSmallOuter];
+  __shared__ unsigned cnt[kMaxInner];
+  const int K = t.passes;
+  const int S = t.tile[K - 1];
+  const unsigned otx = t.tiles_x[K - 1], oty = t.tiles_y[K - 1];
+  const int u = static_cast<int>(threadIdx.x) / S, v = static_cast<int>(threadIdx.x) % S;
+  for (unsigned long long b = blockIdx.x; b < t.tiles; b += gridDim.x) {
+    const unsigned bx = static_cast<unsigned>(b % otx);
+    const unsigned long long fy = b / otx;
+    const unsigned by = static_cast<unsigned>(fy % oty);
+    const unsigned f = static_cast<unsigned>(fy / oty);
+    const int y0 = static_cast<int>(by) * S, x0 = static_cast<int>(bx) * S;
+    const int H = min(S, t.m.rows - y0), W = min(S, t.m.cols - x0);
+    const bool active = u < H && v < W;  // threads past the tile only join the barriers
+    float val = 0.f;
+    if (active) {
+      val = sanitize(reinterpret_cast<const float*>(t.m.src_at(f, y0 + u, x0))[v]);
+      tile[u * kSmallPitch + v] = val;
+    }
+    for (int k = 0; k < K; ++k) {
+      const int s = t.tile[k];
+      const int nx = (W - 1) / s + 1, ntiles = nx * ((H - 1) / s + 1);
+      const int ty0 = (u / s) * s, tx0 = (v / s) * s;
+      const int ti = active ? (u / s) * nx + v / s : 0;
+      const int h = min(s, H - ty0), w = min(s, W - tx0);
+      const bool processed = t.border_tiles || (h == s && w == s);
+      for (int i = static_cast<int>(threadIdx.x); i < ntiles; i += static_cast<int>(blockDim.x))
+        cnt[i] = 0;
+      __syncthreads();
+      count_hints(active && val > 0.f, ti, cnt);
+      __syncthreads();
+      const unsigned before = active ? cnt[ti] : 0u;
+      const bool run = active && processed && before >= 3;
+      if (__syncthreads_or(run)) {
+        for (int step = 0; step < 4; ++step) {  // rows, columns, rows, columns
+          const bool rows = (step & 1) == 0;
+          if (threadIdx.x < static_cast<unsigned>(kSmallOuter)) mask[threadIdx.x] = 0u;
+          __syncthreads();
+          if (active && val > 0.f) atomicOr(&mask[rows ? u : v], 1u << (rows ? v : u));
+          __syncthreads();
+          float nv = val;
+          if (run && !(val > 0.f)) {
+            const unsigned seg =
+                rows ? segment_bits(mask[u], tx0, w) : segment_bits(mask[v], ty0, h);
+            if (__popc(seg) >= 2) {
+              nv = rows ? interp_at(seg, v - tx0, tile + u * kSmallPitch + tx0, 1, t.extrapolate,
+                                    val)
+                        : interp_at(seg, u - ty0, tile + ty0 * kSmallPitch + v, kSmallPitch,
+                                    t.extrapolate, val);
+            }
+          }
+          __syncthreads();  // every read of this step is done
+          if (active) {
+            val = nv;
+            tile[u * kSmallPitch + v] = val;
+          }
+        }
+      }
+      for (int i = static_cast<int>(threadIdx.x); i < ntiles; i += static_cast<int>(blockDim.x))
+        cnt[i] = 0;
+      __syncthreads();
+      count_hints(active && val > 0.f, ti, cnt);
+      __syncthreads();
+      if (active && u == ty0 && v == tx0) {  // the inner tile's first pixel writes its slot
+        const unsigned gy = static_cast<unsigned>((y0 + ty0) / s);
+        const unsigned gx = static_cast<unsigned>((x0 + tx0) / s);
+        uint2* slot = t.slots + t.slot0[k] +
+                      (static_cast<unsigned long long>(f) * t.tiles_y[k] + gy) * t.tiles_x[k] + gx;
+        // As fused_passes writes them.
+        *slot = (k == 0 || processed) ? make_uint2(before, cnt[ti] - before) : make_uint2(0u, 0u);
+      }
+      __syncthreads();  // cnt is reused by the next pass
+    }
+    if (active) reinterpret_cast<float*>(t.m.dst_at(f, y0 + u, x0))[v] = val;
+  }
+}
+
 // Up to this many passes per reduction launch.
 constexpr int kPassesPerReduce = 8;
 struct PassTable {
@@ -440,7 +563,14 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
         std::min<long long>(256, std::max<long long>(32, (tasks + 31) / 32 * 32)));
     const unsigned grid =
         static_cast<unsigned>(std::min<unsigned long long>(t.tiles, 0x7fffffffull));
-    VHX_TRY(launch("fused_passes", fused_passes, dim3(grid), dim3(threads), fused_smem, stream, t));
+    if (outer <= kSmallOuter) {
+      // A thread per pixel of the outer tile (rows of `outer` threads).
+      const unsigned small_threads = static_cast<unsigned>((oh * outer + 31) / 32 * 32);
+      VHX_TRY(launch("fused_small", fused_small, dim3(grid), dim3(small_threads), 0, stream, t));
+    } else {
+      VHX_TRY(
+          launch("fused_passes", fused_passes, dim3(grid), dim3(threads), fused_smem, stream, t));
+    }
   }
   for (std::size_t k = 0; !fuse && k < tiles.size(); ++k) {
     TilePass t;
