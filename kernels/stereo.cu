@@ -2,14 +2,17 @@
 // arithmetic is core/detail/stereo_math.h, integers throughout.
 //
 //  1. census of both images, a thread per pixel;
-//  2. costs and guidance, a thread per (pixel, disparity), d fastest;
-//  3. one launch per path direction: a warp per scanline walks the path, each
-//     lane holding K = ceil(D / 32) disparities in registers; neighbours come
-//     by shuffles, the minimum by a warp reduction; the path sums S are added
-//     in place (each (pixel, d) is one lane's in a launch, launches are
-//     ordered on the stream);
-//  4. a warp per pixel: the winner (left, with sub-pixel) and the right
-//     image's winner;
+//  2. costs and guidance, a warp per pixel, each lane K = ceil(D / 32)
+//     consecutive disparities (one vector store when D % K == 0);
+//  3. one launch for every path direction (the sums S zeroed first): a warp
+//     per scanline walks the path, each lane holding its K disparities in
+//     registers; neighbours come by shuffles, the minimum by a warp
+//     reduction; the loads of the next 8 pixels are in flight while a pixel
+//     is computed; each step adds its path costs to S with atomic adds of
+//     packed 16-bit fields (integer sums below 2^14: no carry between fields,
+//     and the order of the paths' adds does not change the sum);
+//  4. a warp per pixel, 64 consecutive pixels a block: the winner (left,
+//     with sub-pixel) and the right image's winner;
 //  5. a thread per pixel: median, left-right check, output, statistics.
 #include <algorithm>
 #include <vector>
@@ -58,14 +61,24 @@ struct GsmTable {
   std::uint8_t v[kGsmTable];
 };
 
+// Pixel index -> (frame, row, column). A call has fewer than 2^32 - 1 pixels
+// (check_pixel_count), so 32-bit division does.
 __device__ __forceinline__ void split(const Dims& g, unsigned long long p, int* f, int* y, int* x) {
-  *f = static_cast<int>(p / g.plane);
-  const unsigned long long r = p - static_cast<unsigned long long>(*f) * g.plane;
-  *y = static_cast<int>(r / static_cast<unsigned long long>(g.cols));
-  *x = static_cast<int>(r - static_cast<unsigned long long>(*y) * g.cols);
+  const unsigned q = static_cast<unsigned>(p), plane = static_cast<unsigned>(g.plane);
+  const unsigned cols = static_cast<unsigned>(g.cols);
+  const unsigned ff = q / plane, r = q - ff * plane, yy = r / cols;
+  *f = static_cast<int>(ff);
+  *y = static_cast<int>(yy);
+  *x = static_cast<int>(r - yy * cols);
 }
 
-__global__ void census_kernel(Dims g, Img img, std::uint64_t* out) {
+// The census of one image; the first block also writes the GSM table to tab
+// (when given), where the cost kernel reads it.
+__global__ void census_kernel(Dims g, Img img, std::uint64_t* out, GsmTable table,
+                              std::uint8_t* tab) {
+  if (tab != nullptr && blockIdx.x == 0)
+    for (int i = static_cast<int>(threadIdx.x); i < kGsmTable; i += static_cast<int>(blockDim.x))
+      tab[i] = table.v[i];
   const unsigned long long p =
       static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
   if (p >= g.P) return;
@@ -85,33 +98,92 @@ __global__ void census_kernel(Dims g, Img img, std::uint64_t* out) {
   out[p] = code;
 }
 
-__global__ void cost_kernel(Dims g, const std::uint64_t* cl, const std::uint64_t* cr, bool guided,
-                            Hints hints, int mode, GsmTable table, int k, float delta,
-                            std::uint8_t* cost) {
-  const unsigned long long i =
-      static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
-  if (i >= g.P * static_cast<unsigned long long>(g.D)) return;
-  const unsigned long long p = i / static_cast<unsigned long long>(g.D);
-  const int d = static_cast<int>(i - p * static_cast<unsigned long long>(g.D));
+// The K disparities of a lane (d = lane * K + k, k < K), the layout of the
+// cost kernel and the aggregation. kVec: D % K == 0 and K a power of two, so
+// that a lane's K costs (K bytes) and K sums (2K bytes) are one aligned
+// vector each.
+template <int K>
+struct alignas((K & (K - 1)) == 0 ? K : 1) CostVec {
+  std::uint8_t v[K];
+};
+template <int K>
+struct alignas((K & (K - 1)) == 0 ? 2 * K : 2) SumVec {
+  std::uint16_t v[K];
+};
+
+// A warp per pixel, each lane K disparities (its K costs stored as one
+// vector when kVec): the integer index arithmetic runs once a pixel, not once
+// a cost. The GSM table is read from global memory (the scratch copy the
+// census kernel wrote), through L1, only at hinted pixels: a lane's K
+// entries are 4 apart and a warp's span 4 * D bytes, a few sectors. (Copying
+// it to shared memory in every block, measured on the H100 on 2026-12-15,
+// made a guided KITTI frame 16% slower than an unguided one: 58,000 blocks
+// each read the 1 KB table, most for no hinted pixel. Reading it from the
+// kernel's parameters serialises a warp's 32 different indices.)
+template <int K, bool kVec>
+__global__ void __launch_bounds__(256)
+    cost_kernel(Dims g, const std::uint64_t* __restrict__ cl, const std::uint64_t* __restrict__ cr,
+                bool guided, Hints hints, int mode, const std::uint8_t* __restrict__ tab, int k,
+                float delta, std::uint8_t* __restrict__ cost) {
+  const unsigned long long p =
+      (static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x) >> 5;
+  const int d0 = static_cast<int>(threadIdx.x & 31u) * K;
+  if (p >= g.P || d0 >= g.D) return;
   int f, y, x;
   split(g, p, &f, &y, &x);
-  int c = x - d < 0 ? kCostMax : census_cost(cl[p], cr[p - d]);
+  const std::uint64_t code = cl[p];
+  bool hinted = false;
+  int q = 0;
+  float lo = 0.f, hi = 0.f;
   if (guided) {
     const float h = hints.at(f, y, x);
-    if (is_hint(h)) {
+    hinted = is_hint(h);
+    if (hinted) {
       if (mode == 1) {
-        c = gsm_cost(c, table.v[gsm_index(d, quarter_pixels(h))], k);
-      } else if (outside_range(d, fsub(h, delta), fadd(h, delta))) {
-        c = kGuidedMax;
+        q = quarter_pixels(h);
+      } else {
+        lo = fsub(h, delta);
+        hi = fadd(h, delta);
       }
     }
   }
-  cost[i] = static_cast<std::uint8_t>(c);
+  CostVec<K> out;
+#pragma unroll
+  for (int j = 0; j < K; ++j) {
+    const int d = d0 + j;
+    int c = 0;
+    if (kVec || d < g.D) {
+      c = x - d < 0 ? kCostMax : census_cost(code, cr[p - d]);
+      if (hinted) {
+        if (mode == 1) {
+          c = gsm_cost(c, __ldg(tab + gsm_index(d, q)), k);
+        } else if (outside_range(d, lo, hi)) {
+          c = kGuidedMax;
+        }
+      }
+    }
+    out.v[j] = static_cast<std::uint8_t>(c);
+  }
+  std::uint8_t* dst = cost + static_cast<std::size_t>(p) * g.D + d0;
+  if (kVec) {
+    *reinterpret_cast<CostVec<K>*>(dst) = out;
+  } else {
+#pragma unroll
+    for (int j = 0; j < K; ++j)
+      if (d0 + j < g.D) dst[j] = out.v[j];
+  }
 }
 
+// The minimum over the warp of non-negative values (path costs, winner
+// keys): one redux instruction from sm_80 on, else five shuffles. On the
+// aggregation's serial chain (each pixel's minimum feeds the next pixel).
 __device__ __forceinline__ int warp_min(int v) {
+#if defined(__CUDA_ARCH__) && __CUDA_ARCH__ >= 800
+  return static_cast<int>(__reduce_min_sync(0xffffffffu, static_cast<unsigned>(v)));
+#else
   for (int o = 16; o > 0; o >>= 1) v = min(v, __shfl_xor_sync(0xffffffffu, v, o));
   return v;
+#endif
 }
 
 // The scanlines of a direction start where the previous pixel falls outside:
@@ -133,87 +205,206 @@ __device__ __forceinline__ void scan_start(const Dims& g, int dx, int dy, int s,
   *y = s;
 }
 
+// What a step of a path reads for one pixel: the lane's K costs and the
+// pixel's grey level.
 template <int K>
-__global__ void aggregate_kernel(Dims g, const std::uint8_t* cost, std::uint16_t* S, Img img,
-                                 int dx, int dy, int p1, int p2, bool adaptive, bool first_path,
-                                 int starts) {
-  const unsigned lane = threadIdx.x & 31u;
-  const long long warp = (static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x) >> 5;
-  if (warp >= static_cast<long long>(starts) * g.frames) return;
-  const int f = static_cast<int>(warp / starts);
-  int x, y;
-  scan_start(g, dx, dy, static_cast<int>(warp % starts), &x, &y);
-  int L[K];
-  int m = 0;
-  bool first = true;
-  int iq = 0;
-  const int d0 = static_cast<int>(lane) * K;
-  while (x >= 0 && x < g.cols && y >= 0 && y < g.rows) {
-    const unsigned long long p = static_cast<unsigned long long>(f) * g.plane +
-                                 static_cast<unsigned long long>(y) * g.cols + x;
-    const std::size_t base = static_cast<std::size_t>(p) * g.D;
-    const int ip = img.at(f, y, x);
-    const int pp2 = first ? p2 : path_p2(p1, p2, adaptive, ip, iq);
-    int lo_in = __shfl_up_sync(0xffffffffu, L[K - 1], 1);
-    int hi_in = __shfl_down_sync(0xffffffffu, L[0], 1);
-    if (lane == 0) lo_in = kBig;
-    if (lane == 31) hi_in = kBig;
-    int nl[K];
-    int mn = kBig;
+struct Step {
+  CostVec<K> c;
+  int ip;
+};
+
+// The steps loaded ahead of the one being computed: the loads of a path do
+// not depend on its recurrence, so PF pixels' loads are in flight while a
+// pixel is computed (a warp walks its path alone; without this every step
+// waits a full memory latency).
+constexpr int kPrefetch = 8;
+
+template <int K, bool kVec>
+__device__ __forceinline__ void load_step(const std::uint8_t* __restrict__ c,
+                                          const std::uint8_t* ip, int d0, int D, Step<K>* st) {
+  st->ip = *ip;
+  if (kVec) {
+    st->c = *reinterpret_cast<const CostVec<K>*>(c);
+  } else {
 #pragma unroll
-    for (int k = 0; k < K; ++k) {
-      const int d = d0 + k;
-      if (d < g.D) {
-        const int c = cost[base + d];
-        int v;
-        if (first) {
-          v = c;
-        } else {
-          const int lo = k == 0 ? lo_in : L[k - 1];
-          const int hi = k == K - 1 ? hi_in : L[k + 1];
-          v = sgm_step(c, L[k], lo, hi, m, p1, pp2);
-        }
-        nl[k] = v;
-        mn = min(mn, v);
-        S[base + d] = static_cast<std::uint16_t>(first_path ? v : S[base + d] + v);
-      } else {
-        nl[k] = kBig;
-      }
-    }
-#pragma unroll
-    for (int k = 0; k < K; ++k) L[k] = nl[k];
-    m = warp_min(mn);
-    first = false;
-    iq = ip;
-    x += dx;
-    y += dy;
+    for (int j = 0; j < K; ++j) st->c.v[j] = d0 + j < D ? c[j] : 0;
   }
 }
 
-// A warp per pixel: the left winner with its sub-pixel refinement, and the
-// right image's winner at the same position.
-__global__ void winner_kernel(Dims g, const std::uint16_t* S, bool subpixel, int* d16,
-                              int* dright) {
-  const unsigned lane = threadIdx.x & 31u;
-  const unsigned long long p =
-      (static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x) >> 5;
-  if (p >= g.P) return;
-  int f, y, x;
-  split(g, p, &f, &y, &x);
-  const std::size_t base = static_cast<std::size_t>(p) * g.D;
-  int kl = 0x7fffffff, kr = 0x7fffffff;
-  for (int d = static_cast<int>(lane); d < g.D; d += 32) {
-    kl = min(kl, winner_key(S[base + d], d));
-    if (x + d < g.cols) kr = min(kr, winner_key(S[(static_cast<std::size_t>(p) + d) * g.D + d], d));
+// Adds a lane's K path costs to the sums at dst (the lane's first
+// disparity, d0) with atomic adds on the words that hold them. The sums are
+// below 2^14 (8 paths of at most 255 + 1024), so adding a 16-bit field
+// inside a wider word never carries into the next field, and the integer
+// sum does not depend on the order in which the paths add.
+template <int K, bool kVec>
+__device__ __forceinline__ void add_sums(std::uint16_t* dst, const int* v, int d0, int D) {
+  if (kVec && K % 4 == 0) {
+#pragma unroll
+    for (int j = 0; j < K; j += 4) {
+      const unsigned long long w = static_cast<unsigned long long>(v[j]) |
+                                   static_cast<unsigned long long>(v[j + 1]) << 16 |
+                                   static_cast<unsigned long long>(v[j + 2]) << 32 |
+                                   static_cast<unsigned long long>(v[j + 3]) << 48;
+      atomicAdd(reinterpret_cast<unsigned long long*>(dst + j), w);
+    }
+  } else if (kVec && K == 2) {
+    atomicAdd(reinterpret_cast<unsigned*>(dst),
+              static_cast<unsigned>(v[0]) | static_cast<unsigned>(v[1]) << 16);
+  } else {
+    // A field at a time, in the 32-bit word that holds it (d0 + j is the
+    // field's index from the 4-byte-aligned start of the pixel's sums when
+    // D is even; the pixel's base parity decides otherwise).
+#pragma unroll
+    for (int j = 0; j < K; ++j) {
+      if (d0 + j < D) {
+        const std::uintptr_t a = reinterpret_cast<std::uintptr_t>(dst + j);
+        const unsigned shift = (a & 2u) ? 16u : 0u;
+        atomicAdd(reinterpret_cast<unsigned*>(a & ~static_cast<std::uintptr_t>(3)),
+                  static_cast<unsigned>(v[j]) << shift);
+      }
+    }
   }
-  kl = warp_min(kl);
-  kr = warp_min(kr);
-  if (lane == 0) {
-    const int best = key_disparity(kl);
-    d16[p] = (best > 0 && best < g.D - 1) ? subpixel16(best, S[base + best - 1], S[base + best],
-                                                       S[base + best + 1], subpixel)
-                                          : 16 * best;
-    dright[p] = key_disparity(kr);
+}
+
+// The path directions of one launch, the longest paths first (so that they
+// start first): direction i covers the warps [first[i], first[i + 1]).
+struct Directions {
+  int n;
+  int dx[8], dy[8], starts[8];
+  long long first[9];
+};
+
+// A warp per scanline of every direction of the launch; lane l holds
+// disparities l * K .. l * K + K - 1 (lanes past D hold none). All
+// directions run at once and add their costs to the sums S (zero before)
+// atomically, so a horizontal path's 1,242 serial steps overlap the others
+// instead of following them. The path's length is known at its start, so the
+// loop is counted and its loads run kPrefetch steps ahead.
+template <int K, bool kVec>
+__global__ void __launch_bounds__(128)
+    aggregate_kernel(Dims g, const std::uint8_t* __restrict__ cost, std::uint16_t* __restrict__ S,
+                     Img img, Directions dirs, int p1, int p2, bool adaptive) {
+  constexpr int PF = kPrefetch;
+  const unsigned lane = threadIdx.x & 31u;
+  long long warp = (static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x) >> 5;
+  if (warp >= dirs.first[dirs.n]) return;
+  int di = 0;
+  while (di + 1 < dirs.n && warp >= dirs.first[di + 1]) ++di;  // warp-uniform
+  warp -= dirs.first[di];
+  const int dx = dirs.dx[di], dy = dirs.dy[di], starts = dirs.starts[di];
+  const int f = static_cast<int>(warp / starts);
+  int x, y;
+  scan_start(g, dx, dy, static_cast<int>(warp % starts), &x, &y);
+  int n = 0x7fffffff;
+  if (dx > 0) n = min(n, g.cols - x);
+  if (dx < 0) n = min(n, x + 1);
+  if (dy > 0) n = min(n, g.rows - y);
+  if (dy < 0) n = min(n, y + 1);
+  const int d0 = static_cast<int>(lane) * K;
+  const bool holds = d0 < g.D;  // this lane has disparities
+  // Element offsets of the first pixel and per step (signed: paths run both ways).
+  const unsigned long long p0 = static_cast<unsigned long long>(f) * g.plane +
+                                static_cast<unsigned long long>(y) * g.cols + x;
+  const long long vstep = (static_cast<long long>(dy) * g.cols + dx) * g.D;
+  const std::uint8_t* const c0 = cost + static_cast<std::size_t>(p0) * g.D + d0;
+  std::uint16_t* const s0 = S + static_cast<std::size_t>(p0) * g.D + d0;
+  const std::uint8_t* const i0 = img.base + static_cast<std::size_t>(f) * img.stride +
+                                 static_cast<std::size_t>(y) * img.pitch + x;
+  const long long istep = static_cast<long long>(dy) * static_cast<long long>(img.pitch) + dx;
+  Step<K> st[PF];
+#pragma unroll
+  for (int j = 0; j < PF; ++j) {
+    if (j < n) {
+      if (holds) {
+        load_step<K, kVec>(c0 + j * vstep, i0 + j * istep, d0, g.D, &st[j]);
+      } else {
+        st[j].ip = i0[j * istep];
+      }
+    }
+  }
+  int L[K];
+#pragma unroll
+  for (int j = 0; j < K; ++j) L[j] = kBig;
+  int m = 0, iq = 0;
+  for (int i0n = 0; i0n < n; i0n += PF) {
+#pragma unroll
+    for (int j = 0; j < PF; ++j) {
+      const int i = i0n + j;
+      if (i >= n) break;  // warp-uniform
+      const Step<K> cur = st[j];
+      const int ahead = i + PF;
+      if (ahead < n) {
+        if (holds) {
+          load_step<K, kVec>(c0 + ahead * vstep, i0 + ahead * istep, d0, g.D, &st[j]);
+        } else {
+          st[j].ip = i0[ahead * istep];
+        }
+      }
+      const bool first = i == 0;
+      const int pp2 = first ? p2 : path_p2(p1, p2, adaptive, cur.ip, iq);
+      int lo_in = __shfl_up_sync(0xffffffffu, L[K - 1], 1);
+      int hi_in = __shfl_down_sync(0xffffffffu, L[0], 1);
+      if (lane == 0) lo_in = kBig;
+      if (lane == 31) hi_in = kBig;
+      int nl[K];
+      int mn = kBig;
+#pragma unroll
+      for (int k = 0; k < K; ++k) {
+        int v = kBig;
+        if (holds && (kVec || d0 + k < g.D)) {
+          const int c = cur.c.v[k];
+          if (first) {
+            v = c;
+          } else {
+            const int lo = k == 0 ? lo_in : L[k - 1];
+            const int hi = k == K - 1 ? hi_in : L[k + 1];
+            v = sgm_step(c, L[k], lo, hi, m, p1, pp2);
+          }
+          mn = min(mn, v);
+        }
+        nl[k] = v;
+      }
+      if (holds) add_sums<K, kVec>(s0 + i * vstep, nl, d0, g.D);
+#pragma unroll
+      for (int k = 0; k < K; ++k) L[k] = nl[k];
+      m = warp_min(mn);
+      iq = cur.ip;
+    }
+  }
+}
+
+// The left winner with its sub-pixel refinement, and the right image's
+// winner at the same position, a warp per pixel. A block takes kWinPixels
+// consecutive pixels (its 8 warps interleaved): the right winner of
+// pixel p reads S(p + d, d) for every d, a sector each, and the pixels of a
+// block share those sectors (p + 1 reads the same sector of row q at d - 1),
+// which then come from L1.
+constexpr int kWinPixels = 64;
+
+__global__ void __launch_bounds__(256) winner_kernel(Dims g, const std::uint16_t* __restrict__ S,
+                                                     bool subpixel, int* d16, int* dright) {
+  const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  for (unsigned i = warp; i < kWinPixels; i += blockDim.x >> 5) {
+    const unsigned long long p = static_cast<unsigned long long>(blockIdx.x) * kWinPixels + i;
+    if (p >= g.P) return;
+    int f, y, x;
+    split(g, p, &f, &y, &x);
+    const std::size_t base = static_cast<std::size_t>(p) * g.D;
+    int kl = 0x7fffffff, kr = 0x7fffffff;
+    for (int d = static_cast<int>(lane); d < g.D; d += 32) {
+      kl = min(kl, winner_key(S[base + d], d));
+      if (x + d < g.cols)
+        kr = min(kr, winner_key(S[(static_cast<std::size_t>(p) + d) * g.D + d], d));
+    }
+    kl = warp_min(kl);
+    kr = warp_min(kr);
+    if (lane == 0) {
+      const int best = key_disparity(kl);
+      d16[p] = (best > 0 && best < g.D - 1) ? subpixel16(best, S[base + best - 1], S[base + best],
+                                                         S[base + best + 1], subpixel)
+                                            : 16 * best;
+      dright[p] = key_disparity(kr);
+    }
   }
 }
 
@@ -292,6 +483,7 @@ struct StereoCarve {
   std::uint8_t* cost;
   std::uint16_t* S;
   int *d16, *dright;
+  std::uint8_t* gsm;  // the GSM table (kGsmTable entries)
 };
 
 std::size_t carve(const cuda::StereoShape& s, std::uintptr_t base, StereoCarve* c) {
@@ -312,19 +504,57 @@ std::size_t carve(const cuda::StereoShape& s, std::uintptr_t base, StereoCarve* 
   k.S = reinterpret_cast<std::uint16_t*>(take(2 * V));
   k.d16 = reinterpret_cast<int*>(take(4 * P));
   k.dright = reinterpret_cast<int*>(take(4 * P));
+  k.gsm = reinterpret_cast<std::uint8_t*>(take(kGsmTable));
   if (c != nullptr) *c = k;
   return static_cast<std::size_t>(((at + 255) & ~static_cast<std::uintptr_t>(255)) - base);
 }
 
-template <int K>
-Status launch_aggregate(const Dims& g, const StereoCarve& c, const Img& img, int dx, int dy,
-                        const StereoOptions& o, bool first_path, cudaStream_t stream) {
-  const int starts = (dy != 0 ? g.cols : 0) + (dx != 0 ? g.rows : 0) - (dx != 0 && dy != 0 ? 1 : 0);
-  const unsigned long long warps = static_cast<unsigned long long>(starts) * g.frames;
-  return launch("sgm_aggregate", aggregate_kernel<K>, dim3(blocks(warps * 32, 128)), dim3(128), 0,
-                stream, g, static_cast<const std::uint8_t*>(c.cost), c.S, img, dx, dy, o.p1, o.p2,
-                o.adaptive_p2, first_path, starts);
+// The cost volume and the path sums of one frame stack, for K disparities a
+// lane (vector loads and stores when kVec).
+template <int K, bool kVec>
+Status costs_and_paths(const Dims& g, const StereoCarve& c, const Img& li, bool guided,
+                       const Hints& hv, int mode, const StereoOptions& o, cudaStream_t stream) {
+  VHX_TRY(launch("cost", cost_kernel<K, kVec>, dim3(blocks(g.P * 32, 256)), dim3(256), 0, stream, g,
+                 static_cast<const std::uint64_t*>(c.cl), static_cast<const std::uint64_t*>(c.cr),
+                 guided, hv, mode, static_cast<const std::uint8_t*>(c.gsm), o.gsm_k, o.range_delta,
+                 c.cost));
+  // Every direction in one launch, adding to S from zero. The horizontal
+  // paths (direction 0 and 1: the longest on images wider than tall) first.
+  VHX_CUDA_TRY(cudaMemsetAsync(c.S, 0, static_cast<std::size_t>(g.P) * g.D * 2, stream));
+  Directions dirs{};
+  dirs.n = o.paths;
+  long long warps = 0;
+  for (int k = 0; k < o.paths; ++k) {
+    int dx, dy;
+    path_direction(k, &dx, &dy);
+    dirs.dx[k] = dx;
+    dirs.dy[k] = dy;
+    dirs.starts[k] = (dy != 0 ? g.cols : 0) + (dx != 0 ? g.rows : 0) - (dx != 0 && dy != 0 ? 1 : 0);
+    dirs.first[k] = warps;
+    warps += static_cast<long long>(dirs.starts[k]) * g.frames;
+  }
+  dirs.first[o.paths] = warps;
+  return launch("sgm_aggregate", aggregate_kernel<K, kVec>,
+                dim3(blocks(static_cast<unsigned long long>(warps) * 32, 128)), dim3(128), 0,
+                stream, g, static_cast<const std::uint8_t*>(c.cost), c.S, li, dirs, o.p1, o.p2,
+                o.adaptive_p2);
 }
+
+template <int K>
+Status costs_and_paths_k(const Dims& g, const StereoCarve& c, const Img& li, bool guided,
+                         const Hints& hv, int mode, const StereoOptions& o, cudaStream_t stream) {
+  constexpr bool kPow2 = (K & (K - 1)) == 0;
+  const bool vec = kPow2 && g.D % K == 0;
+  return vec ? costs_and_paths<K, kPow2>(g, c, li, guided, hv, mode, o, stream)
+             : costs_and_paths<K, false>(g, c, li, guided, hv, mode, o, stream);
+}
+
+using CostsAndPaths = Status (*)(const Dims&, const StereoCarve&, const Img&, bool, const Hints&,
+                                 int, const StereoOptions&, cudaStream_t);
+// One instantiation per K, indexed by K - 1.
+constexpr CostsAndPaths kCostsAndPaths[] = {
+    costs_and_paths_k<1>, costs_and_paths_k<2>, costs_and_paths_k<3>, costs_and_paths_k<4>,
+    costs_and_paths_k<5>, costs_and_paths_k<6>, costs_and_paths_k<7>, costs_and_paths_k<8>};
 
 }  // namespace
 
@@ -347,57 +577,25 @@ Status stereo_match_carved(const cuda::StereoShape& shape, void* scratch, const 
   g.P = g.plane * left.frames;
   if (g.P > 0) {
     const Img li{left.data, left.pitch, left.stride()}, ri{right.data, right.pitch, right.stride()};
-    VHX_TRY(
-        launch("census", census_kernel, dim3(blocks(g.P, 256)), dim3(256), 0, stream, g, li, c.cl));
-    VHX_TRY(
-        launch("census", census_kernel, dim3(blocks(g.P, 256)), dim3(256), 0, stream, g, ri, c.cr));
     const bool guided = hints != nullptr && o.guidance != StereoGuidance::kNone;
     const Hints hv = hints != nullptr ? Hints{reinterpret_cast<const char*>(hints->data),
                                               hints->pitch, hints->stride()}
                                       : Hints{nullptr, 0, 0};
+    const bool gsm = guided && o.guidance == StereoGuidance::kGsm;
     GsmTable table{};
-    if (guided && o.guidance == StereoGuidance::kGsm) {
+    if (gsm) {
       const std::vector<int> t = gsm_table(o.gsm_c);
       for (int i = 0; i < kGsmTable; ++i) table.v[i] = static_cast<std::uint8_t>(t[i]);
     }
+    VHX_TRY(launch("census", census_kernel, dim3(blocks(g.P, 256)), dim3(256), 0, stream, g, li,
+                   c.cl, table, gsm ? c.gsm : nullptr));
+    VHX_TRY(launch("census", census_kernel, dim3(blocks(g.P, 256)), dim3(256), 0, stream, g, ri,
+                   c.cr, table, static_cast<std::uint8_t*>(nullptr)));
     const int mode = o.guidance == StereoGuidance::kGsm ? 1 : 2;
-    VHX_TRY(launch("cost", cost_kernel, dim3(blocks(g.P * g.D, 256)), dim3(256), 0, stream, g,
-                   static_cast<const std::uint64_t*>(c.cl), static_cast<const std::uint64_t*>(c.cr),
-                   guided, hv, mode, table, o.gsm_k, o.range_delta, c.cost));
-    const int K = (g.D + 31) / 32;
-    for (int k = 0; k < o.paths; ++k) {
-      int dx, dy;
-      path_direction(k, &dx, &dy);
-      Status s;
-      switch (K) {
-        case 1:
-          s = launch_aggregate<1>(g, c, li, dx, dy, o, k == 0, stream);
-          break;
-        case 2:
-          s = launch_aggregate<2>(g, c, li, dx, dy, o, k == 0, stream);
-          break;
-        case 3:
-          s = launch_aggregate<3>(g, c, li, dx, dy, o, k == 0, stream);
-          break;
-        case 4:
-          s = launch_aggregate<4>(g, c, li, dx, dy, o, k == 0, stream);
-          break;
-        case 5:
-          s = launch_aggregate<5>(g, c, li, dx, dy, o, k == 0, stream);
-          break;
-        case 6:
-          s = launch_aggregate<6>(g, c, li, dx, dy, o, k == 0, stream);
-          break;
-        case 7:
-          s = launch_aggregate<7>(g, c, li, dx, dy, o, k == 0, stream);
-          break;
-        default:
-          s = launch_aggregate<8>(g, c, li, dx, dy, o, k == 0, stream);
-          break;
-      }
-      VHX_TRY(s);
-    }
-    VHX_TRY(launch("winner", winner_kernel, dim3(blocks(g.P * 32, 256)), dim3(256), 0, stream, g,
+    // K = ceil(D / 32) costs a lane; D is 1 to 256 (validated), so K is 1 to 8.
+    const int K = std::min(std::max((g.D + 31) / 32, 1), 8);
+    VHX_TRY(kCostsAndPaths[K - 1](g, c, li, guided, hv, mode, o, stream));
+    VHX_TRY(launch("winner", winner_kernel, dim3(blocks(g.P, kWinPixels)), dim3(256), 0, stream, g,
                    static_cast<const std::uint16_t*>(c.S), o.subpixel, c.d16, c.dright));
     VHX_TRY(launch("finish", finish_kernel, dim3(blocks(g.P, 256)), dim3(256), 0, stream, g,
                    static_cast<const int*>(c.d16), static_cast<const int*>(c.dright), o.median,
