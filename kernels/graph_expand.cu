@@ -557,8 +557,13 @@ __device__ __forceinline__ EdgeGeom edge_geometry(const Geometry& g, const uint2
   return e;
 }
 
-// Lanes per edge in the rasterisation: each lane takes every kGroup-th step
+// Lanes per edge in the rasterisation: each lane takes every group-th step
 // of the digital line, so a long edge is not one thread's chain of atomics.
+// kGroup lanes when the edges outnumber the grid's threads / 32; when all of
+// them fit in one pass of the grid at 16 or 32 lanes an edge, that many (a
+// VIO frame's 1,500 edges at R = 20, up to 20 steps each: one step a lane
+// instead of 3 in a row). The result is an atomic minimum: the same for any
+// grouping.
 constexpr unsigned kGroup = 8;
 
 // Pass 1 of the rasterisation: per pixel, the minimum rank (key or sorted
@@ -570,10 +575,12 @@ __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* 
   const unsigned long long total = *usable;
   const unsigned long long gid =
       static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
-  const unsigned lane = static_cast<unsigned>(gid % kGroup);
-  const unsigned long long groups =
-      static_cast<unsigned long long>(gridDim.x) * blockDim.x / kGroup;
-  for (unsigned long long k = gid / kGroup; k < total; k += groups) {
+  const unsigned long long threads = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
+  const unsigned shift = (total << 5) <= threads ? 5u : (total << 4) <= threads ? 4u : 3u;
+  const unsigned group = 1u << shift;
+  const unsigned lane = static_cast<unsigned>(gid & (group - 1u));
+  const unsigned long long groups = threads >> shift;
+  for (unsigned long long k = gid >> shift; k < total; k += groups) {
     unsigned long long e, rank;
     if (sorted != nullptr) {
       e = sorted[k] & kLow32;
@@ -591,7 +598,7 @@ __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* 
       te.pass = true;
       rank = edge_key(te, static_cast<std::uint32_t>(e), length2d);
     }
-    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(kGroup)) {
+    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(group)) {
       const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
       const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
       const unsigned p = eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c);
