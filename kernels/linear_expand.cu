@@ -457,10 +457,22 @@ __global__ void reduce_slots(PassTable pt, int frames, bool header, const uint2*
     unsigned long long nodes = 0, filled = 0;
     for (int k = 0; k < pt.passes; ++k) {
       const uint2* s = slots + pt.offset[k] + static_cast<unsigned long long>(f) * pt.per_frame[k];
-      for (unsigned long long i = threadIdx.x; i < pt.per_frame[k]; i += blockDim.x) {
-        const uint2 v = s[i];
-        if (k == 0 && pt.first_group) nodes += v.x;
-        filled += v.y;
+      // 8 slots a thread a round, loaded together (a frame of KITTI at
+      // tiles {8, 16} has 9,360 slots: 2 rounds of load latency, not 9).
+      constexpr unsigned kRound = 8;
+      const unsigned long long n = pt.per_frame[k];
+      for (unsigned long long i0 = threadIdx.x; i0 < n; i0 += kRound * blockDim.x) {
+        uint2 v[kRound];
+#pragma unroll
+        for (unsigned j = 0; j < kRound; ++j) {
+          const unsigned long long i = i0 + static_cast<unsigned long long>(j) * blockDim.x;
+          v[j] = i < n ? s[i] : make_uint2(0u, 0u);
+        }
+#pragma unroll
+        for (unsigned j = 0; j < kRound; ++j) {
+          if (k == 0 && pt.first_group) nodes += v[j].x;
+          filled += v[j].y;
+        }
       }
     }
     nodes = block_sum(nodes, part);
