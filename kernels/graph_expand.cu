@@ -567,20 +567,20 @@ __device__ __forceinline__ EdgeGeom edge_geometry(const Geometry& g, const uint2
 constexpr unsigned kGroup = 8;
 
 // Pass 1 of the rasterisation: per pixel, the minimum rank (key or sorted
-// position) of the edges covering it.
-__global__ void raster_min(Geometry g, bool length2d, const unsigned long long* usable,
-                           const uint2* edges, const unsigned* node_pix, const float* node_d,
-                           const unsigned* pos, const unsigned long long* sorted,
-                           unsigned long long* owner) {
-  const unsigned long long total = *usable;
+// position) of the edges covering it. G lanes an edge, a compile-time
+// constant (a runtime stride measured 18-37% slower on the H200's LiDAR
+// frames at R = 20, which are bound by this loop).
+template <unsigned G>
+__device__ __forceinline__ void raster_edges(const Geometry& g, bool length2d,
+                                             unsigned long long total, const uint2* edges,
+                                             const unsigned* node_pix, const float* node_d,
+                                             const unsigned* pos, const unsigned long long* sorted,
+                                             unsigned long long* owner) {
   const unsigned long long gid =
       static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
-  const unsigned long long threads = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
-  const unsigned shift = (total << 5) <= threads ? 5u : (total << 4) <= threads ? 4u : 3u;
-  const unsigned group = 1u << shift;
-  const unsigned lane = static_cast<unsigned>(gid & (group - 1u));
-  const unsigned long long groups = threads >> shift;
-  for (unsigned long long k = gid >> shift; k < total; k += groups) {
+  const unsigned lane = static_cast<unsigned>(gid % G);
+  const unsigned long long groups = static_cast<unsigned long long>(gridDim.x) * blockDim.x / G;
+  for (unsigned long long k = gid / G; k < total; k += groups) {
     unsigned long long e, rank;
     if (sorted != nullptr) {
       e = sorted[k] & kLow32;
@@ -598,7 +598,7 @@ __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* 
       te.pass = true;
       rank = edge_key(te, static_cast<std::uint32_t>(e), length2d);
     }
-    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(group)) {
+    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
       const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
       const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
       const unsigned p = eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c);
@@ -609,6 +609,21 @@ __global__ void raster_min(Geometry g, bool length2d, const unsigned long long* 
       if (__ldcg(owner + p) <= rank) continue;
       atomicMin(owner + p, rank);
     }
+  }
+}
+
+__global__ void raster_min(Geometry g, bool length2d, const unsigned long long* usable,
+                           const uint2* edges, const unsigned* node_pix, const float* node_d,
+                           const unsigned* pos, const unsigned long long* sorted,
+                           unsigned long long* owner) {
+  const unsigned long long total = *usable;
+  const unsigned long long threads = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
+  if ((total << 5) <= threads) {
+    raster_edges<32>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
+  } else if ((total << 4) <= threads) {
+    raster_edges<16>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
+  } else {
+    raster_edges<kGroup>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
   }
 }
 

@@ -575,7 +575,13 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
         std::min<long long>(256, std::max<long long>(32, (tasks + 31) / 32 * 32)));
     const unsigned grid =
         static_cast<unsigned>(std::min<unsigned long long>(t.tiles, 0x7fffffffull));
-    if (outer <= kSmallOuter) {
+    // fused_small when its blocks are few (a frame; measured on the H200:
+    // KITTI {8, 16} 40.0 -> 28.9 us); many (a batch), fused_passes' one-warp
+    // blocks keep more tiles in flight (64 KITTI frames: 450 us against
+    // fused_small's 637 us).
+    int sms = 0;
+    VHX_CUDA_TRY(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
+    if (outer <= kSmallOuter && t.tiles <= 32ull * static_cast<unsigned long long>(sms)) {
       // A thread per pixel of the outer tile (rows of `outer` threads).
       const unsigned small_threads = static_cast<unsigned>((oh * outer + 31) / 32 * 32);
       VHX_TRY(launch("fused_small", fused_small, dim3(grid), dim3(small_threads), 0, stream, t));

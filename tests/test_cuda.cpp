@@ -382,6 +382,41 @@ TEST_F(CudaTest, LinearEqualsCpuOnRandomInputs) {
   }
 }
 
+// A divisible tiling with an outer tile of at most 32 runs a thread per
+// pixel (fused_small) when its outer tiles are few, one warp per tile
+// (fused_passes) when they are many (more than 32 per SM): both equal the
+// CPU. 6 frames of 300 x 700 have 5,016 tiles of 16 and 35,100 of 6; a
+// 40 x 60 frame has 12 of 16.
+TEST_F(CudaTest, LinearFusedKernelsEqualTheCpuOnFramesAndBatches) {
+  std::mt19937 rng(43);
+  vhx::cuda::Workspace ws;
+  for (int k = 0; k < vhx_test::cases(12); ++k) {
+    const bool batch = k % 2 == 0;
+    const int rows = batch ? 300 : 40, cols = batch ? 700 : 60, frames = batch ? 6 : 1;
+    LinearOptions o;
+    o.tiles = std::vector<std::vector<int>>{{8, 16}, {3, 6}, {4, 8, 16, 32}}[(k / 2) % 3];
+    o.extrapolate = (k / 6) % 2 == 0;
+    o.border_tiles = k % 3 == 0;
+    std::vector<HintMap> in;
+    DevMaps d_in(rows, cols, frames, 0, 0), d_out(rows, cols, frames, 1, 0);
+    for (int f = 0; f < frames; ++f) {
+      in.push_back(vhx_test::random_hints(rng, rows, cols, f % 2 == 0 ? 0.1 : 0.3));
+      d_in.upload(f, in[f]);
+    }
+    ASSERT_TRUE(vhx::cuda::linear_expand(ws, d_in.view(), d_out.view(), o, stream_).ok());
+    CUDA_OK(cudaStreamSynchronize(stream_));
+    for (int f = 0; f < frames; ++f) {
+      HintMap want(rows, cols);
+      ExpandStats st;
+      ASSERT_TRUE(vhx::linear_expand(in[f].view(), want.view(), o, &st).ok());
+      ASSERT_TRUE(vhx_test::SameBits(d_out.download(f).view(), want.view()))
+          << "case " << k << " frame " << f;
+      ASSERT_EQ(ws.stats(f), st) << "case " << k << " frame " << f;
+      EXPECT_GT(st.filled, 0u);
+    }
+  }
+}
+
 TEST_F(CudaTest, LinearTilesBeyondSharedMemoryRunInGlobalMemory) {
   std::mt19937 rng(37);
   vhx::cuda::Workspace ws;
