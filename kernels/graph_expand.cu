@@ -557,13 +557,13 @@ __device__ __forceinline__ EdgeGeom edge_geometry(const Geometry& g, const uint2
   return e;
 }
 
-// Lanes per edge in the rasterisation: each lane takes every group-th step
-// of the digital line, so a long edge is not one thread's chain of atomics.
-// kGroup lanes when the edges outnumber the grid's threads / 32; when all of
-// them fit in one pass of the grid at 16 or 32 lanes an edge, that many (a
-// VIO frame's 1,500 edges at R = 20, up to 20 steps each: one step a lane
-// instead of 3 in a row). The result is an atomic minimum: the same for any
-// grouping.
+// Lanes per edge in the rasterisation: each lane takes every G-th step of
+// the digital line, so a long edge is not one thread's chain of atomics.
+// kGroup lanes, or 16 or 32 when an edge can have more than 8 steps
+// (steps < kmax, the window's largest offset) and every edge still fits in
+// one pass of the grid (a VIO frame's 1,500 edges at R = 20, up to 19 steps
+// each: one step a lane instead of 3 in a row). The result is an atomic
+// minimum: the same for any grouping.
 constexpr unsigned kGroup = 8;
 
 // Pass 1 of the rasterisation: per pixel, the minimum rank (key or sorted
@@ -612,15 +612,16 @@ __device__ __forceinline__ void raster_edges(const Geometry& g, bool length2d,
   }
 }
 
-__global__ void raster_min(Geometry g, bool length2d, const unsigned long long* usable,
+__global__ void raster_min(Geometry g, bool length2d, int kmax, const unsigned long long* usable,
                            const uint2* edges, const unsigned* node_pix, const float* node_d,
                            const unsigned* pos, const unsigned long long* sorted,
                            unsigned long long* owner) {
   const unsigned long long total = *usable;
   const unsigned long long threads = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
-  if ((total << 5) <= threads) {
+  const int steps = kmax - 1;  // the most steps an edge can have (n <= kmax)
+  if (steps > 16 && (total << 5) <= threads) {
     raster_edges<32>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
-  } else if ((total << 4) <= threads) {
+  } else if (steps > 8 && (total << 4) <= threads) {
     raster_edges<16>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
   } else {
     raster_edges<kGroup>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
@@ -848,7 +849,7 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
     }
   }
   VHX_TRY(launch("raster_min", raster_min, dim3(edge_blocks), dim3(kBlock), 0, stream, g,
-                 prm.length2d, static_cast<const unsigned long long*>(w.usable),
+                 prm.length2d, win.kmax, static_cast<const unsigned long long*>(w.usable),
                  static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
                  static_cast<const float*>(w.node_d), static_cast<const unsigned*>(w.pos),
                  static_cast<const unsigned long long*>(keys), w.owner));
