@@ -15,12 +15,12 @@ pack_logs() { tar czf "$OUT/logs.tgz" -C "$LOG" . 2>/dev/null; }
 
 # Per-kernel times (ncu) of a few calls of one benchmark case:
 #   ncu_kernels TAG BINARY FILTER   (log $LOG/ncu-TAG-<filter>.csv, medians printed)
-# A stereo case makes about 10 launches an iteration, and few iterations at
-# this min_time: skip fewer of its launches.
+# A stereo case makes 7 launches a call (one matcher launch for every path),
+# and few calls at this min_time: skip none of its launches.
 ncu_kernels() {
   local tag=$1 bin=$2 f=$3 name skip=40
   name=$(echo "$f" | tr -c 'A-Za-z0-9\n' _)
-  case "$f" in stereo*) skip=8 ;; esac
+  case "$f" in stereo*) skip=0 ;; esac  # a matcher call is 7 launches
   timeout ${PROFILE_TIMEOUT:-60} ncu --csv --launch-skip $skip --launch-count ${PROFILE_COUNT:-24} \
     --metrics gpu__time_duration.sum,dram__throughput.avg.pct_of_peak_sustained_elapsed,sm__throughput.avg.pct_of_peak_sustained_elapsed \
     "$bin" --benchmark_filter="$f" --benchmark_min_time=0.01 > "$LOG/ncu-$tag-$name.csv" 2> "$LOG/ncu-$tag-$name.err"
