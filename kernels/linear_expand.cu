@@ -576,7 +576,7 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
     const unsigned grid =
         static_cast<unsigned>(std::min<unsigned long long>(t.tiles, 0x7fffffffull));
     // fused_small when its blocks are few (a frame; measured on the H200:
-    // KITTI {8, 16} 40.0 -> 28.9 us); many (a batch), fused_passes' one-warp
+    // KITTI {8, 16} 39.3 -> 31.5 us); many (a batch), fused_passes' one-warp
     // blocks keep more tiles in flight (64 KITTI frames: 450 us against
     // fused_small's 637 us).
     int sms = 0;
