@@ -338,9 +338,10 @@ TEST_P(StereoBackends, EqualTheCpuOnRandomPairs) {
 
 // The largest path sums the options allow: P2 = 1024 and range guidance that
 // sets every cost but one to 255, the hinted disparity jumping between the
-// ends of the range from pixel to pixel, so that L reaches 255 + P2 along
-// every path and the 8 paths' sums reach about 10,000. The CUDA kernels add
-// the paths' 16-bit sums as fields of wider words, which is exact only while
+// ends of the range from pixel to pixel, so that L approaches 255 + P2 along
+// the paths (the 8 paths' sums reach 6,654 to 7,090, measured with a
+// temporary print in the brute force; the bound is 8 x 1,279). The CUDA
+// kernels add the paths' 16-bit sums as fields of wider words, exact only while
 // no sum carries out of its 16 bits: this checks every backend against the
 // formulas evaluated in unbounded integers, at every lane layout
 // (K = ceil(D / 32) with and without vector sums).
