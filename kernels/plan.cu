@@ -115,6 +115,19 @@ Status publish_outcome(const ScratchCarve& c, cuda::Outcome* outcome, int frames
   return Status::Ok();
 }
 
+cuda::Outcome* outcome_alias(cuda::Outcome* outcome) {
+  if (outcome == nullptr) return nullptr;
+  cudaPointerAttributes a{};
+  if (cudaPointerGetAttributes(&a, outcome) != cudaSuccess) return nullptr;
+  if (a.type == cudaMemoryTypeHost) return static_cast<cuda::Outcome*>(a.devicePointer);
+  int device = -1;
+  if (a.type == cudaMemoryTypeDevice && cudaGetDevice(&device) == cudaSuccess &&
+      device == a.device) {
+    return static_cast<cuda::Outcome*>(a.devicePointer);
+  }
+  return nullptr;
+}
+
 Status check_call_fits_plan(const cuda::Plan& plan, ConstHintMapView hints, bool graph,
                             const LinearOptions* linear) {
   const cuda::PlanShape& ps = plan.shape();

@@ -58,6 +58,33 @@ Status graph_sort_temp_bytes(std::uint64_t edges, std::size_t* bytes);
 // Copies the call's outcome (built in scratch) to the caller's memory.
 Status publish_outcome(const ScratchCarve& c, cuda::Outcome* outcome, int frames,
                        cudaStream_t stream);
+// Where the call's last kernel can write the caller's outcome itself, which
+// spares the copy (a few microseconds a call): the pointer when it is memory
+// of the current device, the device alias of mapped pinned host memory;
+// nullptr (copy it) for anything else, a null outcome included.
+cuda::Outcome* outcome_alias(cuda::Outcome* outcome);
+
+#ifdef __CUDACC__
+// The call's outcome (header and frames) from the scratch src to the
+// caller's dst, by the threads of one block, read from L2 (__ldcg: other
+// blocks' atomics built it, and this block's L1 may hold older lines). The
+// first frame's `reserved` word, which a kernel may have used as its
+// finished-blocks ticket, is written as 0.
+__device__ inline void copy_outcome(const cuda::Outcome* src, cuda::Outcome* dst, int frames) {
+  const auto* s = reinterpret_cast<const unsigned long long*>(src);
+  auto* d = reinterpret_cast<unsigned long long*>(dst);
+  const unsigned long long words =
+      (sizeof(cuda::Outcome) +
+       static_cast<unsigned long long>(frames) * sizeof(cuda::FrameOutcome)) /
+      8;
+  constexpr unsigned long long kTicket = sizeof(cuda::Outcome) / 8;  // frame 0's code, reserved
+  static_assert(sizeof(cuda::Outcome) % 8 == 0 && sizeof(cuda::FrameOutcome) % 8 == 0, "words");
+  for (unsigned long long i = threadIdx.x; i < words; i += blockDim.x) {
+    const unsigned long long v = __ldcg(s + i);
+    d[i] = i == kTicket ? (v & 0xffffffffull) : v;
+  }
+}
+#endif
 // Refuses an outcome pointer the stream cannot write without synchronising.
 Status check_outcome_pointer(const void* outcome);
 
