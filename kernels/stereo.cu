@@ -205,31 +205,44 @@ __device__ __forceinline__ void scan_start(const Dims& g, int dx, int dy, int s,
   *y = s;
 }
 
-// What a step of a path reads for one pixel: the lane's K costs and the
-// pixel's grey level.
+// A lane's K costs of one pixel as 32-bit words, 4 costs a word (cost k in
+// bits 8 (k % 4) .. of word k / 4): one load when kVec, and each cost one
+// byte extraction where it is used.
 template <int K>
-struct Step {
-  CostVec<K> c;
-  int ip;
+struct Costs {
+  unsigned w[(K + 3) / 4];
+  __device__ __forceinline__ int at(int k) const { return (w[k / 4] >> (8 * (k % 4))) & 0xffu; }
 };
+
+template <int K, bool kVec>
+__device__ __forceinline__ Costs<K> load_costs(const std::uint8_t* __restrict__ c, int d0, int D) {
+  Costs<K> r;
+  if (kVec && K == 1) {
+    r.w[0] = *c;
+  } else if (kVec && K == 2) {
+    r.w[0] = *reinterpret_cast<const std::uint16_t*>(c);
+  } else if (kVec && K == 4) {
+    r.w[0] = *reinterpret_cast<const unsigned*>(c);
+  } else if (kVec && K == 8) {
+    const uint2 v = *reinterpret_cast<const uint2*>(c);
+    r.w[0] = v.x;
+    r.w[(K + 3) / 4 - 1] = v.y;
+  } else {
+#pragma unroll
+    for (int i = 0; i < (K + 3) / 4; ++i) r.w[i] = 0u;
+#pragma unroll
+    for (int j = 0; j < K; ++j)
+      if (d0 + j < D) r.w[j / 4] |= static_cast<unsigned>(c[j]) << (8 * (j % 4));
+  }
+  return r;
+}
 
 // The steps loaded ahead of the one being computed: the loads of a path do
 // not depend on its recurrence, so PF pixels' loads are in flight while a
-// pixel is computed (a warp walks its path alone; without this every step
-// waits a full memory latency).
-constexpr int kPrefetch = 8;
-
-template <int K, bool kVec>
-__device__ __forceinline__ void load_step(const std::uint8_t* __restrict__ c,
-                                          const std::uint8_t* ip, int d0, int D, Step<K>* st) {
-  st->ip = *ip;
-  if (kVec) {
-    st->c = *reinterpret_cast<const CostVec<K>*>(c);
-  } else {
-#pragma unroll
-    for (int j = 0; j < K; ++j) st->c.v[j] = d0 + j < D ? c[j] : 0;
-  }
-}
+// pixel is computed. 4 (measured on the H200, 2026-12-17: 70 registers, 7
+// blocks an SM, against 8 steps' 94 registers and 5 blocks: KITTI D = 128
+// with 8 paths 1.41 -> 1.20 ms, 4 paths equal).
+constexpr int kPrefetch = 4;
 
 // Adds a lane's K path costs to the sums at dst (the lane's first
 // disparity, d0) with atomic adds on the words that hold them. The sums are
@@ -241,15 +254,17 @@ __device__ __forceinline__ void add_sums(std::uint16_t* dst, const int* v, int d
   if (kVec && K % 4 == 0) {
 #pragma unroll
     for (int j = 0; j < K; j += 4) {
-      const unsigned long long w = static_cast<unsigned long long>(v[j]) |
-                                   static_cast<unsigned long long>(v[j + 1]) << 16 |
-                                   static_cast<unsigned long long>(v[j + 2]) << 32 |
-                                   static_cast<unsigned long long>(v[j + 3]) << 48;
-      atomicAdd(reinterpret_cast<unsigned long long*>(dst + j), w);
+      // v < 2^16: two fields a 32-bit half, one byte permutation each.
+      const unsigned lo =
+          __byte_perm(static_cast<unsigned>(v[j]), static_cast<unsigned>(v[j + 1]), 0x5410);
+      const unsigned hi =
+          __byte_perm(static_cast<unsigned>(v[j + 2]), static_cast<unsigned>(v[j + 3]), 0x5410);
+      atomicAdd(reinterpret_cast<unsigned long long*>(dst + j),
+                static_cast<unsigned long long>(hi) << 32 | lo);
     }
   } else if (kVec && K == 2) {
     atomicAdd(reinterpret_cast<unsigned*>(dst),
-              static_cast<unsigned>(v[0]) | static_cast<unsigned>(v[1]) << 16);
+              __byte_perm(static_cast<unsigned>(v[0]), static_cast<unsigned>(v[1]), 0x5410));
   } else {
     // A field at a time, in the 32-bit word that holds it (d0 + j is the
     // field's index from the 4-byte-aligned start of the pixel's sums when
@@ -280,11 +295,27 @@ struct Directions {
 // atomically, so a horizontal path's 1,242 serial steps overlap the others
 // instead of following them. The path's length is known at its start, so the
 // loop is counted and its loads run kPrefetch steps ahead.
-template <int K, bool kVec>
+//
+// The step is written for few instructions (it is issue-bound: 116 SASS
+// instructions a step for K = 4 before, 2026-12-17): no branch on the lane's
+// disparities (a select), addresses as running integers, no first-step
+// case. The first step is the recurrence from L = 0 and m = 0:
+// min(0, 0 + P1, 0 + P1, 0 + P2) = 0 because 0 <= P1 < P2 (validated) and
+// every path P2 is at least P1 + 1, so it gives c + 0 - 0 = c, the path's
+// start, whatever the previous grey level. kFull: D = 32 K, every lane holds
+// K disparities (D = 32, 64, 128, 256), known when compiling.
+template <int K, bool kVec, bool kFull>
 __global__ void __launch_bounds__(128)
     aggregate_kernel(Dims g, const std::uint8_t* __restrict__ cost, std::uint16_t* __restrict__ S,
                      Img img, Directions dirs, int p1, int p2, bool adaptive) {
   constexpr int PF = kPrefetch;
+  // P2 of every grey-level difference |I(p) - I(q)| (path_p2 of levels g
+  // and 0 is path_p2 of any two levels g apart): a shared load on the
+  // serial chain instead of an integer division at every step.
+  __shared__ int p2_of[256];
+  for (int i = static_cast<int>(threadIdx.x); i < 256; i += static_cast<int>(blockDim.x))
+    p2_of[i] = path_p2(p1, p2, adaptive, i, 0);
+  __syncthreads();
   const unsigned lane = threadIdx.x & 31u;
   long long warp = (static_cast<long long>(blockIdx.x) * blockDim.x + threadIdx.x) >> 5;
   if (warp >= dirs.first[dirs.n]) return;
@@ -301,47 +332,58 @@ __global__ void __launch_bounds__(128)
   if (dy > 0) n = min(n, g.rows - y);
   if (dy < 0) n = min(n, y + 1);
   const int d0 = static_cast<int>(lane) * K;
-  const bool holds = d0 < g.D;  // this lane has disparities
-  // Element offsets of the first pixel and per step (signed: paths run both ways).
+  const bool holds = kFull || d0 < g.D;  // this lane has disparities
+  bool valid[K];                         // ... and this one
+#pragma unroll
+  for (int k = 0; k < K; ++k) valid[k] = holds && (kVec || d0 + k < g.D);
+  // Byte addresses as integers (signed steps wrap correctly): the cost and
+  // grey level PF steps ahead, and the sums of the step computed.
   const unsigned long long p0 = static_cast<unsigned long long>(f) * g.plane +
                                 static_cast<unsigned long long>(y) * g.cols + x;
   const long long vstep = (static_cast<long long>(dy) * g.cols + dx) * g.D;
-  const std::uint8_t* const c0 = cost + static_cast<std::size_t>(p0) * g.D + d0;
-  std::uint16_t* const s0 = S + static_cast<std::size_t>(p0) * g.D + d0;
-  const std::uint8_t* const i0 = img.base + static_cast<std::size_t>(f) * img.stride +
-                                 static_cast<std::size_t>(y) * img.pitch + x;
   const long long istep = static_cast<long long>(dy) * static_cast<long long>(img.pitch) + dx;
-  Step<K> st[PF];
+  const std::uintptr_t c0 =
+      reinterpret_cast<std::uintptr_t>(cost) + static_cast<std::uintptr_t>(p0) * g.D + d0;
+  const std::uintptr_t i0 = reinterpret_cast<std::uintptr_t>(img.base) +
+                            static_cast<std::uintptr_t>(f) * img.stride +
+                            static_cast<std::uintptr_t>(y) * img.pitch + x;
+  std::uintptr_t sa =
+      reinterpret_cast<std::uintptr_t>(S) + (static_cast<std::uintptr_t>(p0) * g.D + d0) * 2;
+  const std::uintptr_t cst = static_cast<std::uintptr_t>(vstep),
+                       ist = static_cast<std::uintptr_t>(istep), sst = cst * 2;
+  Costs<K> rc[PF];
+  int ri[PF];
 #pragma unroll
   for (int j = 0; j < PF; ++j) {
+#pragma unroll
+    for (int w = 0; w < (K + 3) / 4; ++w) rc[j].w[w] = 0u;  // lanes past D compute on zeros
+    ri[j] = 0;
     if (j < n) {
       if (holds) {
-        load_step<K, kVec>(c0 + j * vstep, i0 + j * istep, d0, g.D, &st[j]);
-      } else {
-        st[j].ip = i0[j * istep];
+        rc[j] = load_costs<K, kVec>(reinterpret_cast<const std::uint8_t*>(c0 + j * cst), d0, g.D);
       }
+      ri[j] = *reinterpret_cast<const std::uint8_t*>(i0 + j * ist);
     }
   }
+  std::uintptr_t ca = c0 + PF * cst, ia = i0 + PF * ist;
   int L[K];
 #pragma unroll
-  for (int j = 0; j < K; ++j) L[j] = kBig;
+  for (int k = 0; k < K; ++k) L[k] = 0;
   int m = 0, iq = 0;
   for (int i0n = 0; i0n < n; i0n += PF) {
 #pragma unroll
     for (int j = 0; j < PF; ++j) {
       const int i = i0n + j;
       if (i >= n) break;  // warp-uniform
-      const Step<K> cur = st[j];
-      const int ahead = i + PF;
-      if (ahead < n) {
-        if (holds) {
-          load_step<K, kVec>(c0 + ahead * vstep, i0 + ahead * istep, d0, g.D, &st[j]);
-        } else {
-          st[j].ip = i0[ahead * istep];
-        }
+      const Costs<K> cur = rc[j];
+      const int ip = ri[j];
+      if (i + PF < n) {
+        if (holds) rc[j] = load_costs<K, kVec>(reinterpret_cast<const std::uint8_t*>(ca), d0, g.D);
+        ri[j] = *reinterpret_cast<const std::uint8_t*>(ia);
       }
-      const bool first = i == 0;
-      const int pp2 = first ? p2 : path_p2(p1, p2, adaptive, cur.ip, iq);
+      ca += cst;
+      ia += ist;
+      const int pp2 = p2_of[abs(ip - iq)];
       int lo_in = __shfl_up_sync(0xffffffffu, L[K - 1], 1);
       int hi_in = __shfl_down_sync(0xffffffffu, L[0], 1);
       if (lane == 0) lo_in = kBig;
@@ -350,25 +392,18 @@ __global__ void __launch_bounds__(128)
       int mn = kBig;
 #pragma unroll
       for (int k = 0; k < K; ++k) {
-        int v = kBig;
-        if (holds && (kVec || d0 + k < g.D)) {
-          const int c = cur.c.v[k];
-          if (first) {
-            v = c;
-          } else {
-            const int lo = k == 0 ? lo_in : L[k - 1];
-            const int hi = k == K - 1 ? hi_in : L[k + 1];
-            v = sgm_step(c, L[k], lo, hi, m, p1, pp2);
-          }
-          mn = min(mn, v);
-        }
+        const int lo = k == 0 ? lo_in : L[k - 1];
+        const int hi = k == K - 1 ? hi_in : L[k + 1];
+        const int v = valid[k] ? sgm_step(cur.at(k), L[k], lo, hi, m, p1, pp2) : kBig;
+        mn = min(mn, v);
         nl[k] = v;
       }
-      if (holds) add_sums<K, kVec>(s0 + i * vstep, nl, d0, g.D);
+      if (holds) add_sums<K, kVec>(reinterpret_cast<std::uint16_t*>(sa), nl, d0, g.D);
+      sa += sst;
 #pragma unroll
       for (int k = 0; k < K; ++k) L[k] = nl[k];
       m = warp_min(mn);
-      iq = cur.ip;
+      iq = ip;
     }
   }
 }
@@ -405,6 +440,78 @@ __global__ void __launch_bounds__(256) winner_kernel(Dims g, const std::uint16_t
                                             : 16 * best;
       dright[p] = key_disparity(kr);
     }
+  }
+}
+
+// The same winners, a block per image row when the row's keys fit in shared
+// memory (cols <= kRowWinnerCols): the block reads every S(x, d) of its row
+// once, coalesced (a warp per pixel, lane d mod 32). The left winner of x is
+// the warp minimum of the keys S(x, d) * 256 + d, as in winner_kernel; the
+// right winner of x - d is the minimum of the same keys over the d with
+// x - d >= 0, a shared atomic minimum at every (x, d). A minimum does not
+// depend on the order of its operands, so this equals winner_kernel's gather
+// of S(x + d, d) over x + d < cols bit for bit, without its 32 sectors a
+// load instruction. The sub-pixel step and the stores then run a thread a
+// pixel, after the keys.
+constexpr int kRowWinnerCols = 6 * 1024;  // 2 x 24 KB of keys: no opt-in needed
+constexpr int kRowWinnerPixels = 4;       // pixels a warp loads together
+
+__global__ void __launch_bounds__(256)
+    winner_row_kernel(Dims g, const std::uint16_t* __restrict__ S, bool subpixel, int* d16,
+                      int* dright) {
+  extern __shared__ int keys[];
+  int* const lkey = keys;           // [cols] the left winner's key
+  int* const rkey = keys + g.cols;  // [cols] the right image's winner key
+  const int lane = static_cast<int>(threadIdx.x & 31u), warp = static_cast<int>(threadIdx.x >> 5);
+  const int warps = static_cast<int>(blockDim.x >> 5);
+  const unsigned long long rows = static_cast<unsigned long long>(g.rows) * g.frames;
+  for (unsigned long long r = blockIdx.x; r < rows; r += gridDim.x) {
+    const unsigned long long row0 = r * g.cols;
+    for (int i = static_cast<int>(threadIdx.x); i < g.cols; i += static_cast<int>(blockDim.x))
+      rkey[i] = 0x7fffffff;
+    __syncthreads();
+    constexpr int PX = kRowWinnerPixels, KD = 256 / 32;  // D <= 256: at most 8 loads a pixel
+    for (int x0 = warp * PX; x0 < g.cols; x0 += warps * PX) {
+      int s[PX][KD];
+#pragma unroll
+      for (int j = 0; j < PX; ++j) {
+        const int x = x0 + j;
+        const std::size_t base = static_cast<std::size_t>(row0 + x) * g.D;
+#pragma unroll
+        for (int t = 0; t < KD; ++t) {
+          const int d = lane + 32 * t;
+          s[j][t] = x < g.cols && d < g.D ? S[base + d] : 0;
+        }
+      }
+#pragma unroll
+      for (int j = 0; j < PX; ++j) {
+        const int x = x0 + j;
+        if (x >= g.cols) break;  // warp-uniform
+        int kl = 0x7fffffff;
+#pragma unroll
+        for (int t = 0; t < KD; ++t) {
+          const int d = lane + 32 * t;
+          if (d < g.D) {
+            const int key = winner_key(s[j][t], d);
+            kl = min(kl, key);
+            if (x - d >= 0) atomicMin(&rkey[x - d], key);
+          }
+        }
+        kl = warp_min(kl);
+        if (lane == 0) lkey[x] = kl;
+      }
+    }
+    __syncthreads();
+    for (int x = static_cast<int>(threadIdx.x); x < g.cols; x += static_cast<int>(blockDim.x)) {
+      const std::size_t base = static_cast<std::size_t>(row0 + x) * g.D;
+      const int best = key_disparity(lkey[x]);
+      d16[row0 + x] =
+          (best > 0 && best < g.D - 1)
+              ? subpixel16(best, S[base + best - 1], S[base + best], S[base + best + 1], subpixel)
+              : 16 * best;
+      dright[row0 + x] = key_disparity(rkey[x]);
+    }
+    __syncthreads();  // the keys are reset for the next row
   }
 }
 
@@ -445,7 +552,31 @@ __global__ void finish_kernel(Dims g, const int* d16, const int* dright, bool me
   }
   auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
   const unsigned okm = __ballot_sync(0xffffffffu, ok), hm = __ballot_sync(0xffffffffu, hinted);
-  if (__all_sync(0xffffffffu, f == __shfl_sync(0xffffffffu, f, 0))) {
+  // One pair of atomics per block when the block's pixels lie in one frame,
+  // else one per warp when the warp's pixels do: fewer adds to the same
+  // words.
+  // (32-bit: a call has fewer than 2^32 - 1 pixels, check_pixel_count.)
+  const unsigned plane = static_cast<unsigned>(g.plane);
+  const unsigned b0 = blockIdx.x * blockDim.x;
+  const unsigned b1 =
+      static_cast<unsigned>(min(static_cast<unsigned long long>(b0) + blockDim.x, g.P) - 1);
+  if (b0 / plane == b1 / plane) {  // block-uniform
+    __shared__ unsigned counts[2];
+    if (threadIdx.x < 2) counts[threadIdx.x] = 0;
+    __syncthreads();
+    if ((threadIdx.x & 31u) == 0) {
+      if (okm) atomicAdd(&counts[0], __popc(okm));
+      if (hm) atomicAdd(&counts[1], __popc(hm));
+    }
+    __syncthreads();
+    const int bf = static_cast<int>(b0 / plane);
+    if (threadIdx.x == 0 && counts[0] != 0)
+      atomicAdd(reinterpret_cast<unsigned long long*>(&fo[bf].stats.filled),
+                static_cast<unsigned long long>(counts[0]));
+    if (threadIdx.x == 1 && counts[1] != 0)
+      atomicAdd(reinterpret_cast<unsigned long long*>(&fo[bf].stats.nodes),
+                static_cast<unsigned long long>(counts[1]));
+  } else if (__all_sync(0xffffffffu, f == __shfl_sync(0xffffffffu, f, 0))) {
     if ((threadIdx.x & 31u) == 0) {
       if (okm)
         atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled),
@@ -460,17 +591,23 @@ __global__ void finish_kernel(Dims g, const int* d16, const int* dright, bool me
   }
 }
 
-__global__ void stereo_header(int frames, cuda::Outcome* oc) {
+// The call's totals from its frames; with publish (the caller's outcome,
+// where the stream can write it) also the copy, instead of a memcpy.
+__global__ void stereo_header(int frames, cuda::Outcome* oc, cuda::Outcome* publish) {
   const auto* fo = reinterpret_cast<const cuda::FrameOutcome*>(oc + 1);
-  if (threadIdx.x != 0) return;
-  unsigned long long nodes = 0, filled = 0;
-  for (int f = 0; f < frames; ++f) {
-    nodes += fo[f].stats.nodes;
-    filled += fo[f].stats.filled;
+  if (threadIdx.x == 0) {
+    unsigned long long nodes = 0, filled = 0;
+    for (int f = 0; f < frames; ++f) {
+      nodes += fo[f].stats.nodes;
+      filled += fo[f].stats.filled;
+    }
+    oc->kind = 3;
+    oc->total.nodes = nodes;
+    oc->total.filled = filled;
   }
-  oc->kind = 3;
-  oc->total.nodes = nodes;
-  oc->total.filled = filled;
+  if (publish == nullptr) return;
+  __syncthreads();
+  copy_outcome(oc, publish, frames);
 }
 
 unsigned blocks(unsigned long long items, unsigned threads) {
@@ -511,7 +648,7 @@ std::size_t carve(const cuda::StereoShape& s, std::uintptr_t base, StereoCarve* 
 
 // The cost volume and the path sums of one frame stack, for K disparities a
 // lane (vector loads and stores when kVec).
-template <int K, bool kVec>
+template <int K, bool kVec, bool kFull>
 Status costs_and_paths(const Dims& g, const StereoCarve& c, const Img& li, bool guided,
                        const Hints& hv, int mode, const StereoOptions& o, cudaStream_t stream) {
   VHX_TRY(launch("cost", cost_kernel<K, kVec>, dim3(blocks(g.P * 32, 256)), dim3(256), 0, stream, g,
@@ -534,7 +671,7 @@ Status costs_and_paths(const Dims& g, const StereoCarve& c, const Img& li, bool 
     warps += static_cast<long long>(dirs.starts[k]) * g.frames;
   }
   dirs.first[o.paths] = warps;
-  return launch("sgm_aggregate", aggregate_kernel<K, kVec>,
+  return launch("sgm_aggregate", aggregate_kernel<K, kVec, kFull>,
                 dim3(blocks(static_cast<unsigned long long>(warps) * 32, 128)), dim3(128), 0,
                 stream, g, static_cast<const std::uint8_t*>(c.cost), c.S, li, dirs, o.p1, o.p2,
                 o.adaptive_p2);
@@ -545,8 +682,9 @@ Status costs_and_paths_k(const Dims& g, const StereoCarve& c, const Img& li, boo
                          const Hints& hv, int mode, const StereoOptions& o, cudaStream_t stream) {
   constexpr bool kPow2 = (K & (K - 1)) == 0;
   const bool vec = kPow2 && g.D % K == 0;
-  return vec ? costs_and_paths<K, kPow2>(g, c, li, guided, hv, mode, o, stream)
-             : costs_and_paths<K, false>(g, c, li, guided, hv, mode, o, stream);
+  if (!vec) return costs_and_paths<K, false, false>(g, c, li, guided, hv, mode, o, stream);
+  return g.D == 32 * K ? costs_and_paths<K, kPow2, kPow2>(g, c, li, guided, hv, mode, o, stream)
+                       : costs_and_paths<K, kPow2, false>(g, c, li, guided, hv, mode, o, stream);
 }
 
 using CostsAndPaths = Status (*)(const Dims&, const StereoCarve&, const Img&, bool, const Hints&,
@@ -595,16 +733,25 @@ Status stereo_match_carved(const cuda::StereoShape& shape, void* scratch, const 
     // K = ceil(D / 32) costs a lane; D is 1 to 256 (validated), so K is 1 to 8.
     const int K = std::min(std::max((g.D + 31) / 32, 1), 8);
     VHX_TRY(kCostsAndPaths[K - 1](g, c, li, guided, hv, mode, o, stream));
-    VHX_TRY(launch("winner", winner_kernel, dim3(blocks(g.P, kWinPixels)), dim3(256), 0, stream, g,
-                   static_cast<const std::uint16_t*>(c.S), o.subpixel, c.d16, c.dright));
+    if (g.cols <= kRowWinnerCols) {
+      VHX_TRY(launch("winner", winner_row_kernel,
+                     dim3(static_cast<unsigned>(std::min<long long>(
+                         static_cast<long long>(g.rows) * g.frames, 0x7fffffffll))),
+                     dim3(256), 2 * static_cast<std::size_t>(g.cols) * sizeof(int), stream, g,
+                     static_cast<const std::uint16_t*>(c.S), o.subpixel, c.d16, c.dright));
+    } else {
+      VHX_TRY(launch("winner", winner_kernel, dim3(blocks(g.P, kWinPixels)), dim3(256), 0, stream,
+                     g, static_cast<const std::uint16_t*>(c.S), o.subpixel, c.d16, c.dright));
+    }
     VHX_TRY(launch("finish", finish_kernel, dim3(blocks(g.P, 256)), dim3(256), 0, stream, g,
                    static_cast<const int*>(c.d16), static_cast<const int*>(c.dright), o.median,
                    o.lr_tolerance, guided, hv, reinterpret_cast<char*>(disparity.data),
                    disparity.pitch, disparity.stride(), c.outcome));
   }
-  VHX_TRY(
-      launch("stereo_header", stereo_header, dim3(1), dim3(32), 0, stream, left.frames, c.outcome));
-  if (outcome != nullptr) {
+  cuda::Outcome* const publish = outcome_alias(outcome);
+  VHX_TRY(launch("stereo_header", stereo_header, dim3(1), dim3(publish != nullptr ? 256 : 32), 0,
+                 stream, left.frames, c.outcome, publish));
+  if (outcome != nullptr && publish == nullptr) {
     VHX_CUDA_TRY(cudaMemcpyAsync(outcome, c.outcome, cuda::outcome_bytes(left.frames),
                                  cudaMemcpyDefault, stream));
   }

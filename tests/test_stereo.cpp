@@ -377,6 +377,39 @@ TEST_P(StereoBackends, EqualTheFormulasAtTheLargestSums) {
   }
 }
 
+// Rows either side of the widest the CUDA matcher's row-wise winner takes
+// (6,144 columns: a row's left and right winner keys in 48 KB of shared
+// memory; wider rows take the gather kernel): every backend equals
+// the CPU at both widths, with the left-right check on, so the right
+// winner decides which pixels stay.
+TEST_P(StereoBackends, EqualTheCpuEitherSideOfTheRowWinnersWidth) {
+  std::mt19937 rng(1357);
+  for (const int cols : {6144, 6145}) {
+    const int rows = 3, D = 40;
+    const Pair p = random_pair(rng, rows, cols, D);
+    const HintMap hints = random_stereo_hints(rng, p.gt, 0.01);
+    StereoOptions o;
+    o.max_disparity = D;
+    o.paths = 8;
+    o.lr_tolerance = 0;
+    o.guidance = StereoGuidance::kGsm;
+    const vhx::ImageView l = p.left.view(), r = p.right.view();
+    const vhx::ConstHintMapView hv = hints.view();
+    HintMap got(rows, cols, -5.f), want(rows, cols);
+    vhx::StereoStats gs, ws;
+    ASSERT_TRUE(vhx::stereo_match(l, r, &hv, want.view(), o, &ws).ok());
+    const vhx::Status s = vhx::stereo_match(l, r, &hv, got.view(), o, &gs, backend());
+    ASSERT_TRUE(s.ok()) << s.to_string();
+    for (int y = 0; y < rows; ++y)
+      for (int x = 0; x < cols; ++x)
+        ASSERT_EQ(got.at(y, x), want.at(y, x))
+            << cols << " columns, pixel (" << y << "," << x << ")";
+    EXPECT_EQ(gs.valid, ws.valid);
+    EXPECT_GT(ws.valid, 0u);
+    EXPECT_LT(ws.valid, static_cast<std::uint64_t>(rows) * cols) << "the check removed no pixel";
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, StereoBackends, testing::ValuesIn(vhx_test::built_backends()),
                          vhx_test::backend_param_name);
 
