@@ -314,29 +314,68 @@ __device__ __forceinline__ unsigned long long warp_inclusive_scan64(unsigned lon
 }
 
 // Exclusive scan of in[0 .. n) into out[0 .. n] (out[n] = the total) by one
-// block, kPer items a thread per round (a round's loads are issued together:
-// more items a round, fewer rounds of load latency and barriers); out may be
-// in (in place: a round reads all its items before it writes any).
+// block, kPer items a thread per round. A round's loads are issued together,
+// before any store, so out may be in. Two layouts of a round's items, the
+// same sums:
+//  - one round (n <= kPer * blockDim, a VIO frame's few hundred nodes):
+//    thread t the kPer consecutive items from t * kPer, one warp scan of
+//    the threads' sums;
+//  - more (a LiDAR frame's tens of thousands): warp-striped, warp w the
+//    32 * kPer consecutive items from w * 32 * kPer and lane l every 32nd
+//    of them from l, so each load and store instruction of a warp covers 32
+//    consecutive items (the consecutive layout touches 32 lines an
+//    instruction); a warp scan per column. Measured on the H200,
+//    2026-12-17: KITTI lidar5 R = 8 209 -> 193 us (plan_frames 45 -> 28 us
+//    in ncu), but the 16 warp scans made a teddy VIO frame 2-4 us slower,
+//    hence the first layout for one round.
 template <unsigned kPer, class In, class Out>
 __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
   __shared__ unsigned long long warp_excl[32];
   __shared__ unsigned long long carry;
   const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
   const unsigned nwarps = (blockDim.x + 31) / 32;
+  const bool striped = n > static_cast<unsigned long long>(kPer) * blockDim.x;  // block-uniform
+  // Item k of this thread in a round: first + k * stride.
+  const unsigned long long first = striped
+                                       ? static_cast<unsigned long long>(warp) * 32u * kPer + lane
+                                       : static_cast<unsigned long long>(threadIdx.x) * kPer;
+  const unsigned stride = striped ? 32u : 1u;
   if (threadIdx.x == 0) carry = 0;
   __syncthreads();
   for (unsigned long long c0 = 0; c0 < n;
        c0 += static_cast<unsigned long long>(kPer) * blockDim.x) {
-    const unsigned long long i0 = c0 + static_cast<unsigned long long>(threadIdx.x) * kPer;
+    const unsigned long long i0 = c0 + first;
     In v[kPer];
-    unsigned long long local = 0;
 #pragma unroll
     for (unsigned k = 0; k < kPer; ++k) {
-      v[k] = i0 + k < n ? in[i0 + k] : In{0};
-      local += v[k];
+      const unsigned long long i = i0 + static_cast<unsigned long long>(k) * stride;
+      v[k] = i < n ? in[i] : In{0};
     }
-    const unsigned long long incl = warp_inclusive_scan64(local, lane);
-    if (lane == 31) warp_excl[warp] = incl;
+    // Each item's exclusive offset within its warp's items, and their total.
+    unsigned long long excl[kPer];
+    unsigned long long run = 0;
+    if (striped) {
+#pragma unroll
+      for (unsigned k = 0; k < kPer; ++k) {
+        const unsigned long long x = static_cast<unsigned long long>(v[k]);
+        const unsigned long long incl = warp_inclusive_scan64(x, lane);
+        excl[k] = run + incl - x;
+        run += __shfl_sync(0xffffffffu, incl, 31);
+      }
+    } else {
+      unsigned long long local = 0;
+#pragma unroll
+      for (unsigned k = 0; k < kPer; ++k) local += v[k];
+      const unsigned long long incl = warp_inclusive_scan64(local, lane);
+      unsigned long long e = incl - local;
+#pragma unroll
+      for (unsigned k = 0; k < kPer; ++k) {
+        excl[k] = e;
+        e += v[k];
+      }
+      run = __shfl_sync(0xffffffffu, incl, 31);
+    }
+    if (lane == 0) warp_excl[warp] = run;
     __syncthreads();
     if (warp == 0) {
       const unsigned long long t = lane < nwarps ? warp_excl[lane] : 0ull;
@@ -344,14 +383,14 @@ __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
       if (lane < nwarps) warp_excl[lane] = ti - t;
     }
     __syncthreads();
-    unsigned long long e = carry + warp_excl[warp] + (incl - local);
+    const unsigned long long base = carry + warp_excl[warp];
 #pragma unroll
     for (unsigned k = 0; k < kPer; ++k) {
-      if (i0 + k < n) out[i0 + k] = static_cast<Out>(e);
-      e += v[k];
+      const unsigned long long i = i0 + static_cast<unsigned long long>(k) * stride;
+      if (i < n) out[i] = static_cast<Out>(base + excl[k]);
     }
     __syncthreads();  // every thread has read carry
-    if (threadIdx.x == blockDim.x - 1) carry = e;
+    if (threadIdx.x == blockDim.x - 1) carry = base + run;
     __syncthreads();
   }
   if (threadIdx.x == 0) out[n] = static_cast<Out>(carry);
@@ -634,7 +673,8 @@ __global__ void raster_min(Geometry g, bool length2d, int kmax, const unsigned l
 __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t out_pitch,
                          std::size_t out_stride, const uint2* edges, const unsigned* node_pix,
                          const float* node_d, const unsigned long long* sorted,
-                         const unsigned long long* owner, cuda::Outcome* oc) {
+                         const unsigned long long* owner, cuda::Outcome* oc,
+                         cuda::Outcome* publish) {
   const std::uint64_t p64 = pixel_index();
   const bool inside = p64 < g.P;
   const unsigned p = inside ? static_cast<unsigned>(p64) : g.P - 1;
@@ -664,10 +704,27 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
     *reinterpret_cast<float*>(out_base + f * out_stride + r * out_pitch +
                               static_cast<std::size_t>(c) * sizeof(float)) = o;
   }
-  // One atomic per warp when the warp's pixels lie in one frame.
+  // One pair of atomics per block when the block's pixels lie in one frame
+  // (a KITTI frame: 1,820 blocks, not 14,500 warps, adding to the same two
+  // words), else one per warp when the warp's pixels do.
   auto* total = reinterpret_cast<unsigned long long*>(&oc->total.filled);
   const unsigned filled_mask = __ballot_sync(0xffffffffu, filled);
-  if (__all_sync(0xffffffffu, f == __shfl_sync(0xffffffffu, f, 0))) {
+  const unsigned b0 = blockIdx.x * blockDim.x;  // < P: the grid is ceil(P / blockDim)
+  const unsigned b1 = static_cast<unsigned>(
+      min(static_cast<unsigned long long>(b0) + blockDim.x, static_cast<unsigned long long>(g.P)) -
+      1);
+  if (b0 / g.rc == b1 / g.rc) {  // block-uniform
+    __shared__ unsigned block_filled;
+    if (threadIdx.x == 0) block_filled = 0;
+    __syncthreads();
+    if ((threadIdx.x & 31u) == 0 && filled_mask != 0) atomicAdd(&block_filled, __popc(filled_mask));
+    __syncthreads();
+    if (threadIdx.x == 0 && block_filled != 0) {
+      const unsigned long long k = block_filled;
+      atomicAdd(reinterpret_cast<unsigned long long*>(&fo[b0 / g.rc].stats.filled), k);
+      atomicAdd(total, k);
+    }
+  } else if (__all_sync(0xffffffffu, f == __shfl_sync(0xffffffffu, f, 0))) {
     if ((threadIdx.x & 31u) == 0 && filled_mask != 0) {
       const unsigned long long k = static_cast<unsigned long long>(__popc(filled_mask));
       atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled), k);
@@ -677,6 +734,18 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
     atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled), 1ull);
     atomicAdd(total, 1ull);
   }
+  // publish (the caller's outcome, where the stream can write it): the last
+  // block to finish (a ticket in frame 0's reserved word, which plan_frames
+  // zeroed) copies the outcome there, instead of a memcpy after the launch.
+  if (publish == nullptr) return;  // launch-uniform
+  __shared__ bool last;
+  __threadfence();  // this thread's counts before the block's ticket
+  __syncthreads();
+  if (threadIdx.x == 0) last = atomicAdd(&fo[0].reserved, 1u) == gridDim.x - 1;
+  __syncthreads();
+  if (!last) return;
+  __threadfence();
+  copy_outcome(oc, publish, static_cast<int>(g.frames));
 }
 
 // The outcome of a call with no pixels.
@@ -854,14 +923,15 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
                  static_cast<const float*>(w.node_d), static_cast<const unsigned*>(w.pos),
                  static_cast<const unsigned long long*>(keys), w.owner));
   // 5. output, then the outcome
+  cuda::Outcome* const publish = outcome_alias(outcome);
   const unsigned pixel_blocks =
       static_cast<unsigned>((static_cast<std::uint64_t>(g.P) + kBlock - 1) / kBlock);
   VHX_TRY(launch("finalize", finalize, dim3(pixel_blocks), dim3(kBlock), 0, stream, g, in,
                  reinterpret_cast<char*>(out.data), out.pitch, out.stride(),
                  static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
                  static_cast<const float*>(w.node_d), static_cast<const unsigned long long*>(keys),
-                 static_cast<const unsigned long long*>(w.owner), w.outcome));
-  return publish_outcome(w, outcome, hints.frames, stream);
+                 static_cast<const unsigned long long*>(w.owner), w.outcome, publish));
+  return publish != nullptr ? Status::Ok() : publish_outcome(w, outcome, hints.frames, stream);
 }
 
 }  // namespace detail
