@@ -208,6 +208,12 @@ struct FusedPasses {
   unsigned long long tiles;             // outer tiles * frames
   bool extrapolate, border_tiles;
   uint2* slots;
+  // fused_small on one frame: the kernel also totals the call into tally
+  // (the scratch outcome, zeroed before it), its last block writing the
+  // header, and copies the outcome to publish when that is not null; no
+  // reduction launch, no copy.
+  cuda::Outcome* tally;
+  cuda::Outcome* publish;
 };
 
 // The hints of each tile of one pass in the shared region, a row per task.
@@ -343,10 +349,47 @@ __device__ __forceinline__ void count_hints(bool hint, int ti, unsigned* cnt) {
   if (hint && (__ffs(peers) - 1) == static_cast<int>(lane)) atomicAdd(&cnt[ti], __popc(peers));
 }
 
+// The end of a one-frame fused_small call, by every thread of each block
+// (tally: t.tally's frame 0, zeroed before the launch): the block adds its
+// tiles' hints and filled pixels to the frame's counts; the last block to
+// finish (a ticket in the frame's reserved word) writes the header and the
+// copy, as reduce_slots and publish_outcome would.
+__device__ void tally_frame(const FusedPasses& t, unsigned long long nodes,
+                            unsigned long long filled) {
+  __shared__ bool last;
+  auto* fo = reinterpret_cast<cuda::FrameOutcome*>(t.tally + 1);
+  if (threadIdx.x == 0) {
+    if (nodes != 0) atomicAdd(reinterpret_cast<unsigned long long*>(&fo->stats.nodes), nodes);
+    if (filled != 0) atomicAdd(reinterpret_cast<unsigned long long*>(&fo->stats.filled), filled);
+    __threadfence();  // the counts before the ticket
+    last = atomicAdd(&fo->reserved, 1u) == gridDim.x - 1;
+  }
+  __syncthreads();
+  if (!last) return;
+  __threadfence();
+  if (threadIdx.x == 0) {
+    cuda::Outcome h{};
+    h.frames = 1u;
+    h.kind = 2;
+    h.total.nodes = __ldcg(reinterpret_cast<const unsigned long long*>(&fo->stats.nodes));
+    h.total.filled = __ldcg(reinterpret_cast<const unsigned long long*>(&fo->stats.filled));
+    *t.tally = h;
+    fo->reserved = 0u;
+    __threadfence();
+  }
+  __syncthreads();
+  if (t.publish != nullptr) copy_outcome(t.tally, t.publish, 1);
+}
+
 __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
   __shared__ float tile[kSmallOuter * kSmallPitch];
   __shared__ unsigned mask[kSmallOuter];
   __shared__ unsigned cnt[kMaxInner];
+  __shared__ unsigned long long sums[2];  // with t.tally: the block's hints and filled pixels
+  if (threadIdx.x == 0) {
+    sums[0] = 0;
+    sums[1] = 0;
+  }  // the first barrier of the tile loop orders these
   const int K = t.passes;
   const int S = t.tile[K - 1];
   const unsigned otx = t.tiles_x[K - 1], oty = t.tiles_y[K - 1];
@@ -414,12 +457,19 @@ __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
         uint2* slot = t.slots + t.slot0[k] +
                       (static_cast<unsigned long long>(f) * t.tiles_y[k] + gy) * t.tiles_x[k] + gx;
         // As fused_passes writes them.
-        *slot = (k == 0 || processed) ? make_uint2(before, cnt[ti] - before) : make_uint2(0u, 0u);
+        const uint2 sv =
+            (k == 0 || processed) ? make_uint2(before, cnt[ti] - before) : make_uint2(0u, 0u);
+        *slot = sv;
+        if (t.tally != nullptr) {
+          if (k == 0) atomicAdd(&sums[0], static_cast<unsigned long long>(sv.x));
+          atomicAdd(&sums[1], static_cast<unsigned long long>(sv.y));
+        }
       }
       __syncthreads();  // cnt is reused by the next pass
     }
     if (active) reinterpret_cast<float*>(t.m.dst_at(f, y0 + u, x0))[v] = val;
   }
+  if (t.tally != nullptr) tally_frame(t, sums[0], sums[1]);  // after the last pass's barrier
 }
 
 // Up to this many passes per reduction launch.
@@ -554,6 +604,8 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
     t.extrapolate = options.extrapolate;
     t.border_tiles = options.border_tiles;
     t.slots = w.slots;
+    t.tally = nullptr;
+    t.publish = nullptr;
     for (std::size_t k = 0; k < tiles.size(); ++k) {
       t.tile[k] = tiles[k];
       t.tiles_x[k] = tiles_along(hints.cols, tiles[k]);
@@ -582,9 +634,22 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
     int sms = 0;
     VHX_CUDA_TRY(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
     if (outer <= kSmallOuter && t.tiles <= 32ull * static_cast<unsigned long long>(sms)) {
+      // One frame: the kernel totals the call and writes the caller's
+      // outcome where it can, so neither the reduction launch nor the copy
+      // runs (a zeroing memset of the outcome instead).
+      if (hints.frames == 1) {
+        VHX_CUDA_TRY(cudaMemsetAsync(w.outcome, 0, cuda::outcome_bytes(1), stream));
+        t.tally = w.outcome;
+        t.publish = outcome_alias(outcome);
+      }
       // A thread per pixel of the outer tile (rows of `outer` threads).
       const unsigned small_threads = static_cast<unsigned>((oh * outer + 31) / 32 * 32);
       VHX_TRY(launch("fused_small", fused_small, dim3(grid), dim3(small_threads), 0, stream, t));
+      if (t.tally != nullptr) {
+        return t.publish != nullptr || outcome == nullptr
+                   ? Status::Ok()
+                   : publish_outcome(w, outcome, hints.frames, stream);
+      }
     } else {
       VHX_TRY(
           launch("fused_passes", fused_passes, dim3(grid), dim3(threads), fused_smem, stream, t));
