@@ -4,7 +4,7 @@
 # static libraries in .devcarry/build, then runs python/tests there.
 set -u
 OUT=${OUT:-/tmp/vhx-out}
-B=.devcarry/build
+B=${B:-.devcarry/build}  # B=.devcarry/py: the static libraries and generated/ only
 py=python3
 dst=/tmp/vhx-py/vhx
 mkdir -p "$dst"
