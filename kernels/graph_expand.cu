@@ -777,6 +777,10 @@ struct ArenaAllocator {
   void deallocate(char*, std::size_t) {}
 };
 
+// Up to this many finalize blocks (2 million pixels) the kernel writes the
+// caller's outcome itself.
+constexpr unsigned kPublishBlocks = 8192;
+
 unsigned grid_for(unsigned long long items, int sms) {
   const unsigned long long want = (items + kBlock - 1) / kBlock;
   return static_cast<unsigned>(
@@ -922,10 +926,13 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
                  static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
                  static_cast<const float*>(w.node_d), static_cast<const unsigned*>(w.pos),
                  static_cast<const unsigned long long*>(keys), w.owner));
-  // 5. output, then the outcome
-  cuda::Outcome* const publish = outcome_alias(outcome);
+  // 5. output, then the outcome: finalize's last block writes the caller's
+  // outcome itself when the grid is small (a frame; each block takes a
+  // ticket on one word, which on a 256-frame batch's 466,000 blocks made
+  // the call 12% slower, H200, 2026-12-17), else it is copied.
   const unsigned pixel_blocks =
       static_cast<unsigned>((static_cast<std::uint64_t>(g.P) + kBlock - 1) / kBlock);
+  cuda::Outcome* const publish = pixel_blocks <= kPublishBlocks ? outcome_alias(outcome) : nullptr;
   VHX_TRY(launch("finalize", finalize, dim3(pixel_blocks), dim3(kBlock), 0, stream, g, in,
                  reinterpret_cast<char*>(out.data), out.pitch, out.stride(),
                  static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
