@@ -313,21 +313,6 @@ __device__ __forceinline__ unsigned long long warp_inclusive_scan64(unsigned lon
   return v;
 }
 
-// The block's warp totals (t: this warp's, written by lane 0) to exclusive
-// offsets in warp_excl, between two barriers.
-__device__ __forceinline__ void scan_warp_totals(unsigned long long t, unsigned lane, unsigned warp,
-                                                 unsigned long long* warp_excl) {
-  const unsigned nwarps = (blockDim.x + 31) / 32;
-  if (lane == 0) warp_excl[warp] = t;
-  __syncthreads();
-  if (warp == 0) {
-    const unsigned long long w = lane < nwarps ? warp_excl[lane] : 0ull;
-    const unsigned long long wi = warp_inclusive_scan64(w, lane);
-    if (lane < nwarps) warp_excl[lane] = wi - w;
-  }
-  __syncthreads();
-}
-
 // Exclusive scan of in[0 .. n) into out[0 .. n] (out[n] = the total) by one
 // block, kPer items a thread per round. A round's loads are issued together,
 // before any store, so out may be in. Two layouts of a round's items, the
@@ -341,52 +326,35 @@ __device__ __forceinline__ void scan_warp_totals(unsigned long long t, unsigned 
 //    consecutive items (the consecutive layout touches 32 lines an
 //    instruction); a warp scan per column. Measured on the H200,
 //    2026-12-17: KITTI lidar5 R = 8 209 -> 193 us (plan_frames 45 -> 28 us
-//    in ncu); but for one round (teddy's 560 nodes) it was slower than the
-//    consecutive layout (1-2 us on a stream, about 5 us replayed in a CUDA
-//    graph), hence the first layout there.
+//    in ncu), but the 16 warp scans made a teddy VIO frame 2-4 us slower,
+//    hence the first layout for one round.
 template <unsigned kPer, class In, class Out>
 __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
   __shared__ unsigned long long warp_excl[32];
   __shared__ unsigned long long carry;
   const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
-  const unsigned long long round = static_cast<unsigned long long>(kPer) * blockDim.x;
+  const unsigned nwarps = (blockDim.x + 31) / 32;
+  const bool striped = n > static_cast<unsigned long long>(kPer) * blockDim.x;  // block-uniform
+  // Item k of this thread in a round: first + k * stride.
+  const unsigned long long first = striped
+                                       ? static_cast<unsigned long long>(warp) * 32u * kPer + lane
+                                       : static_cast<unsigned long long>(threadIdx.x) * kPer;
+  const unsigned stride = striped ? 32u : 1u;
   if (threadIdx.x == 0) carry = 0;
   __syncthreads();
-  // Each layout in its own branch (block-uniform, the same barriers), so
-  // that the registers are the larger of the two, not their sum (together:
-  // 72 bytes of spill at 1,024 threads, which made a VIO frame slower).
-  if (n <= round) {
-    const unsigned long long i0 = static_cast<unsigned long long>(threadIdx.x) * kPer;
+  for (unsigned long long c0 = 0; c0 < n;
+       c0 += static_cast<unsigned long long>(kPer) * blockDim.x) {
+    const unsigned long long i0 = c0 + first;
     In v[kPer];
-    unsigned long long local = 0;
 #pragma unroll
     for (unsigned k = 0; k < kPer; ++k) {
-      v[k] = i0 + k < n ? in[i0 + k] : In{0};
-      local += v[k];
+      const unsigned long long i = i0 + static_cast<unsigned long long>(k) * stride;
+      v[k] = i < n ? in[i] : In{0};
     }
-    const unsigned long long incl = warp_inclusive_scan64(local, lane);
-    scan_warp_totals(__shfl_sync(0xffffffffu, incl, 31), lane, warp, warp_excl);
-    unsigned long long e = warp_excl[warp] + (incl - local);
-#pragma unroll
-    for (unsigned k = 0; k < kPer; ++k) {
-      if (i0 + k < n) out[i0 + k] = static_cast<Out>(e);
-      e += v[k];
-    }
-    if (threadIdx.x == blockDim.x - 1) carry = e;
-    __syncthreads();
-  } else {
-    const unsigned long long first = static_cast<unsigned long long>(warp) * 32u * kPer + lane;
-    for (unsigned long long c0 = 0; c0 < n; c0 += round) {
-      const unsigned long long i0 = c0 + first;
-      In v[kPer];
-#pragma unroll
-      for (unsigned k = 0; k < kPer; ++k) {
-        const unsigned long long i = i0 + 32ull * k;
-        v[k] = i < n ? in[i] : In{0};
-      }
-      // Each item's offset within its warp's items, and their total.
-      unsigned long long excl[kPer];
-      unsigned long long run = 0;
+    // Each item's exclusive offset within its warp's items, and their total.
+    unsigned long long excl[kPer];
+    unsigned long long run = 0;
+    if (striped) {
 #pragma unroll
       for (unsigned k = 0; k < kPer; ++k) {
         const unsigned long long x = static_cast<unsigned long long>(v[k]);
@@ -394,17 +362,36 @@ __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
         excl[k] = run + incl - x;
         run += __shfl_sync(0xffffffffu, incl, 31);
       }
-      scan_warp_totals(run, lane, warp, warp_excl);
-      const unsigned long long base = carry + warp_excl[warp];
+    } else {
+      unsigned long long local = 0;
+#pragma unroll
+      for (unsigned k = 0; k < kPer; ++k) local += v[k];
+      const unsigned long long incl = warp_inclusive_scan64(local, lane);
+      unsigned long long e = incl - local;
 #pragma unroll
       for (unsigned k = 0; k < kPer; ++k) {
-        const unsigned long long i = i0 + 32ull * k;
-        if (i < n) out[i] = static_cast<Out>(base + excl[k]);
+        excl[k] = e;
+        e += v[k];
       }
-      __syncthreads();  // every thread has read carry
-      if (threadIdx.x == blockDim.x - 1) carry = base + run;
-      __syncthreads();
+      run = __shfl_sync(0xffffffffu, incl, 31);
     }
+    if (lane == 0) warp_excl[warp] = run;
+    __syncthreads();
+    if (warp == 0) {
+      const unsigned long long t = lane < nwarps ? warp_excl[lane] : 0ull;
+      const unsigned long long ti = warp_inclusive_scan64(t, lane);
+      if (lane < nwarps) warp_excl[lane] = ti - t;
+    }
+    __syncthreads();
+    const unsigned long long base = carry + warp_excl[warp];
+#pragma unroll
+    for (unsigned k = 0; k < kPer; ++k) {
+      const unsigned long long i = i0 + static_cast<unsigned long long>(k) * stride;
+      if (i < n) out[i] = static_cast<Out>(base + excl[k]);
+    }
+    __syncthreads();  // every thread has read carry
+    if (threadIdx.x == blockDim.x - 1) carry = base + run;
+    __syncthreads();
   }
   if (threadIdx.x == 0) out[n] = static_cast<Out>(carry);
   __syncthreads();
