@@ -327,7 +327,11 @@ __device__ __forceinline__ unsigned long long warp_inclusive_scan64(unsigned lon
 //    instruction); a warp scan per column. Measured on the H200,
 //    2026-12-17: KITTI lidar5 R = 8 209 -> 193 us (plan_frames 45 -> 28 us
 //    in ncu), but the 16 warp scans made a teddy VIO frame 2-4 us slower,
-//    hence the first layout for one round.
+//    hence the first layout for one round. This combined code still spills
+//    72 bytes at 1,024 threads (ptxas), and a teddy frame measured 1-2 us
+//    slower than the consecutive scan alone on a stream, about 5 us in a
+//    CUDA graph (H200, 2026-12-17); docs/pending/gpu-scan-nospill.patch
+//    separates the layouts (59 registers, no spill), not yet run on a GPU.
 template <unsigned kPer, class In, class Out>
 __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
   __shared__ unsigned long long warp_excl[32];
