@@ -227,9 +227,7 @@ Status cpu_stereo_match(const ImageView& left, const ImageView& right,
     for (std::size_t p = 0; p < P; ++p) {
       const std::uint16_t* s = &S[p * D];
       const int best = key_disparity(best_key(s, D));
-      d16[p] = (best > 0 && best < D - 1)
-                   ? subpixel16(best, s[best - 1], s[best], s[best + 1], o.subpixel)
-                   : 16 * best;
+      d16[p] = winner16(s, best, D, o.subpixel);
     }
     // The right image's winner at x: the smallest d of the minimum of
     // S(x + d, d) over x + d < cols. Visiting the pixels q = x + d of a row

@@ -438,9 +438,7 @@ __global__ void __launch_bounds__(256) winner_kernel(Dims g, const std::uint16_t
     kr = warp_min(kr);
     if (lane == 0) {
       const int best = key_disparity(kl);
-      d16[p] = (best > 0 && best < g.D - 1) ? subpixel16(best, S[base + best - 1], S[base + best],
-                                                         S[base + best + 1], subpixel)
-                                            : 16 * best;
+      d16[p] = winner16(S + base, best, g.D, subpixel);
       dright[p] = key_disparity(kr);
     }
   }
@@ -508,10 +506,7 @@ __global__ void __launch_bounds__(256)
     for (int x = static_cast<int>(threadIdx.x); x < g.cols; x += static_cast<int>(blockDim.x)) {
       const std::size_t base = static_cast<std::size_t>(row0 + x) * g.D;
       const int best = key_disparity(lkey[x]);
-      d16[row0 + x] =
-          (best > 0 && best < g.D - 1)
-              ? subpixel16(best, S[base + best - 1], S[base + best], S[base + best + 1], subpixel)
-              : 16 * best;
+      d16[row0 + x] = winner16(S + base, best, g.D, subpixel);
       dright[row0 + x] = key_disparity(rkey[x]);
     }
     __syncthreads();  // the keys are reset for the next row

@@ -112,6 +112,14 @@ VHX_HD int subpixel16(int d, int a, int b, int c, bool subpixel) {
   return 16 * d + floor_div_int(16 * (a - c) + den, 2 * den);
 }
 
+// A pixel's winner d* in 1/16 pixel from its D sums s: refined where both
+// neighbours exist (0 < d* < D - 1), else 16 d*. Both backends' winners.
+template <class T>
+VHX_HD int winner16(const T* s, int best, int D, bool subpixel) {
+  return (best > 0 && best < D - 1) ? subpixel16(best, s[best - 1], s[best], s[best + 1], subpixel)
+                                    : 16 * best;
+}
+
 // round(d16 / 16) for d16 >= 0.
 VHX_HD int round16(int d16) { return (d16 + 8) >> 4; }
 
