@@ -61,12 +61,13 @@ class ErrorStateGuard {
   cudaError_t pending_;
 };
 
-// Launches `kernel` through cudaLaunchKernel and returns that launch's own
-// error: no cudaGetLastError, so an error the application left pending is
-// neither read as ours nor cleared.
+// Launches `kernel` through cudaLaunchKernel (or, cooperative,
+// cudaLaunchCooperativeKernel) and returns that launch's own error: no
+// cudaGetLastError, so an error the application left pending is neither
+// read as ours nor cleared.
 template <class... Params, class... Args>
-Status launch(const char* name, void (*kernel)(Params...), dim3 grid, dim3 block, std::size_t smem,
-              cudaStream_t stream, Args&&... args) {
+cudaError_t launch_kernel(bool cooperative, void (*kernel)(Params...), dim3 grid, dim3 block,
+                          std::size_t smem, cudaStream_t stream, Args&&... args) {
   static_assert(sizeof...(Params) == sizeof...(Args), "kernel argument count");
   std::tuple<typename std::decay<Params>::type...> held(std::forward<Args>(args)...);
   void* ptrs[sizeof...(Params) == 0 ? 1 : sizeof...(Params)] = {};
@@ -76,9 +77,16 @@ Status launch(const char* name, void (*kernel)(Params...), dim3 grid, dim3 block
         ((ptrs[k++] = static_cast<void*>(&a)), ...);
       },
       held);
+  const void* f = reinterpret_cast<const void*>(kernel);
+  return cooperative ? cudaLaunchCooperativeKernel(f, grid, block, ptrs, smem, stream)
+                     : cudaLaunchKernel(f, grid, block, ptrs, smem, stream);
+}
+
+template <class... Params, class... Args>
+Status launch(const char* name, void (*kernel)(Params...), dim3 grid, dim3 block, std::size_t smem,
+              cudaStream_t stream, Args&&... args) {
   return cuda_error(
-      cudaLaunchKernel(reinterpret_cast<const void*>(kernel), grid, block, ptrs, smem, stream),
-      name);
+      launch_kernel(false, kernel, grid, block, smem, stream, std::forward<Args>(args)...), name);
 }
 
 // Whether `stream` is being captured into a CUDA graph (errors read as "no").

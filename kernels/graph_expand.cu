@@ -24,11 +24,13 @@
 // large ones), not CUB's: CUB's error checks call cudaGetLastError, which
 // would clear an error the application left pending. Only RankMode::kSort
 // goes through Thrust/CUB.
+#include <cooperative_groups.h>
 #include <thrust/execution_policy.h>
 #include <thrust/sort.h>
 #include <cub/device/device_radix_sort.cuh>
 
 #include <algorithm>
+#include <atomic>
 #include <new>
 
 #include "detail/expansion_math.h"
@@ -41,6 +43,8 @@ namespace vhx {
 namespace detail {
 
 namespace {
+
+namespace cg = cooperative_groups;
 
 constexpr unsigned long long kIdle = ~0ull;
 constexpr unsigned long long kLow32 = 0xffffffffull;
@@ -150,6 +154,40 @@ __global__ void segment_counts(Geometry g, PlaneDev in, Segments sg, unsigned* c
   if (blockIdx.x == 0 && threadIdx.x == 0) cnt[sg.count] = 0;
 }
 
+// Numbers the hints of segment (f, r, c0), values v, from `base` on, by its
+// warp: pos and owner (idle) for its pixels, its nodes into the compact
+// arrays and, with out_row (row r of the output), every pixel's sanitised
+// value there. Returns base + the segment's hints.
+__device__ __forceinline__ unsigned place_segment(const Geometry& g, const ImageDev& img,
+                                                  unsigned f, unsigned r, unsigned c0,
+                                                  const float (&v)[kPerLane], unsigned lane,
+                                                  unsigned base, unsigned* pos, unsigned* node_pix,
+                                                  float* node_d, unsigned* node_rgb,
+                                                  unsigned long long* owner, float* out_row) {
+  const unsigned lt = (1u << lane) - 1u;
+  const unsigned rowpix = f * g.rc + r * static_cast<unsigned>(g.cols);
+#pragma unroll
+  for (unsigned k = 0; k < kPerLane; ++k) {
+    const unsigned c = c0 + k * 32 + lane;
+    const bool inside = c < static_cast<unsigned>(g.cols);
+    const bool hint = inside && is_hint(v[k]);
+    const unsigned mask = __ballot_sync(0xffffffffu, hint);
+    const unsigned n = base + __popc(mask & lt);
+    if (inside) {
+      pos[rowpix + c] = n;
+      owner[rowpix + c] = kIdle;
+      if (out_row != nullptr) out_row[c] = hint ? v[k] : 0.f;
+    }
+    if (hint) {
+      node_pix[n] = rowpix + c;
+      node_d[n] = v[k];
+      if (img.gate) node_rgb[n] = img.colour(f, r, c);
+    }
+    base += __popc(mask);
+  }
+  return base;
+}
+
 // A warp per segment: pos[p] for every pixel of the segment (and pos[P] =
 // the total), the segment's nodes into the compact arrays, every pixel's
 // owner set idle (the scratch holds nothing from an earlier call). `off` =
@@ -161,7 +199,6 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
                               unsigned long long* owner) {
   __shared__ unsigned part[kSegsPerBlock];
   const unsigned warp = threadIdx.x >> 5, lane = threadIdx.x & 31u;
-  const unsigned lt = (1u << lane) - 1u;
   for (unsigned long long b = blockIdx.x; b * kSegsPerBlock < sg.count; b += gridDim.x) {
     const unsigned long long s0 = b * kSegsPerBlock;
     const unsigned long long s = s0 + warp;
@@ -184,25 +221,8 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
       __syncthreads();  // part is reused by the next group of segments
     }
     if (s >= sg.count) continue;
-    const unsigned rowpix = f * g.rc + r * static_cast<unsigned>(g.cols);
-#pragma unroll
-    for (unsigned k = 0; k < kPerLane; ++k) {
-      const unsigned c = c0 + k * 32 + lane;
-      const bool inside = c < static_cast<unsigned>(g.cols);
-      const bool hint = inside && is_hint(v[k]);
-      const unsigned mask = __ballot_sync(0xffffffffu, hint);
-      const unsigned n = base + __popc(mask & lt);
-      if (inside) {
-        pos[rowpix + c] = n;
-        owner[rowpix + c] = kIdle;
-      }
-      if (hint) {
-        node_pix[n] = rowpix + c;
-        node_d[n] = v[k];
-        if (img.gate) node_rgb[n] = img.colour(f, r, c);
-      }
-      base += __popc(mask);
-    }
+    base = place_segment(g, img, f, r, c0, v, lane, base, pos, node_pix, node_d, node_rgb, owner,
+                         nullptr);
     if (s == sg.count - 1 && lane == 0) pos[g.P] = base;
   }
 }
@@ -600,6 +620,18 @@ __device__ __forceinline__ EdgeGeom edge_geometry(const Geometry& g, const uint2
   return e;
 }
 
+// Edge e's rank key (RankMode::kKey), from its geometry.
+__device__ __forceinline__ unsigned long long edge_rank(const EdgeGeom& eg, unsigned long long e,
+                                                        bool length2d) {
+  EdgeTest te;
+  // |dr|, |dc| <= 65535: the square needs 64 bits before it is narrowed.
+  te.q = static_cast<std::uint32_t>(static_cast<long long>(eg.dr) * eg.dr +
+                                    static_cast<long long>(eg.dc) * eg.dc);
+  te.s = edge_s(te.q, eg.dd);
+  te.pass = true;
+  return edge_key(te, static_cast<std::uint32_t>(e), length2d);
+}
+
 // Lanes per edge in the rasterisation: each lane takes every G-th step of
 // the digital line, so a long edge is not one thread's chain of atomics.
 // kGroup lanes, or 16 or 32 when an edge can have more than 8 steps
@@ -632,15 +664,7 @@ __device__ __forceinline__ void raster_edges(const Geometry& g, bool length2d,
       e = k;
     }
     const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
-    if (sorted == nullptr) {
-      EdgeTest te;
-      // |dr|, |dc| <= 65535: the square needs 64 bits before it is narrowed.
-      te.q = static_cast<std::uint32_t>(static_cast<long long>(eg.dr) * eg.dr +
-                                        static_cast<long long>(eg.dc) * eg.dc);
-      te.s = edge_s(te.q, eg.dd);
-      te.pass = true;
-      rank = edge_key(te, static_cast<std::uint32_t>(e), length2d);
-    }
+    if (sorted == nullptr) rank = edge_rank(eg, e, length2d);
     for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
       const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
       const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
@@ -655,16 +679,24 @@ __device__ __forceinline__ void raster_edges(const Geometry& g, bool length2d,
   }
 }
 
+// The lanes an edge gets (see kGroup), for the grid's threads.
+__device__ __forceinline__ unsigned raster_group(int kmax, unsigned long long total) {
+  const unsigned long long threads = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
+  const int steps = kmax - 1;  // the most steps an edge can have (n <= kmax)
+  if (steps > 16 && (total << 5) <= threads) return 32;
+  if (steps > 8 && (total << 4) <= threads) return 16;
+  return kGroup;
+}
+
 __global__ void raster_min(Geometry g, bool length2d, int kmax, const unsigned long long* usable,
                            const uint2* edges, const unsigned* node_pix, const float* node_d,
                            const unsigned* pos, const unsigned long long* sorted,
                            unsigned long long* owner) {
   const unsigned long long total = *usable;
-  const unsigned long long threads = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
-  const int steps = kmax - 1;  // the most steps an edge can have (n <= kmax)
-  if (steps > 16 && (total << 5) <= threads) {
+  const unsigned lanes = raster_group(kmax, total);
+  if (lanes == 32) {
     raster_edges<32>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
-  } else if (steps > 8 && (total << 4) <= threads) {
+  } else if (lanes == 16) {
     raster_edges<16>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
   } else {
     raster_edges<kGroup>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
@@ -752,6 +784,313 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
   copy_outcome(oc, publish, static_cast<int>(g.frames));
 }
 
+// ---- one frame in one launch --------------------------------------------------
+// The staged pipeline above is 7 launches of a few microseconds each, which
+// is what a VIO frame costs (its work is microseconds in all). A one-frame
+// call with RankMode::kKey runs the same stages in one cooperative launch
+// (every block resident at once), with grid-wide barriers between them:
+//  A. every warp counts the hints of its run of consecutive segments (its
+//     first segment's values stay in registers over the barrier), and each
+//     block totals its warps;
+//  B. node numbers from the blocks' totals: pos, owner, the nodes and the
+//     sanitised output, as scatter_nodes (place_segment);
+//  C. block b counts the edges of the b-th run of nodes, a warp a node, as
+//     count_edges, and totals them;
+//  D. edge offsets (the blocks before, then the block's own scan of its
+//     nodes) and, when the frame fits the limit, its edges, as write_edges;
+//  E. the rasterisation's atomic minimum, as raster_min;
+//  F. every edge again: each pixel it won (its own key is the minimum) gets
+//     its value (the output holds the sanitised input from B; a pixel no
+//     edge won keeps its 0) and is counted; the last block to finish writes
+//     the outcome.
+// Every stage calls the staged kernels' functions for its arithmetic, so
+// both pipelines give the same bits.
+constexpr unsigned kFusedThreads = 512;
+constexpr unsigned kFusedWarps = kFusedThreads / 32;
+
+struct FusedArgs {
+  Geometry g;  // one frame
+  PlaneDev in;
+  ImageDev img;
+  EdgeParams prm;
+  Window w;
+  Segments sg;
+  char* out;
+  std::size_t out_pitch;
+  unsigned* pos;
+  unsigned* node_pix;
+  float* node_d;
+  unsigned* node_rgb;
+  unsigned* cnt;
+  unsigned long long* eoff;
+  unsigned long long* owner;
+  uint2* edges;
+  FusedCarve f;
+  unsigned long long limit, capacity, max_edges;
+  cuda::Outcome* oc;
+  cuda::Outcome* publish;  // the caller's outcome where the kernel can write it, else null
+};
+
+// The block's sum of v, in every thread (red: one word a warp, shared).
+__device__ __forceinline__ unsigned long long block_sum(unsigned long long v,
+                                                        unsigned long long* red) {
+  for (int o = 16; o > 0; o >>= 1) v += __shfl_down_sync(0xffffffffu, v, o);
+  __syncthreads();  // red's last use is over
+  if ((threadIdx.x & 31u) == 0) red[threadIdx.x >> 5] = v;
+  __syncthreads();
+  unsigned long long t = 0;
+  for (unsigned k = 0; k < blockDim.x / 32; ++k) t += red[k];
+  return t;
+}
+
+// The block's inclusive scan of x in thread order; *total = the block's sum.
+__device__ __forceinline__ unsigned long long block_inclusive_scan(unsigned long long x,
+                                                                   unsigned long long* red,
+                                                                   unsigned long long* total) {
+  const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  const unsigned long long incl = warp_inclusive_scan64(x, lane);
+  __syncthreads();
+  if (lane == 31) red[warp] = incl;
+  __syncthreads();
+  unsigned long long before = 0, t = 0;
+  for (unsigned k = 0; k < blockDim.x / 32; ++k) {
+    const unsigned long long y = red[k];
+    if (k < warp) before += y;
+    t += y;
+  }
+  *total = t;
+  return before + incl;
+}
+
+// Of the per-block totals written before the last barrier: those of the
+// blocks before this one, and all of them (every thread gets both).
+template <class T>
+__device__ __forceinline__ void blocks_before(const T* per_block, unsigned long long* red,
+                                              unsigned long long* before, unsigned long long* all) {
+  unsigned long long b = 0, t = 0;
+  for (unsigned k = threadIdx.x; k < gridDim.x; k += blockDim.x) {
+    const unsigned long long x = __ldcg(per_block + k);
+    t += x;
+    if (k < blockIdx.x) b += x;
+  }
+  *before = block_sum(b, red);
+  *all = block_sum(t, red);
+}
+
+// Stage F for G lanes an edge: each pixel whose owner is this edge's key
+// gets the edge's value; returns the pixels this thread wrote.
+template <unsigned G>
+__device__ __forceinline__ unsigned resolve_edges(const FusedArgs& a, unsigned long long total) {
+  const unsigned long long gid =
+      static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
+  const unsigned lane = static_cast<unsigned>(gid % G);
+  const unsigned long long groups = static_cast<unsigned long long>(gridDim.x) * blockDim.x / G;
+  unsigned won = 0;
+  for (unsigned long long e = gid / G; e < total; e += groups) {
+    const EdgeGeom eg = edge_geometry(a.g, a.edges[e], a.node_pix, a.node_d);
+    const unsigned long long rank = edge_rank(eg, e, a.prm.length2d);
+    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
+      const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
+      const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
+      const unsigned p = static_cast<unsigned>(r) * a.g.cols + static_cast<unsigned>(c);
+      // (An input hint's owner stays idle, which is no edge's key.)
+      if (__ldcg(a.owner + p) != rank) continue;
+      *reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch +
+                                static_cast<std::size_t>(c) * sizeof(float)) =
+          line_value(eg.da, eg.dd, m, eg.n);
+      ++won;
+    }
+  }
+  return won;
+}
+
+__device__ __forceinline__ void write_frame_outcome(cuda::Outcome* o, unsigned long long nodes,
+                                                    unsigned long long edges,
+                                                    unsigned long long filled, bool fits,
+                                                    unsigned long long capacity,
+                                                    unsigned long long max_edges) {
+  auto* fo = reinterpret_cast<cuda::FrameOutcome*>(o + 1);
+  fo->code = fits ? 0 : kOverflow;
+  fo->reserved = 0;
+  fo->stats.nodes = nodes;
+  fo->stats.edges = edges;
+  fo->stats.filled = filled;
+  o->code = fits ? 0 : kOverflow;
+  o->frames = 1;
+  o->frames_failed = fits ? 0 : 1;
+  o->kind = 1;
+  o->edges_needed = edges;
+  o->edge_capacity = capacity;
+  o->max_edges = max_edges;
+  o->total.nodes = nodes;
+  o->total.edges = edges;
+  o->total.filled = filled;
+}
+
+__global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
+  cg::grid_group grid = cg::this_grid();
+  __shared__ unsigned long long red[kFusedWarps];
+  __shared__ unsigned warp_nodes[kFusedWarps];
+  const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+
+  // A. hints a warp (a run of consecutive segments) and a block
+  const unsigned long long warps = static_cast<unsigned long long>(gridDim.x) * kFusedWarps;
+  const unsigned long long gw = static_cast<unsigned long long>(blockIdx.x) * kFusedWarps + warp;
+  const unsigned long long per = (a.sg.count + warps - 1) / warps;
+  const unsigned long long s0 = min(a.sg.count, gw * per);
+  const unsigned long long s1 = min(a.sg.count, s0 + per);
+  unsigned f0 = 0, r0 = 0, c00 = 0;
+  float v0[kPerLane] = {};
+  unsigned k = 0;
+  if (s0 < s1) load_segment(a.g, a.in, a.sg, s0, lane, &f0, &r0, &c00, v0);
+#pragma unroll
+  for (unsigned i = 0; i < kPerLane; ++i) k += is_hint(v0[i]) ? 1u : 0u;
+  for (unsigned long long s = s0 + 1; s < s1; ++s) {
+    unsigned f, r, c0;
+    float v[kPerLane];
+    load_segment(a.g, a.in, a.sg, s, lane, &f, &r, &c0, v);
+#pragma unroll
+    for (unsigned i = 0; i < kPerLane; ++i) k += is_hint(v[i]) ? 1u : 0u;
+  }
+  k = warp_sum(k);
+  if (lane == 0) warp_nodes[warp] = k;
+  if (blockIdx.x == 0 && threadIdx.x == 0) {
+    *a.f.filled = 0;
+    *a.f.ticket = 0;
+  }
+  __syncthreads();
+  if (threadIdx.x == 0) {
+    unsigned t = 0;
+    for (unsigned w = 0; w < kFusedWarps; ++w) t += warp_nodes[w];
+    a.f.blk_nodes[blockIdx.x] = t;
+  }
+  grid.sync();
+
+  // B. node numbers, nodes, pos, owner, the sanitised output
+  unsigned long long before = 0, all = 0;
+  blocks_before(a.f.blk_nodes, red, &before, &all);
+  const unsigned nodes = static_cast<unsigned>(all);
+  unsigned base = static_cast<unsigned>(before);
+  for (unsigned w = 0; w < warp; ++w) base += warp_nodes[w];
+  auto out_row = [&](unsigned r) {
+    return reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch);
+  };
+  if (s0 < s1) {
+    base = place_segment(a.g, a.img, f0, r0, c00, v0, lane, base, a.pos, a.node_pix, a.node_d,
+                         a.node_rgb, a.owner, out_row(r0));
+  }
+  for (unsigned long long s = s0 + 1; s < s1; ++s) {
+    unsigned f, r, c0;
+    float v[kPerLane];
+    load_segment(a.g, a.in, a.sg, s, lane, &f, &r, &c0, v);
+    base = place_segment(a.g, a.img, f, r, c0, v, lane, base, a.pos, a.node_pix, a.node_d,
+                         a.node_rgb, a.owner, out_row(r));
+  }
+  if (blockIdx.x == 0 && threadIdx.x == 0) a.pos[a.g.P] = nodes;
+  grid.sync();
+
+  // C. edges a node (block b: the b-th run of nodes), and a block
+  const unsigned n0 =
+      static_cast<unsigned>(static_cast<unsigned long long>(nodes) * blockIdx.x / gridDim.x);
+  const unsigned n1 =
+      static_cast<unsigned>(static_cast<unsigned long long>(nodes) * (blockIdx.x + 1) / gridDim.x);
+  unsigned long long mine = 0;
+  for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
+    const Query q = load_query(a.g, a.prm, t, a.node_pix, a.node_d, a.node_rgb);
+    const int last = last_row(a.g, a.w, q);
+    unsigned kc = 0;
+    for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
+      kc += row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, q, dr,
+                      [](unsigned, const EdgeTest&) {});
+    }
+    kc = warp_sum(kc);
+    if (lane == 0) {
+      a.cnt[t] = kc;
+      mine += kc;
+    }
+  }
+  mine = block_sum(mine, red);
+  if (threadIdx.x == 0) a.f.blk_edges[blockIdx.x] = mine;
+  grid.sync();
+
+  // D. edge offsets and, when the frame fits, the edges
+  unsigned long long ebefore = 0, edges = 0;
+  blocks_before(a.f.blk_edges, red, &ebefore, &edges);
+  const bool fits = edges <= a.limit;  // grid-uniform
+  unsigned won = 0;
+  if (fits) {
+    unsigned long long carry = ebefore;
+    for (unsigned c = n0; c < n1; c += kFusedThreads) {
+      const unsigned t = c + threadIdx.x;
+      const unsigned long long x = t < n1 ? a.cnt[t] : 0ull;
+      unsigned long long chunk = 0;
+      const unsigned long long incl = block_inclusive_scan(x, red, &chunk);
+      if (t < n1) a.eoff[t] = carry + incl - x;
+      carry += chunk;
+    }
+    __syncthreads();  // the block's offsets, for its warps
+    for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
+      unsigned long long e0 = a.eoff[t];
+      const Query q = load_query(a.g, a.prm, t, a.node_pix, a.node_d, a.node_rgb);
+      const int last = last_row(a.g, a.w, q);
+      for (int d0 = 0; d0 <= last; d0 += 32) {
+        const int dr = d0 + static_cast<int>(lane);
+        const unsigned kr = dr <= last
+                                ? row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
+                                            a.node_rgb, q, dr, [](unsigned, const EdgeTest&) {})
+                                : 0u;
+        const unsigned incl = warp_inclusive_scan(kr, lane);
+        unsigned long long e = e0 + (incl - kr);
+        if (kr > 0) {
+          row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, q, dr,
+                    [&](unsigned j, const EdgeTest&) { a.edges[e++] = make_uint2(t, j); });
+        }
+        e0 += __shfl_sync(0xffffffffu, incl, 31);
+      }
+    }
+    grid.sync();
+
+    // E. every pixel's minimum key
+    const unsigned lanes = raster_group(a.w.kmax, edges);
+    if (lanes == 32) {
+      raster_edges<32>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
+                       a.owner);
+    } else if (lanes == 16) {
+      raster_edges<16>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
+                       a.owner);
+    } else {
+      raster_edges<kGroup>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos,
+                           nullptr, a.owner);
+    }
+    grid.sync();
+
+    // F. the winners' values
+    if (lanes == 32) {
+      won = resolve_edges<32>(a, edges);
+    } else if (lanes == 16) {
+      won = resolve_edges<16>(a, edges);
+    } else {
+      won = resolve_edges<kGroup>(a, edges);
+    }
+  }
+  const unsigned long long block_won = block_sum(won, red);
+  if (threadIdx.x == 0 && block_won != 0) atomicAdd(a.f.filled, block_won);
+
+  // The outcome, by the last block to finish.
+  __shared__ bool last_block;
+  __threadfence();
+  __syncthreads();
+  if (threadIdx.x == 0) last_block = atomicAdd(a.f.ticket, 1u) == gridDim.x - 1;
+  __syncthreads();
+  if (!last_block || threadIdx.x != 0) return;
+  __threadfence();
+  const unsigned long long filled = __ldcg(a.f.filled);
+  write_frame_outcome(a.oc, nodes, edges, filled, fits, a.capacity, a.max_edges);
+  if (a.publish != nullptr) {
+    write_frame_outcome(a.publish, nodes, edges, filled, fits, a.capacity, a.max_edges);
+  }
+}
+
 // The outcome of a call with no pixels.
 __global__ void empty_outcome(int frames, std::int32_t kind, unsigned long long capacity,
                               unsigned long long max_edges, cuda::Outcome* oc) {
@@ -780,6 +1119,33 @@ struct ArenaAllocator {
   }
   void deallocate(char*, std::size_t) {}
 };
+
+// The most blocks of graph_fused the device holds at once (up to two a
+// multiprocessor), 0 where it has no cooperative launches; asked once a
+// device.
+Status fused_blocks(int device, int sms, unsigned* blocks) {
+  constexpr int kDevices = 64;
+  static std::atomic<int> known[kDevices];  // blocks + 1; 0: not asked yet
+  if (device >= 0 && device < kDevices) {
+    const int k = known[device].load(std::memory_order_relaxed);
+    if (k > 0) {
+      *blocks = static_cast<unsigned>(k - 1);
+      return Status::Ok();
+    }
+  }
+  int coop = 0, per_sm = 0;
+  VHX_CUDA_TRY(cudaDeviceGetAttribute(&coop, cudaDevAttrCooperativeLaunch, device));
+  if (coop != 0) {
+    VHX_CUDA_TRY(cudaOccupancyMaxActiveBlocksPerMultiprocessor(
+        &per_sm, reinterpret_cast<const void*>(graph_fused), static_cast<int>(kFusedThreads), 0));
+  }
+  const long long b = coop != 0 ? static_cast<long long>(std::min(per_sm, 2)) * sms : 0;
+  *blocks = static_cast<unsigned>(std::min<long long>(b, kMaxFusedBlocks));
+  if (device >= 0 && device < kDevices) {
+    known[device].store(static_cast<int>(*blocks) + 1, std::memory_order_relaxed);
+  }
+  return Status::Ok();
+}
 
 // Up to this many finalize blocks (2 million pixels) the kernel writes the
 // caller's outcome itself.
@@ -836,7 +1202,11 @@ Status graph_sort_temp_bytes(std::uint64_t edges, std::size_t* bytes) {
 // The device-pointer graph expansion on a carved scratch (arguments checked).
 Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstHintMapView hints,
                            const ImageView* image, HintMapView out, const GraphOptions& options,
-                           cuda::Outcome* outcome, cudaStream_t stream, cuda::RankMode mode) {
+                           cuda::Outcome* outcome, cudaStream_t stream, cuda::RankMode mode,
+                           cuda::GraphPipeline pipeline) {
+  if (pipeline != cuda::GraphPipeline::kFused && pipeline != cuda::GraphPipeline::kStaged) {
+    return invalid("graph pipeline must be kFused or kStaged");
+  }
   const std::uint64_t pixels = static_cast<std::uint64_t>(hints.frames) * hints.rows * hints.cols;
   const std::uint64_t capacity = plan.shape().edge_capacity;
   if (pixels == 0) {
@@ -866,11 +1236,51 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
     return invalid("RankMode::kSort needs a plan made with rank_mode = kSort");
   }
   unsigned long long* keys = sort ? w.keys : nullptr;
-
-  // 1-2. node numbers by segment, then the nodes
   Segments sg;
   sg.per_row = (static_cast<unsigned>(hints.cols) + kSegCols - 1) / kSegCols;
   sg.count = static_cast<unsigned long long>(hints.frames) * hints.rows * sg.per_row;
+
+  // One frame: the one-launch pipeline, where the device can run it.
+  if (hints.frames == 1 && !sort && pipeline == cuda::GraphPipeline::kFused) {
+    unsigned blocks = 0;
+    VHX_TRY(fused_blocks(device, sms, &blocks));
+    if (blocks > 0) {
+      FusedArgs a;
+      a.g = g;
+      a.in = in;
+      a.img = img;
+      a.prm = prm;
+      a.w = win;
+      a.sg = sg;
+      a.out = reinterpret_cast<char*>(out.data);
+      a.out_pitch = out.pitch;
+      a.pos = w.pos;
+      a.node_pix = w.node_pix;
+      a.node_d = w.node_d;
+      a.node_rgb = w.node_rgb;
+      a.cnt = w.cnt;
+      a.eoff = w.eoff;
+      a.owner = w.owner;
+      a.edges = w.edges;
+      a.f = w.fused;
+      a.limit = limit;
+      a.capacity = capacity;
+      a.max_edges = options.max_edges;
+      a.oc = w.outcome;
+      a.publish = outcome_alias(outcome);
+      const cudaError_t e =
+          launch_kernel(true, graph_fused, dim3(blocks), dim3(kFusedThreads), 0, stream, a);
+      if (e == cudaSuccess) {
+        return a.publish != nullptr ? Status::Ok()
+                                    : publish_outcome(w, outcome, hints.frames, stream);
+      }
+      // Fewer multiprocessors than the device has (MPS, a green context):
+      // the staged pipeline below.
+      if (e != cudaErrorCooperativeLaunchTooLarge) return cuda_error(e, "graph_fused");
+    }
+  }
+
+  // 1-2. node numbers by segment, then the nodes
   // The segment counts and their scan live in eoff, which is free until step
   // 3: 2 * (count + 1) <= 2 * (P + 1) unsigned.
   unsigned* seg_cnt = reinterpret_cast<unsigned*>(w.eoff);
@@ -961,7 +1371,7 @@ Status graph_expand(const Plan& plan, Scratch scratch, ConstHintMapView hints,
   s = detail::carve_scratch(plan, scratch, &w);
   if (!s.ok()) return s;
   return detail::graph_expand_carved(plan, w, hints, image, out, options, outcome, stream,
-                                     plan.shape().rank_mode);
+                                     plan.shape().rank_mode, plan.shape().graph_pipeline);
 }
 
 }  // namespace cuda

@@ -65,6 +65,10 @@ std::size_t layout_scratch(const cuda::Plan& plan, std::uintptr_t base, ScratchC
     c.scan_bytes = plan.sizes().scan_temp;
     c.scan_temp = cut.take<void>(c.scan_bytes);
     c.edges = cut.take<uint2>(8 * E);
+    c.fused.blk_nodes = cut.take<unsigned>(4 * kMaxFusedBlocks);
+    c.fused.blk_edges = cut.take<unsigned long long>(8 * kMaxFusedBlocks);
+    c.fused.filled = cut.take<unsigned long long>(8);
+    c.fused.ticket = cut.take<unsigned>(4);
     if (s.rank_mode == cuda::RankMode::kSort) {
       c.keys = cut.take<unsigned long long>(8 * E);
       c.sort_bytes = plan.sizes().sort_temp;
@@ -211,6 +215,10 @@ Status Plan::create(const PlanShape& shape, Plan* plan) {
   }
   if (shape.rank_mode != RankMode::kKey && shape.rank_mode != RankMode::kSort) {
     return detail::invalid("plan: rank_mode must be kKey or kSort");
+  }
+  if (shape.graph_pipeline != GraphPipeline::kFused &&
+      shape.graph_pipeline != GraphPipeline::kStaged) {
+    return detail::invalid("plan: graph_pipeline must be kFused or kStaged");
   }
   LinearOptions lo;
   lo.tiles = shape.tiles;

@@ -13,6 +13,15 @@
 namespace vhx {
 namespace detail {
 
+// The one-launch graph pipeline's per-block totals and counters.
+constexpr unsigned kMaxFusedBlocks = 1024;
+struct FusedCarve {
+  unsigned* blk_nodes = nullptr;            // [kMaxFusedBlocks] hints a block
+  unsigned long long* blk_edges = nullptr;  // [kMaxFusedBlocks] edges a block
+  unsigned long long* filled = nullptr;     // pixels written
+  unsigned* ticket = nullptr;               // blocks finished
+};
+
 struct ScratchCarve {
   // Both expansions: the call's outcome as the kernels build it (device
   // memory), copied to the caller's outcome at the end of the call.
@@ -33,6 +42,7 @@ struct ScratchCarve {
   unsigned long long* keys = nullptr;  // [E], RankMode::kSort only
   void* sort_temp = nullptr;
   std::size_t sort_bytes = 0;
+  FusedCarve fused;  // graph expansion, one frame in one launch
   // Lin 3D: per tile and pass (hints before, pixels filled).
   uint2* slots = nullptr;
 };
@@ -103,7 +113,8 @@ Status check_call_fits_plan(const cuda::Plan& plan, ConstHintMapView hints, bool
 // The device-pointer expansions on a carved scratch (arguments checked).
 Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstHintMapView hints,
                            const ImageView* image, HintMapView out, const GraphOptions& options,
-                           cuda::Outcome* outcome, cudaStream_t stream, cuda::RankMode mode);
+                           cuda::Outcome* outcome, cudaStream_t stream, cuda::RankMode mode,
+                           cuda::GraphPipeline pipeline);
 Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstHintMapView hints,
                             HintMapView out, const LinearOptions& options, cuda::Outcome* outcome,
                             cudaStream_t stream);

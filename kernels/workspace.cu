@@ -149,6 +149,8 @@ Status Workspace::reserve(int rows, int cols, int frames, std::uint64_t edge_cap
 std::uint64_t Workspace::edge_capacity() const { return impl_->plan.shape().edge_capacity; }
 std::size_t Workspace::device_bytes() const { return impl_->bytes(); }
 const Plan& Workspace::plan() const { return impl_->plan; }
+void Workspace::set_graph_pipeline(GraphPipeline pipeline) { impl_->pipeline = pipeline; }
+GraphPipeline Workspace::graph_pipeline() const { return impl_->pipeline; }
 
 const Outcome& Workspace::graph_outcome() const {
   if (impl_->graph_oc.bytes() == 0) return empty_outcome_ref();
@@ -192,7 +194,7 @@ Status graph_expand(Workspace& ws, ConstHintMapView hints, const ImageView* imag
   VHX_TRY(detail::carve_scratch(w.plan, w.view(), &c));
   w.last_kind = 1;
   return detail::graph_expand_carved(w.plan, c, hints, image, out, options,
-                                     w.graph_oc.as<Outcome>(), stream, mode);
+                                     w.graph_oc.as<Outcome>(), stream, mode, w.pipeline);
 }
 
 Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,

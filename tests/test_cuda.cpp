@@ -7,6 +7,8 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <random>
 #include <thread>
@@ -260,6 +262,78 @@ TEST_F(CudaTest, EveryScanPathEqualsTheCpu) {
     check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
     if (HasFatalFailure()) return;
   }
+}
+
+// A one-frame call runs in one cooperative launch (GraphPipeline::kFused,
+// the default) unless the caller asks for the staged pipeline. Both equal
+// the CPU: on random single frames, on frames whose hints and edges span
+// every block of the launch (dense, LiDAR-like, tall, wide), and on the
+// benchmark's real VIO and LiDAR frames with their colour images.
+TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
+  std::vector<Case> cases = random_cases(vhx_test::cases(160), 31);
+  for (Case& c : cases) c.frames = 1;
+  for (const Case& c : {Case{375, 1242, 1, 0.05, 20.f, 3, vhx::EdgeOrder::kLength3d, 1, 0},
+                        Case{375, 1242, 1, 0.001, 20.f, 3, vhx::EdgeOrder::kLength3d, 0, 0},
+                        Case{256, 300, 1, 1.0, 2.f, 0, vhx::EdgeOrder::kLength2d, 0, 0},
+                        Case{4097, 5, 1, 0.2, 3.f, 1, vhx::EdgeOrder::kLength3d, 1, 0},
+                        Case{3, 9000, 1, 0.3, 8.f, 3, vhx::EdgeOrder::kLength3d, 2, 0},
+                        Case{2050, 2050, 1, 0.01, 8.f, 0, vhx::EdgeOrder::kLength2d, 1, 0}}) {
+    cases.push_back(c);
+  }
+  for (vhx::cuda::GraphPipeline pipe :
+       {vhx::cuda::GraphPipeline::kFused, vhx::cuda::GraphPipeline::kStaged}) {
+    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused ? "fused" : "staged");
+    std::mt19937 rng(4242);
+    vhx::cuda::Workspace ws;
+    ws.set_graph_pipeline(pipe);
+    ASSERT_EQ(ws.graph_pipeline(), pipe);
+    for (const Case& c : cases) {
+      check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
+      if (HasFatalFailure()) return;
+    }
+  }
+  // The benchmark's real frames (scripts/prepare-bench-inputs.sh), where present.
+  const char* env = std::getenv("VHX_BENCH_INPUTS");
+  const std::string dir = env != nullptr ? env : VHX_TEST_BENCH_INPUTS;
+  int ran = 0;
+  for (const char* set : {"kp600", "lidar5"}) {
+    for (const char* scene : {"kitti2015/000046_10", "middlebury2003/teddy"}) {
+      vhx::Image img;
+      HintMap h;
+      if (!vhx::read_image(dir + "/kp560/" + scene + ".left.ppm", &img).ok()) continue;
+      vhx::HintReadOptions ro;
+      ro.rows = img.rows();
+      ro.cols = img.cols();
+      if (!vhx::read_hints(dir + "/" + set + "/" + scene + ".csv", &h, ro).ok()) continue;
+      for (float radius : {8.f, 20.f}) {
+        GraphOptions o;
+        o.radius = radius;
+        HintMap want(h.rows(), h.cols());
+        ExpandStats st;
+        const vhx::ImageView iv = img.view();
+        ASSERT_TRUE(vhx::graph_expand(h.view(), &iv, want.view(), o, &st).ok());
+        DevMaps d_in(h.rows(), h.cols(), 1, 0, 0), d_out(h.rows(), h.cols(), 1, 0, 0);
+        d_in.upload(0, h);
+        DevImage d_img({img}, 0);
+        for (vhx::cuda::GraphPipeline pipe :
+             {vhx::cuda::GraphPipeline::kFused, vhx::cuda::GraphPipeline::kStaged}) {
+          vhx::cuda::Workspace ws;
+          ws.set_graph_pipeline(pipe);
+          d_out.fill_bytes(0x7f);
+          ASSERT_TRUE(
+              vhx::cuda::graph_expand(ws, d_in.view(), &d_img.view, d_out.view(), o, stream_).ok());
+          CUDA_OK(cudaStreamSynchronize(stream_));
+          ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
+          EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), want.view()))
+              << set << " " << scene << " R=" << radius;
+          EXPECT_EQ(ws.stats(), st) << set << " " << scene << " R=" << radius;
+        }
+        ++ran;
+      }
+    }
+  }
+  if (ran == 0)
+    std::printf("[ note ] no benchmark inputs in %s: the real frames were skipped\n", dir.c_str());
 }
 
 TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndLeavesTheSanitisedInput) {

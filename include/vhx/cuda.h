@@ -65,6 +65,22 @@ enum class RankMode {
   kSort,
 };
 
+// How graph_expand runs a call.
+enum class GraphPipeline {
+  // A call of one frame with RankMode::kKey runs in one cooperative launch
+  // (cudaLaunchCooperativeKernel: all its blocks resident at once, up to
+  // two a multiprocessor, with grid-wide barriers between the stages), which
+  // spares a VIO frame the fixed cost of six more launches. Batches, kSort
+  // and devices without cooperative launches take the staged pipeline.
+  // Default.
+  kFused,
+  // Always the staged pipeline: seven ordinary launches (more for large
+  // calls). For applications that keep other kernels running beside vhx's
+  // and would rather not have one kernel wait until it can occupy every
+  // multiprocessor. Same output, same outcome.
+  kStaged,
+};
+
 // ---- outcomes, written by the stream -------------------------------------------
 
 // One frame of a call.
@@ -128,6 +144,7 @@ struct PlanShape {
   // frames need more reports it in its outcome (see Outcome).
   std::uint64_t edge_capacity = std::uint64_t{1} << 20;
   RankMode rank_mode = RankMode::kKey;
+  GraphPipeline graph_pipeline = GraphPipeline::kFused;
   // The Lin 3D tiling to plan for. A call may use any tiling that needs no
   // more per-tile slots (sum over sizes of tiles x frames) than this one.
   std::vector<int> tiles{8, 16};
@@ -209,6 +226,10 @@ class Workspace {
   std::uint64_t edge_capacity() const;
   std::size_t device_bytes() const;  // device memory held now
   const Plan& plan() const;
+  // The graph pipeline of this workspace's calls (GraphPipeline::kFused
+  // unless set).
+  void set_graph_pipeline(GraphPipeline pipeline);
+  GraphPipeline graph_pipeline() const;
 
   // Ok, or the first failure recorded by the workspace's last graph call and
   // its last linear call (in that order), once the stream has completed
