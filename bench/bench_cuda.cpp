@@ -82,7 +82,7 @@ void set_counters(benchmark::State& st, const Input& in, const vhx::ExpandStats&
 }
 
 void graph_cuda(benchmark::State& st, std::string set, std::string scene, float radius, int frames,
-                vhx::cuda::RankMode mode, bool use_graph, bool staged) {
+                vhx::cuda::RankMode mode, bool use_graph, int pipe) {
   std::string why;
   const Input* in = vhx_bench::input(set, scene, &why);
   if (in == nullptr) {
@@ -96,7 +96,8 @@ void graph_cuda(benchmark::State& st, std::string set, std::string scene, float 
   vhx::GraphOptions o;
   o.radius = radius;
   vhx::cuda::Workspace ws;
-  if (staged) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kStaged);
+  if (pipe == 1) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kFused);
+  if (pipe == 2) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kStaged);
   // Enough edges for these inputs: measure once, then reserve that much.
   vhx::Status s = ws.reserve(in->hints.rows(), in->hints.cols(), frames, 1 << 16);
   if (s.ok()) s = vhx::cuda::graph_expand(ws, d.in, &d.img, d.o, o, stream, mode);
@@ -200,6 +201,7 @@ void register_cuda_benchmarks() {
     return;
   }
   using vhx::cuda::RankMode;
+  enum Pipe { kDefault, kFused, kStaged };
   struct G {
     const char* set;
     const char* scene;
@@ -207,24 +209,24 @@ void register_cuda_benchmarks() {
     int frames;
     RankMode mode;
     bool graph;
-    bool staged = false;  // GraphPipeline::kStaged
+    Pipe pipe = kDefault;  // the workspace's graph pipeline
   };
   const std::vector<G> cases = {
-      // the issue's inputs: VIO-like and LiDAR-like (one frame: the one-launch pipeline)
-      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, false},
-      {"kp600", kKitti, 20.f, 1, RankMode::kKey, false},
-      {"lidar5", kKitti, 8.f, 1, RankMode::kKey, false},
-      {"lidar5", kKitti, 20.f, 1, RankMode::kKey, false},
+      // the issue's inputs: VIO-like and LiDAR-like, one frame in one
+      // cooperative launch (GraphPipeline::kFused) and staged
+      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, false, kFused},
+      {"kp600", kKitti, 20.f, 1, RankMode::kKey, false, kFused},
+      {"lidar5", kKitti, 8.f, 1, RankMode::kKey, false, kFused},
+      {"lidar5", kKitti, 20.f, 1, RankMode::kKey, false, kFused},
+      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, false, kStaged},
+      {"kp600", kKitti, 20.f, 1, RankMode::kKey, false, kStaged},
+      {"lidar5", kKitti, 8.f, 1, RankMode::kKey, false, kStaged},
+      {"lidar5", kKitti, 20.f, 1, RankMode::kKey, false, kStaged},
       // the same frames replayed from a CUDA graph (launch gaps removed)
-      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, true},
-      {"kp600", kKitti, 20.f, 1, RankMode::kKey, true},
-      // ... and all of these with GraphPipeline::kStaged
-      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, false, true},
-      {"kp600", kKitti, 20.f, 1, RankMode::kKey, false, true},
-      {"lidar5", kKitti, 8.f, 1, RankMode::kKey, false, true},
-      {"lidar5", kKitti, 20.f, 1, RankMode::kKey, false, true},
-      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, true, true},
-      {"kp600", kKitti, 20.f, 1, RankMode::kKey, true, true},
+      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, true, kFused},
+      {"kp600", kKitti, 20.f, 1, RankMode::kKey, true, kFused},
+      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, true, kStaged},
+      {"kp600", kKitti, 20.f, 1, RankMode::kKey, true, kStaged},
       // Thrust-sorted ranks instead of the key minimum
       {"kp600", kKitti, 20.f, 1, RankMode::kSort, false},
       {"lidar5", kKitti, 8.f, 1, RankMode::kSort, false},
@@ -243,7 +245,7 @@ void register_cuda_benchmarks() {
       {"lidar5", kTeddy, 8.f, 1, RankMode::kKey, false},
       {"lidar5", "middlebury2014/Motorcycle_Q", 8.f, 1, RankMode::kKey, false},
       {"lidar5", "sceneflow/A-0032-0006", 8.f, 1, RankMode::kKey, false},
-      {"lidar1", kKitti, 8.f, 1, RankMode::kKey, false, true},
+      {"lidar1", kKitti, 8.f, 1, RankMode::kKey, false, kFused},
   };
   for (const G& g : cases) {
     std::string name = std::string("graph/cuda/") + short_scene(g.scene) + "/" + g.set + "/R" +
@@ -251,9 +253,9 @@ void register_cuda_benchmarks() {
     if (g.frames > 1) name += "/batch" + std::to_string(g.frames);
     if (g.mode == RankMode::kSort) name += "/thrust-sort";
     if (g.graph) name += "/cuda-graph";
-    if (g.staged) name += "/staged";
+    if (g.pipe != kDefault) name += g.pipe == kFused ? "/fused" : "/staged";
     benchmark::RegisterBenchmark(name.c_str(), graph_cuda, std::string(g.set), std::string(g.scene),
-                                 g.radius, g.frames, g.mode, g.graph, g.staged)
+                                 g.radius, g.frames, g.mode, g.graph, static_cast<int>(g.pipe))
         ->UseManualTime()
         ->Unit(benchmark::kMicrosecond);
   }

@@ -107,7 +107,7 @@ void sgbm_cpu(benchmark::State& st, std::string scene) {
 #endif
 
 #if VHX_WITH_CUDA
-void stereo_cuda(benchmark::State& st, std::string scene, int paths, bool guided) {
+void stereo_cuda(benchmark::State& st, std::string scene, int paths, bool guided, bool fused) {
   std::string why;
   const Pair* p = pair(scene, &why);
   if (p == nullptr) {
@@ -142,6 +142,8 @@ void stereo_cuda(benchmark::State& st, std::string scene, int paths, bool guided
   cudaStream_t stream;
   cudaStreamCreateWithFlags(&stream, cudaStreamNonBlocking);
   vhx::cuda::Workspace ws;
+  ws.set_graph_pipeline(fused ? vhx::cuda::GraphPipeline::kFused
+                              : vhx::cuda::GraphPipeline::kStaged);
   s = ws.reserve(rows, cols, 1, 1 << 20);
   vhx::StereoOptions o;
   o.max_disparity = 128;
@@ -197,9 +199,16 @@ void register_stereo_benchmarks() {
           const std::string cname = "stereo/cuda/" + tag + "/D128/paths" + std::to_string(paths) +
                                     (guided ? "/graph-guided" : "/unguided");
           benchmark::RegisterBenchmark(cname.c_str(), stereo_cuda, std::string(scene), paths,
-                                       guided)
+                                       guided, false)
               ->UseManualTime()
               ->Unit(benchmark::kMicrosecond);
+          // The expansion as one cooperative launch (GraphPipeline::kFused).
+          if (guided) {
+            benchmark::RegisterBenchmark((cname + "-fused").c_str(), stereo_cuda,
+                                         std::string(scene), paths, guided, true)
+                ->UseManualTime()
+                ->Unit(benchmark::kMicrosecond);
+          }
         }
 #endif
       }

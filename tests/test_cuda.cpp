@@ -264,11 +264,12 @@ TEST_F(CudaTest, EveryScanPathEqualsTheCpu) {
   }
 }
 
-// A one-frame call runs in one cooperative launch (GraphPipeline::kFused,
-// the default) unless the caller asks for the staged pipeline. Both equal
-// the CPU: on random single frames, on frames whose hints and edges span
-// every block of the launch (dense, LiDAR-like, tall, wide), and on the
-// benchmark's real VIO and LiDAR frames with their colour images.
+// A one-frame call runs in one cooperative launch with
+// GraphPipeline::kFused, in the staged kernels by default. Both equal the
+// CPU: on random single frames, on frames whose hints and edges span every
+// block of the launch (dense, LiDAR-like, tall, wide), in place, on a frame
+// whose edges do not fit (its sanitised input and the same outcome), and on
+// the benchmark's real VIO and LiDAR frames with their colour images.
 TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
   std::vector<Case> cases = random_cases(vhx_test::cases(160), 31);
   for (Case& c : cases) c.frames = 1;
@@ -291,6 +292,40 @@ TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
       check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
       if (HasFatalFailure()) return;
     }
+    // In place.
+    HintMap h = vhx_test::random_hints(rng, 70, 90, 0.2);
+    HintMap want(70, 90);
+    ExpandStats st;
+    ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, want.view(), GraphOptions{}, &st).ok());
+    DevMaps d(70, 90, 1, 1, 0);
+    d.upload(0, h);
+    ASSERT_TRUE(
+        vhx::cuda::graph_expand(ws, d.view(), nullptr, d.view(), GraphOptions{}, stream_).ok());
+    CUDA_OK(cudaStreamSynchronize(stream_));
+    ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
+    EXPECT_TRUE(vhx_test::SameBits(d.download(0).view(), want.view()));
+    EXPECT_EQ(ws.stats(), st);
+    // One edge too few: the sanitised input, every count but filled, the edges needed.
+    vhx::cuda::Workspace tight;
+    tight.set_graph_pipeline(pipe);
+    ASSERT_TRUE(tight.reserve(70, 90, 1, st.edges - 1).ok());
+    DevMaps d_in(70, 90, 1, 0, 0), d_out(70, 90, 1, 2, 0);
+    d_in.upload(0, h);
+    ASSERT_TRUE(
+        vhx::cuda::graph_expand(tight, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_)
+            .ok());
+    CUDA_OK(cudaStreamSynchronize(stream_));
+    EXPECT_EQ(tight.result().code(), vhx::Code::kCapacityExceeded);
+    EXPECT_EQ(tight.result().needed(), st.edges);
+    EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), sanitized(h).view()));
+    const vhx::cuda::Outcome& oc = tight.graph_outcome();
+    EXPECT_EQ(oc.frames, 1u);
+    EXPECT_EQ(oc.frames_failed, 1u);
+    EXPECT_EQ(oc.frame(0).code, static_cast<int>(vhx::Code::kCapacityExceeded));
+    EXPECT_EQ(oc.total.nodes, st.nodes);
+    EXPECT_EQ(oc.total.edges, st.edges);
+    EXPECT_EQ(oc.total.filled, 0u);
+    EXPECT_EQ(oc.edge_capacity, st.edges - 1);
   }
   // The benchmark's real frames (scripts/prepare-bench-inputs.sh), where present.
   const char* env = std::getenv("VHX_BENCH_INPUTS");
@@ -518,9 +553,21 @@ TEST_F(CudaTest, LinearTilesBeyondSharedMemoryRunInGlobalMemory) {
 
 // ---- CUDA graph capture ------------------------------------------------------------
 
+void capture_and_replay(cudaStream_t stream_, vhx::cuda::GraphPipeline pipe);
+
 TEST_F(CudaTest, AFrameUnderCudaGraphCapture) {
+  for (vhx::cuda::GraphPipeline pipe :
+       {vhx::cuda::GraphPipeline::kStaged, vhx::cuda::GraphPipeline::kFused}) {
+    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused ? "fused" : "staged");
+    capture_and_replay(stream_, pipe);
+    if (HasFatalFailure()) return;
+  }
+}
+
+void capture_and_replay(cudaStream_t stream_, vhx::cuda::GraphPipeline pipe) {
   const int rows = 60, cols = 80;
   vhx::cuda::Workspace ws;
+  ws.set_graph_pipeline(pipe);
   ASSERT_TRUE(ws.reserve(rows, cols, 1, 1 << 16).ok());
   DevMaps d_in(rows, cols, 1, 2, 0), d_graph(rows, cols, 1, 0, 0), d_lin(rows, cols, 1, 0, 0);
   std::mt19937 rng(41);

@@ -67,18 +67,19 @@ enum class RankMode {
 
 // How graph_expand runs a call.
 enum class GraphPipeline {
+  // Seven ordinary launches (more for large calls), every frame of a batch
+  // in the same launches. Default.
+  kStaged,
   // A call of one frame with RankMode::kKey runs in one cooperative launch
   // (cudaLaunchCooperativeKernel: all its blocks resident at once, up to
   // two a multiprocessor, with grid-wide barriers between the stages), which
-  // spares a VIO frame the fixed cost of six more launches. Batches, kSort
-  // and devices without cooperative launches take the staged pipeline.
-  // Default.
+  // spares a VIO frame the fixed cost of six launches; batches, kSort,
+  // devices without cooperative launches and a launch refused as too large
+  // (MPS limits) take the staged pipeline. Same output, same outcome. A
+  // cooperative kernel starts only when all its blocks fit on the device at
+  // once, which an application running other kernels beside vhx's may not
+  // want. (Opt-in until its tests have run on a GPU: see CHANGELOG.md.)
   kFused,
-  // Always the staged pipeline: seven ordinary launches (more for large
-  // calls). For applications that keep other kernels running beside vhx's
-  // and would rather not have one kernel wait until it can occupy every
-  // multiprocessor. Same output, same outcome.
-  kStaged,
 };
 
 // ---- outcomes, written by the stream -------------------------------------------
@@ -144,7 +145,7 @@ struct PlanShape {
   // frames need more reports it in its outcome (see Outcome).
   std::uint64_t edge_capacity = std::uint64_t{1} << 20;
   RankMode rank_mode = RankMode::kKey;
-  GraphPipeline graph_pipeline = GraphPipeline::kFused;
+  GraphPipeline graph_pipeline = GraphPipeline::kStaged;
   // The Lin 3D tiling to plan for. A call may use any tiling that needs no
   // more per-tile slots (sum over sizes of tiles x frames) than this one.
   std::vector<int> tiles{8, 16};
@@ -226,7 +227,7 @@ class Workspace {
   std::uint64_t edge_capacity() const;
   std::size_t device_bytes() const;  // device memory held now
   const Plan& plan() const;
-  // The graph pipeline of this workspace's calls (GraphPipeline::kFused
+  // The graph pipeline of this workspace's calls (GraphPipeline::kStaged
   // unless set).
   void set_graph_pipeline(GraphPipeline pipeline);
   GraphPipeline graph_pipeline() const;
