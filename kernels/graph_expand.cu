@@ -295,6 +295,54 @@ __device__ __forceinline__ unsigned warp_inclusive_scan(unsigned v, unsigned lan
   return v;
 }
 
+// The edges (t, j > t) of node t, by its warp (every lane gets the count):
+// lane l takes the window rows dr = l, l + 32, ...
+__device__ __forceinline__ unsigned node_edge_count(const Geometry& g, const EdgeParams& prm,
+                                                    const Window& w, const unsigned* pos,
+                                                    const unsigned* node_pix, const float* node_d,
+                                                    const unsigned* node_rgb, unsigned t,
+                                                    unsigned lane) {
+  const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
+  const int last = last_row(g, w, q);
+  unsigned k = 0;
+  for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
+    k += row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
+                   [](unsigned, const EdgeTest&) {});
+  }
+  return warp_sum(k);
+}
+
+// Node t's edges, by its warp, in (i, j) order from position e0 on (keys:
+// null, or their rank keys too): a warp scan over the rows gives each lane
+// where its row's edges start.
+__device__ __forceinline__ void write_node_edges(const Geometry& g, const EdgeParams& prm,
+                                                 const Window& w, const unsigned* pos,
+                                                 const unsigned* node_pix, const float* node_d,
+                                                 const unsigned* node_rgb, unsigned t,
+                                                 unsigned lane, unsigned long long e0, uint2* edges,
+                                                 unsigned long long* keys) {
+  const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
+  const int last = last_row(g, w, q);
+  for (int d0 = 0; d0 <= last; d0 += 32) {
+    const int dr = d0 + static_cast<int>(lane);
+    const unsigned k = dr <= last ? row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
+                                              [](unsigned, const EdgeTest&) {})
+                                  : 0u;
+    const unsigned incl = warp_inclusive_scan(k, lane);
+    unsigned long long e = e0 + (incl - k);
+    if (k > 0) {
+      row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
+                [&](unsigned j, const EdgeTest& te) {
+                  edges[e] = make_uint2(t, j);
+                  if (keys != nullptr)
+                    keys[e] = edge_key(te, static_cast<std::uint32_t>(e), prm.length2d);
+                  ++e;
+                });
+    }
+    e0 += __shfl_sync(0xffffffffu, incl, 31);
+  }
+}
+
 // One warp per node: lane l takes the window rows dr = l, l + 32, ...; the
 // node's count is the warp's sum. (One thread per node would walk up to
 // 2R + 1 rows of dependent loads alone.)
@@ -305,14 +353,7 @@ __global__ void count_edges(Geometry g, EdgeParams prm, Window w, const unsigned
   const unsigned warps = (gridDim.x * blockDim.x) >> 5;
   const unsigned n = pos[g.P];
   for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
-    const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
-    const int last = last_row(g, w, q);
-    unsigned k = 0;
-    for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
-      k += row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
-                     [](unsigned, const EdgeTest&) {});
-    }
-    k = warp_sum(k);
+    const unsigned k = node_edge_count(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane);
     if (lane == 0) cnt[t] = k;
   }
 }
@@ -570,30 +611,11 @@ __global__ void write_edges(Geometry g, EdgeParams prm, Window w, const unsigned
   const unsigned warps = (gridDim.x * blockDim.x) >> 5;
   const unsigned n = pos[g.P];
   for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
-    unsigned long long base = eoff[t];
+    const unsigned long long base = eoff[t];
     // Nodes are in frame order: from the first node whose edges start at or
     // past the limit on, no frame fits.
     if (base >= fit) break;
-    const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
-    const int last = last_row(g, w, q);
-    for (int d0 = 0; d0 <= last; d0 += 32) {
-      const int dr = d0 + static_cast<int>(lane);
-      const unsigned k = dr <= last ? row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
-                                                [](unsigned, const EdgeTest&) {})
-                                    : 0u;
-      const unsigned incl = warp_inclusive_scan(k, lane);
-      unsigned long long e = base + (incl - k);
-      if (k > 0) {
-        row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
-                  [&](unsigned j, const EdgeTest& te) {
-                    edges[e] = make_uint2(t, j);
-                    if (keys != nullptr)
-                      keys[e] = edge_key(te, static_cast<std::uint32_t>(e), prm.length2d);
-                    ++e;
-                  });
-      }
-      base += __shfl_sync(0xffffffffu, incl, 31);
-    }
+    write_node_edges(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane, base, edges, keys);
   }
 }
 
@@ -996,14 +1018,8 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
       static_cast<unsigned>(static_cast<unsigned long long>(nodes) * (blockIdx.x + 1) / gridDim.x);
   unsigned long long mine = 0;
   for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
-    const Query q = load_query(a.g, a.prm, t, a.node_pix, a.node_d, a.node_rgb);
-    const int last = last_row(a.g, a.w, q);
-    unsigned kc = 0;
-    for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
-      kc += row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, q, dr,
-                      [](unsigned, const EdgeTest&) {});
-    }
-    kc = warp_sum(kc);
+    const unsigned kc =
+        node_edge_count(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane);
     if (lane == 0) {
       a.cnt[t] = kc;
       mine += kc;
@@ -1030,23 +1046,8 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
     }
     __syncthreads();  // the block's offsets, for its warps
     for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
-      unsigned long long e0 = a.eoff[t];
-      const Query q = load_query(a.g, a.prm, t, a.node_pix, a.node_d, a.node_rgb);
-      const int last = last_row(a.g, a.w, q);
-      for (int d0 = 0; d0 <= last; d0 += 32) {
-        const int dr = d0 + static_cast<int>(lane);
-        const unsigned kr = dr <= last
-                                ? row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
-                                            a.node_rgb, q, dr, [](unsigned, const EdgeTest&) {})
-                                : 0u;
-        const unsigned incl = warp_inclusive_scan(kr, lane);
-        unsigned long long e = e0 + (incl - kr);
-        if (kr > 0) {
-          row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, q, dr,
-                    [&](unsigned j, const EdgeTest&) { a.edges[e++] = make_uint2(t, j); });
-        }
-        e0 += __shfl_sync(0xffffffffu, incl, 31);
-      }
+      write_node_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane, a.eoff[t],
+                       a.edges, nullptr);
     }
     grid.sync();
 

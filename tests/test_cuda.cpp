@@ -267,9 +267,11 @@ TEST_F(CudaTest, EveryScanPathEqualsTheCpu) {
 // A one-frame call runs in one cooperative launch with
 // GraphPipeline::kFused, in the staged kernels by default. Both equal the
 // CPU: on random single frames, on frames whose hints and edges span every
-// block of the launch (dense, LiDAR-like, tall, wide), in place, on a frame
-// whose edges do not fit (its sanitised input and the same outcome), and on
-// the benchmark's real VIO and LiDAR frames with their colour images.
+// block of the launch (dense, LiDAR-like, tall, wide), in place, and on the
+// benchmark's real VIO and LiDAR frames with their colour images (a frame
+// whose edges do not fit: TooFewEdgesFailsAfterTheFact..., both pipelines).
+void too_few_edges(cudaStream_t stream_, vhx::cuda::GraphPipeline pipe);
+
 TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
   std::vector<Case> cases = random_cases(vhx_test::cases(160), 31);
   for (Case& c : cases) c.frames = 1;
@@ -305,27 +307,6 @@ TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
     ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
     EXPECT_TRUE(vhx_test::SameBits(d.download(0).view(), want.view()));
     EXPECT_EQ(ws.stats(), st);
-    // One edge too few: the sanitised input, every count but filled, the edges needed.
-    vhx::cuda::Workspace tight;
-    tight.set_graph_pipeline(pipe);
-    ASSERT_TRUE(tight.reserve(70, 90, 1, st.edges - 1).ok());
-    DevMaps d_in(70, 90, 1, 0, 0), d_out(70, 90, 1, 2, 0);
-    d_in.upload(0, h);
-    ASSERT_TRUE(
-        vhx::cuda::graph_expand(tight, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_)
-            .ok());
-    CUDA_OK(cudaStreamSynchronize(stream_));
-    EXPECT_EQ(tight.result().code(), vhx::Code::kCapacityExceeded);
-    EXPECT_EQ(tight.result().needed(), st.edges);
-    EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), sanitized(h).view()));
-    const vhx::cuda::Outcome& oc = tight.graph_outcome();
-    EXPECT_EQ(oc.frames, 1u);
-    EXPECT_EQ(oc.frames_failed, 1u);
-    EXPECT_EQ(oc.frame(0).code, static_cast<int>(vhx::Code::kCapacityExceeded));
-    EXPECT_EQ(oc.total.nodes, st.nodes);
-    EXPECT_EQ(oc.total.edges, st.edges);
-    EXPECT_EQ(oc.total.filled, 0u);
-    EXPECT_EQ(oc.edge_capacity, st.edges - 1);
   }
   // The benchmark's real frames (scripts/prepare-bench-inputs.sh), where present.
   const char* env = std::getenv("VHX_BENCH_INPUTS");
@@ -372,6 +353,15 @@ TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
 }
 
 TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndLeavesTheSanitisedInput) {
+  for (vhx::cuda::GraphPipeline pipe :
+       {vhx::cuda::GraphPipeline::kStaged, vhx::cuda::GraphPipeline::kFused}) {
+    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused ? "fused" : "staged");
+    too_few_edges(stream_, pipe);
+    if (HasFatalFailure()) return;
+  }
+}
+
+void too_few_edges(cudaStream_t stream_, vhx::cuda::GraphPipeline pipe) {
   std::mt19937 rng(17);
   HintMap h = vhx_test::random_hints(rng, 50, 60, 0.3);
   HintMap want(50, 60);
@@ -379,6 +369,7 @@ TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndLeavesTheSanitisedInput) {
   ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, want.view(), GraphOptions{}, &st).ok());
   ASSERT_GT(st.edges, 100u);
   vhx::cuda::Workspace ws;
+  ws.set_graph_pipeline(pipe);
   ASSERT_TRUE(ws.reserve(50, 60, 1, st.edges - 1).ok());
   DevMaps d_in(50, 60, 1, 0, 0), d_out(50, 60, 1, 0, 0);
   d_in.upload(0, h);
@@ -394,6 +385,12 @@ TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndLeavesTheSanitisedInput) {
       << "an overflowing frame must come back as its sanitised input";
   EXPECT_EQ(ws.stats().filled, 0u);
   EXPECT_EQ(ws.stats().edges, st.edges);
+  const vhx::cuda::Outcome& oc = ws.graph_outcome();
+  EXPECT_EQ(oc.frames, 1u);
+  EXPECT_EQ(oc.frames_failed, 1u);
+  EXPECT_EQ(oc.frame(0).code, static_cast<int>(vhx::Code::kCapacityExceeded));
+  EXPECT_EQ(oc.total.nodes, st.nodes);
+  EXPECT_EQ(oc.edge_capacity, st.edges - 1);
   // The budget, when it is the limit, is named as such.
   GraphOptions tight;
   tight.max_edges = 10;
