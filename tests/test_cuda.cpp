@@ -663,7 +663,21 @@ TEST(CudaPlan, ShapesBeyondTheLimitsAreRefusedWithoutAllocating) {
   s.edge_capacity = 100;
   s.tiles = {8, 0};
   EXPECT_EQ(vhx::cuda::Plan::create(s, &plan).code(), vhx::Code::kInvalidArgument);
+  s.tiles = {8, 16};
+  EXPECT_EQ(s.graph_pipeline, vhx::cuda::GraphPipeline::kStaged);  // the default
+  s.graph_pipeline = static_cast<vhx::cuda::GraphPipeline>(7);
+  st = vhx::cuda::Plan::create(s, &plan);
+  EXPECT_EQ(st.code(), vhx::Code::kInvalidArgument);
+  EXPECT_NE(st.message().find("graph_pipeline"), std::string::npos) << st.message();
   EXPECT_EQ(plan.scratch_bytes(), 0u);
+  // Both pipelines plan the same scratch (the fused one's totals are part of it).
+  vhx::cuda::Plan staged, fused;
+  s.graph_pipeline = vhx::cuda::GraphPipeline::kStaged;
+  ASSERT_TRUE(vhx::cuda::Plan::create(s, &staged).ok());
+  s.graph_pipeline = vhx::cuda::GraphPipeline::kFused;
+  ASSERT_TRUE(vhx::cuda::Plan::create(s, &fused).ok());
+  EXPECT_EQ(staged.scratch_bytes(), fused.scratch_bytes());
+  EXPECT_EQ(vhx::cuda::Workspace().graph_pipeline(), vhx::cuda::GraphPipeline::kStaged);
 }
 
 // The CUB-style path: the caller sizes and owns the scratch (poisoned before
