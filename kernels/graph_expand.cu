@@ -958,9 +958,10 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
   // A. hints a warp (a run of consecutive segments) and a block
   const unsigned long long warps = static_cast<unsigned long long>(gridDim.x) * kFusedWarps;
   const unsigned long long gw = static_cast<unsigned long long>(blockIdx.x) * kFusedWarps + warp;
-  const unsigned long long per = (a.sg.count + warps - 1) / warps;
-  const unsigned long long s0 = min(a.sg.count, gw * per);
-  const unsigned long long s1 = min(a.sg.count, s0 + per);
+  // Warp gw's run: segments [gw * S / warps, (gw + 1) * S / warps), so a
+  // frame with fewer segments than warps spreads them over every block.
+  const unsigned long long s0 = a.sg.count * gw / warps;
+  const unsigned long long s1 = a.sg.count * (gw + 1) / warps;
   unsigned f0 = 0, r0 = 0, c00 = 0;
   float v0[kPerLane] = {};
   unsigned k = 0;
