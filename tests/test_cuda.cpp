@@ -213,6 +213,18 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream,
   }
 }
 
+// Runs body(pipeline) for both graph pipelines, each under a trace naming
+// it, and stops at the first fatal failure.
+template <class Body>
+void for_each_pipeline(Body body) {
+  for (vhx::cuda::GraphPipeline pipe :
+       {vhx::cuda::GraphPipeline::kStaged, vhx::cuda::GraphPipeline::kFused}) {
+    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused ? "fused" : "staged");
+    body(pipe);
+    if (testing::Test::HasFatalFailure()) return;
+  }
+}
+
 TEST_F(CudaTest, GraphEqualsCpuOnRandomInputs) {
   std::mt19937 rng(2024);
   vhx::cuda::Workspace ws;  // one workspace for all: it grows as frames get bigger
@@ -283,16 +295,14 @@ TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
                         Case{2050, 2050, 1, 0.01, 8.f, 0, vhx::EdgeOrder::kLength2d, 1, 0}}) {
     cases.push_back(c);
   }
-  for (vhx::cuda::GraphPipeline pipe :
-       {vhx::cuda::GraphPipeline::kFused, vhx::cuda::GraphPipeline::kStaged}) {
-    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused ? "fused" : "staged");
+  for_each_pipeline([&](vhx::cuda::GraphPipeline pipe) {
     std::mt19937 rng(4242);
     vhx::cuda::Workspace ws;
     ws.set_graph_pipeline(pipe);
     ASSERT_EQ(ws.graph_pipeline(), pipe);
     for (const Case& c : cases) {
       check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
-      if (HasFatalFailure()) return;
+      if (testing::Test::HasFatalFailure()) return;
     }
     // In place.
     HintMap h = vhx_test::random_hints(rng, 70, 90, 0.2);
@@ -307,7 +317,8 @@ TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
     ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
     EXPECT_TRUE(vhx_test::SameBits(d.download(0).view(), want.view()));
     EXPECT_EQ(ws.stats(), st);
-  }
+  });
+  if (HasFatalFailure()) return;
   // The benchmark's real frames (scripts/prepare-bench-inputs.sh), where present.
   const char* env = std::getenv("VHX_BENCH_INPUTS");
   const std::string dir = env != nullptr ? env : VHX_TEST_BENCH_INPUTS;
@@ -335,6 +346,8 @@ TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
              {vhx::cuda::GraphPipeline::kFused, vhx::cuda::GraphPipeline::kStaged}) {
           vhx::cuda::Workspace ws;
           ws.set_graph_pipeline(pipe);
+          // lidar5 at R = 20 has more edges than a workspace's default.
+          ASSERT_TRUE(ws.reserve(h.rows(), h.cols(), 1, st.edges).ok());
           d_out.fill_bytes(0x7f);
           ASSERT_TRUE(
               vhx::cuda::graph_expand(ws, d_in.view(), &d_img.view, d_out.view(), o, stream_).ok());
@@ -353,12 +366,7 @@ TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
 }
 
 TEST_F(CudaTest, TooFewEdgesFailsAfterTheFactAndLeavesTheSanitisedInput) {
-  for (vhx::cuda::GraphPipeline pipe :
-       {vhx::cuda::GraphPipeline::kStaged, vhx::cuda::GraphPipeline::kFused}) {
-    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused ? "fused" : "staged");
-    too_few_edges(stream_, pipe);
-    if (HasFatalFailure()) return;
-  }
+  for_each_pipeline([&](vhx::cuda::GraphPipeline pipe) { too_few_edges(stream_, pipe); });
 }
 
 void too_few_edges(cudaStream_t stream_, vhx::cuda::GraphPipeline pipe) {
@@ -553,12 +561,7 @@ TEST_F(CudaTest, LinearTilesBeyondSharedMemoryRunInGlobalMemory) {
 void capture_and_replay(cudaStream_t stream_, vhx::cuda::GraphPipeline pipe);
 
 TEST_F(CudaTest, AFrameUnderCudaGraphCapture) {
-  for (vhx::cuda::GraphPipeline pipe :
-       {vhx::cuda::GraphPipeline::kStaged, vhx::cuda::GraphPipeline::kFused}) {
-    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused ? "fused" : "staged");
-    capture_and_replay(stream_, pipe);
-    if (HasFatalFailure()) return;
-  }
+  for_each_pipeline([&](vhx::cuda::GraphPipeline pipe) { capture_and_replay(stream_, pipe); });
 }
 
 void capture_and_replay(cudaStream_t stream_, vhx::cuda::GraphPipeline pipe) {
