@@ -914,7 +914,7 @@ __device__ __forceinline__ unsigned resolve_edges(const FusedArgs& a, unsigned l
     for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
       const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
       const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
-      const unsigned p = static_cast<unsigned>(r) * a.g.cols + static_cast<unsigned>(c);
+      const unsigned p = eg.fbase + static_cast<unsigned>(r) * a.g.cols + static_cast<unsigned>(c);
       // (An input hint's owner stays idle, which is no edge's key.)
       if (__ldcg(a.owner + p) != rank) continue;
       *reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch +
