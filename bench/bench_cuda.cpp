@@ -81,8 +81,11 @@ void set_counters(benchmark::State& st, const Input& in, const vhx::ExpandStats&
                        in.hints.cols());
 }
 
+// The workspace's graph pipeline in a case: the library's default, or one named.
+enum Pipe { kDefault, kFused, kStaged };
+
 void graph_cuda(benchmark::State& st, std::string set, std::string scene, float radius, int frames,
-                vhx::cuda::RankMode mode, bool use_graph, int pipe) {
+                vhx::cuda::RankMode mode, bool use_graph, Pipe pipe) {
   std::string why;
   const Input* in = vhx_bench::input(set, scene, &why);
   if (in == nullptr) {
@@ -96,8 +99,8 @@ void graph_cuda(benchmark::State& st, std::string set, std::string scene, float 
   vhx::GraphOptions o;
   o.radius = radius;
   vhx::cuda::Workspace ws;
-  if (pipe == 1) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kFused);
-  if (pipe == 2) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kStaged);
+  if (pipe == kFused) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kFused);
+  if (pipe == kStaged) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kStaged);
   // Enough edges for these inputs: measure once, then reserve that much.
   vhx::Status s = ws.reserve(in->hints.rows(), in->hints.cols(), frames, 1 << 16);
   if (s.ok()) s = vhx::cuda::graph_expand(ws, d.in, &d.img, d.o, o, stream, mode);
@@ -201,7 +204,6 @@ void register_cuda_benchmarks() {
     return;
   }
   using vhx::cuda::RankMode;
-  enum Pipe { kDefault, kFused, kStaged };
   struct G {
     const char* set;
     const char* scene;
@@ -255,7 +257,7 @@ void register_cuda_benchmarks() {
     if (g.graph) name += "/cuda-graph";
     if (g.pipe != kDefault) name += g.pipe == kFused ? "/fused" : "/staged";
     benchmark::RegisterBenchmark(name.c_str(), graph_cuda, std::string(g.set), std::string(g.scene),
-                                 g.radius, g.frames, g.mode, g.graph, static_cast<int>(g.pipe))
+                                 g.radius, g.frames, g.mode, g.graph, g.pipe)
         ->UseManualTime()
         ->Unit(benchmark::kMicrosecond);
   }
