@@ -7,7 +7,9 @@
 # and memcheck of them, within TOTAL seconds.
 #
 #   TOTAL=170 bash scripts/device-ab.sh new:.devcarry/build/bench/vhx_bench \
-#     old:.devcarry/old/vhx_bench alt:.devcarry/alt/vhx_bench
+#     old:.devcarry/old/vhx_bench alt:.devcarry/alt/vhx_bench@'linear/cuda'
+#
+# (tag:binary@filter runs only those cases of that binary.)
 #
 # Prints a table of real time (us) per case and run; logs in $OUT/logs.tgz.
 # BENCH_FILTER (default '(stereo|graph|linear)/cuda') picks the cases;
@@ -24,9 +26,10 @@ nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm --format=csv 
 tags=()
 for run in 1 2; do
   for pair in "$@"; do
-    tag=${pair%%:*}$run bin=${pair#*:}
+    tag=${pair%%:*}$run bin=${pair#*:} f=$F
+    case "$bin" in *@*) f=${bin#*@} bin=${bin%%@*} ;; esac  # tag:binary@filter: its own cases
     tags+=("$tag")
-    timeout ${BENCH_RUN_TIMEOUT:-30} "$bin" --benchmark_filter="$F" --benchmark_min_time=0.05 \
+    timeout ${BENCH_RUN_TIMEOUT:-30} "$bin" --benchmark_filter="$f" --benchmark_min_time=0.05 \
       --benchmark_out="$LOG/bench-$tag.json" --benchmark_out_format=json > "$LOG/bench-$tag.txt" 2>&1
     echo "bench $tag ($bin) rc=$?"
   done
@@ -46,7 +49,8 @@ tags = [t for t in tags if runs[t]]
 if not tags:
     sys.exit("no benchmark results")
 print("case".ljust(58) + "".join(t.rjust(9) for t in tags))
-for k in runs[tags[0]]:
+keys = list(dict.fromkeys(k for t in tags for k in runs[t]))  # every case, first seen first
+for k in keys:
     print(k[:58].ljust(58) + "".join(f"{runs[t][k]:9.1f}" if k in runs[t] else " " * 9 for t in tags))
 PY
 }
@@ -68,14 +72,16 @@ pack tests
 for pf in ${PROFILE:-}; do
   ptag=${pf%%:*} pfil=${pf#*:}
   for pair in "$@"; do
-    [ "${pair%%:*}" = "$ptag" ] && ncu_kernels "$ptag" "${pair#*:}" "$pfil"
+    pb=${pair#*:}
+    [ "${pair%%:*}" = "$ptag" ] && ncu_kernels "$ptag" "${pb%%@*}" "$pfil"
   done
 done
 # PROFILE_DETAIL="tag:filter:kernel_regex ...": where those kernels' time goes.
 for pd in ${PROFILE_DETAIL:-}; do
   dtag=${pd%%:*} rest=${pd#*:}; dfil=${rest%%:*} dk=${rest#*:}
   for pair in "$@"; do
-    [ "${pair%%:*}" = "$dtag" ] && ncu_detail "$dtag" "${pair#*:}" "$dfil" "$dk"
+    pb=${pair#*:}
+    [ "${pair%%:*}" = "$dtag" ] && ncu_detail "$dtag" "${pb%%@*}" "$dfil" "$dk"
   done
 done
 [ -n "${PROFILE:-}${PROFILE_DETAIL:-}" ] && pack profile
