@@ -32,7 +32,9 @@ struct EdgeList {
 std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgeParams& params,
                                 std::uint64_t first_position, std::uint64_t budget, EdgeList* out);
 
-// Sorts rank keys ascending (an LSD radix sort).
+// Sorts rank keys ascending. The keys must come in ascending order of their
+// low 32 bits (the edge positions, as find_edges_kdtree stores them): the
+// radix sort orders only the high halves, stably.
 void sort_keys(std::vector<std::uint64_t>* keys);
 
 // Draws the edges of `list` (any order) into `out` (frame 0), shortest rank

@@ -185,8 +185,10 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
 }
 
 void sort_keys(std::vector<std::uint64_t>* keys) {
-  // LSD radix sort, 16 bits a pass; a pass whose digit is the same for every
-  // key is skipped (the position bits above log2(edges) are all zero).
+  // LSD radix sort of the high 32 bits (s or q), 16 bits a pass: the keys
+  // come in ascending order of their low 32 bits (the edge positions), and a
+  // stable sort keeps that order among equal high halves, so the low passes
+  // are not needed. A pass whose digit is the same for every key is skipped.
   std::vector<std::uint64_t>& a = *keys;
   if (a.size() < 2048) {
     std::sort(a.begin(), a.end());
@@ -194,7 +196,7 @@ void sort_keys(std::vector<std::uint64_t>* keys) {
   }
   std::vector<std::uint64_t> b(a.size());
   std::vector<std::uint32_t> count(1u << 16);
-  for (int shift = 0; shift < 64; shift += 16) {
+  for (int shift = 32; shift < 64; shift += 16) {
     std::fill(count.begin(), count.end(), 0u);
     for (std::uint64_t k : a) ++count[(k >> shift) & 0xffffu];
     if (count[(a[0] >> shift) & 0xffffu] == a.size()) continue;

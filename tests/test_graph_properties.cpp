@@ -150,4 +150,29 @@ TEST(GraphProperties, GraphEdgesAreInRankOrder) {
   }
 }
 
+// Enough edges for the radix sort (2,048 and more), with many ties of q
+// (length2d) and of s: the order is still the total key (s or q, i, j).
+TEST(GraphProperties, ManyEdgesAreInRankOrderInBothOrders) {
+  std::mt19937 rng(6);
+  HintMap h = vhx_test::random_hints(rng, 120, 160, 0.2);
+  for (vhx::EdgeOrder order : {vhx::EdgeOrder::kLength3d, vhx::EdgeOrder::kLength2d}) {
+    GraphOptions o;
+    o.order = order;
+    std::vector<vhx::GraphEdge> edges;
+    ASSERT_TRUE(vhx::graph_edges(h.view(), nullptr, o, &edges).ok());
+    ASSERT_GT(edges.size(), 20000u);
+    std::size_t ties = 0;
+    for (std::size_t k = 1; k < edges.size(); ++k) {
+      const auto& a = edges[k - 1];
+      const auto& b = edges[k];
+      const bool three = order == vhx::EdgeOrder::kLength3d;
+      const bool tie = three ? a.s == b.s : a.q == b.q;
+      const bool less = three ? a.s < b.s : a.q < b.q;
+      ties += tie;
+      ASSERT_TRUE(less || (tie && (a.i < b.i || (a.i == b.i && a.j < b.j)))) << k;
+    }
+    EXPECT_GT(ties, edges.size() / 10);  // the stable order among equal lengths is tested
+  }
+}
+
 }  // namespace
