@@ -154,7 +154,9 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   std::vector<std::uint32_t> found;
   found.reserve(256);
   std::uint64_t count = 0;
-  const std::size_t guess = std::min<std::uint64_t>(budget, 4 * n);
+  // LiDAR-like frames have 10-20 edges a node (KITTI 5% at R = 8: 13.6; 1%
+  // at R = 20: 16.5); reserving for 16 spares most of the regrowth copies.
+  const std::size_t guess = std::min<std::uint64_t>(budget, 16 * n);
   out->i.reserve(out->i.size() + guess);
   out->j.reserve(out->j.size() + guess);
   out->key.reserve(out->key.size() + guess);
@@ -211,13 +213,14 @@ void sort_keys(std::vector<std::uint64_t>* keys) {
   }
 }
 
-std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, const EdgeList& list,
+std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges,
                               std::uint64_t first_position, HintMapView out) {
-  // Process edges in rank order; the position in the low bits finds the edge.
-  std::vector<std::uint64_t> order(list.key);
-  sort_keys(&order);
+  // Process edges in rank order (the keys sorted in place); the position in
+  // the low bits finds the edge.
+  const EdgeList& list = *edges;
+  sort_keys(&edges->key);
   std::uint64_t filled = 0;
-  for (std::uint64_t key : order) {
+  for (std::uint64_t key : list.key) {
     const std::size_t e = static_cast<std::size_t>((key & 0xffffffffull) - first_position);
     const NodeRef& a = nodes[list.i[e]];
     const NodeRef& b = nodes[list.j[e]];
@@ -275,7 +278,7 @@ Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapV
     for (const NodeRef& n : nodes[f]) o.row(n.r)[n.c] = n.d;
     sum.nodes += nodes[f].size();
     sum.edges += edges[f].key.size();
-    sum.filled += rasterise_edges(nodes[f], edges[f], first[f], o);
+    sum.filled += rasterise_edges(nodes[f], &edges[f], first[f], o);
   }
   if (stats != nullptr) *stats = sum;
   return Status::Ok();
