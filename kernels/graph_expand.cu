@@ -926,6 +926,32 @@ __device__ __forceinline__ unsigned resolve_edges(const FusedArgs& a, unsigned l
   return won;
 }
 
+// Stage F by pixels: each pixel an edge won (its owner is not idle; an
+// input hint's never leaves idle) gets that edge's value at its step, as
+// finalize computes it; returns the pixels this thread wrote. For frames
+// whose edges take more steps than a quarter of the pixels (LiDAR-like),
+// where walking every edge again costs more than one pass over the frame.
+__device__ __forceinline__ unsigned resolve_pixels(const FusedArgs& a) {
+  const unsigned long long stride = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
+  unsigned won = 0;
+  for (unsigned long long p =
+           static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
+       p < a.g.P; p += stride) {
+    const unsigned long long w = __ldcg(a.owner + p);
+    if (w == kIdle) continue;
+    unsigned f = 0, r = 0, c = 0;
+    split(a.g, static_cast<unsigned>(p), &f, &r, &c);
+    const EdgeGeom eg = edge_geometry(a.g, a.edges[w & kLow32], a.node_pix, a.node_d);
+    const int m = abs(eg.dr) >= abs(eg.dc) ? abs(static_cast<int>(r) - eg.ra)
+                                           : abs(static_cast<int>(c) - eg.ca);
+    *reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch +
+                              static_cast<std::size_t>(c) * sizeof(float)) =
+        line_value(eg.da, eg.dd, m, eg.n);
+    ++won;
+  }
+  return won;
+}
+
 __device__ __forceinline__ void write_frame_outcome(cuda::Outcome* o, unsigned long long nodes,
                                                     unsigned long long edges,
                                                     unsigned long long filled, bool fits,
@@ -1066,8 +1092,13 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
     }
     grid.sync();
 
-    // F. the winners' values
-    if (lanes == 32) {
+    // F. the winners' values: by edges, or by pixels when the edges' steps
+    // (at most kmax - 1 each) outnumber a quarter of the pixels (grid-uniform)
+    const unsigned long long steps =
+        edges * static_cast<unsigned long long>(a.w.kmax > 1 ? a.w.kmax - 1 : 1);
+    if (steps > a.g.P / 4) {
+      won = resolve_pixels(a);
+    } else if (lanes == 32) {
       won = resolve_edges<32>(a, edges);
     } else if (lanes == 16) {
       won = resolve_edges<16>(a, edges);
