@@ -20,7 +20,7 @@ struct Workspace::Impl {
   // synchronisation, without a copy.
   detail::PinnedBuffer graph_oc;
   detail::PinnedBuffer linear_oc;
-  GraphPipeline pipeline = GraphPipeline::kStaged;
+  GraphPipeline pipeline = GraphPipeline::kFused;
   int last_kind = 0;                  // 1: the last call was a graph expansion, 2: linear
   cudaStream_t own_stream = nullptr;  // the host conveniences' default stream
   // Host conveniences: pinned staging on the host, packed copies on the device.

@@ -667,7 +667,7 @@ TEST(CudaPlan, ShapesBeyondTheLimitsAreRefusedWithoutAllocating) {
   s.tiles = {8, 0};
   EXPECT_EQ(vhx::cuda::Plan::create(s, &plan).code(), vhx::Code::kInvalidArgument);
   s.tiles = {8, 16};
-  EXPECT_EQ(s.graph_pipeline, vhx::cuda::GraphPipeline::kStaged);  // the default
+  EXPECT_EQ(s.graph_pipeline, vhx::cuda::GraphPipeline::kFused);  // the default
   s.graph_pipeline = static_cast<vhx::cuda::GraphPipeline>(7);
   st = vhx::cuda::Plan::create(s, &plan);
   EXPECT_EQ(st.code(), vhx::Code::kInvalidArgument);
@@ -680,7 +680,7 @@ TEST(CudaPlan, ShapesBeyondTheLimitsAreRefusedWithoutAllocating) {
   s.graph_pipeline = vhx::cuda::GraphPipeline::kFused;
   ASSERT_TRUE(vhx::cuda::Plan::create(s, &fused).ok());
   EXPECT_EQ(staged.scratch_bytes(), fused.scratch_bytes());
-  EXPECT_EQ(vhx::cuda::Workspace().graph_pipeline(), vhx::cuda::GraphPipeline::kStaged);
+  EXPECT_EQ(vhx::cuda::Workspace().graph_pipeline(), vhx::cuda::GraphPipeline::kFused);
 }
 
 // The CUB-style path: the caller sizes and owns the scratch (poisoned before

@@ -68,7 +68,7 @@ enum class RankMode {
 // How graph_expand runs a call.
 enum class GraphPipeline {
   // Seven ordinary launches (more for large calls), every frame of a batch
-  // in the same launches. Default.
+  // in the same launches.
   kStaged,
   // A call of one frame with RankMode::kKey runs in one cooperative launch
   // (cudaLaunchCooperativeKernel: all its blocks resident at once, up to
@@ -78,7 +78,9 @@ enum class GraphPipeline {
   // (MPS limits) take the staged pipeline. Same output, same outcome. A
   // cooperative kernel starts only when all its blocks fit on the device at
   // once, which an application running other kernels beside vhx's may not
-  // want. (Opt-in until its tests have run on a GPU: see CHANGELOG.md.)
+  // want (it can ask for kStaged). Default. Measured on an H200: a VIO-like
+  // frame 17-26% faster than kStaged, a 5% LiDAR-like KITTI frame 2% faster
+  // at R = 8 and 3% slower at R = 20 (bench/README.md).
   kFused,
 };
 
@@ -145,7 +147,7 @@ struct PlanShape {
   // frames need more reports it in its outcome (see Outcome).
   std::uint64_t edge_capacity = std::uint64_t{1} << 20;
   RankMode rank_mode = RankMode::kKey;
-  GraphPipeline graph_pipeline = GraphPipeline::kStaged;
+  GraphPipeline graph_pipeline = GraphPipeline::kFused;
   // The Lin 3D tiling to plan for. A call may use any tiling that needs no
   // more per-tile slots (sum over sizes of tiles x frames) than this one.
   std::vector<int> tiles{8, 16};
@@ -227,7 +229,7 @@ class Workspace {
   std::uint64_t edge_capacity() const;
   std::size_t device_bytes() const;  // device memory held now
   const Plan& plan() const;
-  // The graph pipeline of this workspace's calls (GraphPipeline::kStaged
+  // The graph pipeline of this workspace's calls (GraphPipeline::kFused
   // unless set).
   void set_graph_pipeline(GraphPipeline pipeline);
   GraphPipeline graph_pipeline() const;
