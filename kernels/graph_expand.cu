@@ -642,6 +642,14 @@ __device__ __forceinline__ EdgeGeom edge_geometry(const Geometry& g, const uint2
   return e;
 }
 
+// The value edge eg writes at pixel (r, c) of its digital line: its step m
+// is the distance along the major axis.
+__device__ __forceinline__ float value_at(const EdgeGeom& eg, unsigned r, unsigned c) {
+  const int m = abs(eg.dr) >= abs(eg.dc) ? abs(static_cast<int>(r) - eg.ra)
+                                         : abs(static_cast<int>(c) - eg.ca);
+  return line_value(eg.da, eg.dd, m, eg.n);
+}
+
 // Edge e's rank key (RankMode::kKey), from its geometry.
 __device__ __forceinline__ unsigned long long edge_rank(const EdgeGeom& eg, unsigned long long e,
                                                         bool length2d) {
@@ -752,10 +760,7 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
     } else if (code == 0) {
       if (w != kIdle) {
         const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
-        const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
-        const int m = abs(eg.dr) >= abs(eg.dc) ? abs(static_cast<int>(r) - eg.ra)
-                                               : abs(static_cast<int>(c) - eg.ca);
-        o = line_value(eg.da, eg.dd, m, eg.n);
+        o = value_at(edge_geometry(g, edges[e], node_pix, node_d), r, c);
         filled = true;
       }
     }
@@ -941,12 +946,9 @@ __device__ __forceinline__ unsigned resolve_pixels(const FusedArgs& a) {
     if (w == kIdle) continue;
     unsigned f = 0, r = 0, c = 0;
     split(a.g, static_cast<unsigned>(p), &f, &r, &c);
-    const EdgeGeom eg = edge_geometry(a.g, a.edges[w & kLow32], a.node_pix, a.node_d);
-    const int m = abs(eg.dr) >= abs(eg.dc) ? abs(static_cast<int>(r) - eg.ra)
-                                           : abs(static_cast<int>(c) - eg.ca);
     *reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch +
                               static_cast<std::size_t>(c) * sizeof(float)) =
-        line_value(eg.da, eg.dd, m, eg.n);
+        value_at(edge_geometry(a.g, a.edges[w & kLow32], a.node_pix, a.node_d), r, c);
     ++won;
   }
   return won;
