@@ -213,42 +213,47 @@ void register_cuda_benchmarks() {
     bool graph;
     Pipe pipe = kDefault;  // the workspace's graph pipeline
   };
-  const std::vector<G> cases = {
-      // the issue's inputs: VIO-like and LiDAR-like, one frame in one
-      // cooperative launch (GraphPipeline::kFused) and staged
-      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, false, kFused},
-      {"kp600", kKitti, 20.f, 1, RankMode::kKey, false, kFused},
-      {"lidar5", kKitti, 8.f, 1, RankMode::kKey, false, kFused},
-      {"lidar5", kKitti, 20.f, 1, RankMode::kKey, false, kFused},
-      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, false, kStaged},
-      {"kp600", kKitti, 20.f, 1, RankMode::kKey, false, kStaged},
-      {"lidar5", kKitti, 8.f, 1, RankMode::kKey, false, kStaged},
-      {"lidar5", kKitti, 20.f, 1, RankMode::kKey, false, kStaged},
-      // the same frames replayed from a CUDA graph (launch gaps removed)
-      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, true, kFused},
-      {"kp600", kKitti, 20.f, 1, RankMode::kKey, true, kFused},
-      {"kp560", kTeddy, 8.f, 1, RankMode::kKey, true, kStaged},
-      {"kp600", kKitti, 20.f, 1, RankMode::kKey, true, kStaged},
-      // Thrust-sorted ranks instead of the key minimum
-      {"kp600", kKitti, 20.f, 1, RankMode::kSort, false},
-      {"lidar5", kKitti, 8.f, 1, RankMode::kSort, false},
-      {"lidar5", kKitti, 20.f, 1, RankMode::kSort, false},
-      // batched VIO-like frames
-      {"kp560", kTeddy, 8.f, 64, RankMode::kKey, false},
-      {"kp600", kKitti, 20.f, 16, RankMode::kKey, false},
-      {"kp600", kKitti, 20.f, 64, RankMode::kKey, false},
-      {"kp600", kKitti, 20.f, 256, RankMode::kKey, false},
-      // sweeps: density (R = 8), radius (5%), image size (5%, R = 8)
-      {"lidar1", kKitti, 8.f, 1, RankMode::kKey, false},
-      {"lidar2", kKitti, 8.f, 1, RankMode::kKey, false},
-      {"lidar10", kKitti, 8.f, 1, RankMode::kKey, false},
-      {"lidar5", kKitti, 4.f, 1, RankMode::kKey, false},
-      {"lidar5", kKitti, 12.f, 1, RankMode::kKey, false},
-      {"lidar5", kTeddy, 8.f, 1, RankMode::kKey, false},
-      {"lidar5", "middlebury2014/Motorcycle_Q", 8.f, 1, RankMode::kKey, false},
-      {"lidar5", "sceneflow/A-0032-0006", 8.f, 1, RankMode::kKey, false},
-      {"lidar1", kKitti, 8.f, 1, RankMode::kKey, false, kFused},
-  };
+  // The issue's inputs, VIO-like and LiDAR-like, one frame in each
+  // pipeline (GraphPipeline::kFused, one cooperative launch, and kStaged);
+  // then the two VIO-like ones replayed from a CUDA graph (launch gaps
+  // removed), in each pipeline.
+  const G one_frame[] = {{"kp560", kTeddy, 8.f, 1, RankMode::kKey, false},
+                         {"kp600", kKitti, 20.f, 1, RankMode::kKey, false},
+                         {"lidar5", kKitti, 8.f, 1, RankMode::kKey, false},
+                         {"lidar5", kKitti, 20.f, 1, RankMode::kKey, false}};
+  std::vector<G> cases;
+  for (bool replay : {false, true}) {
+    for (Pipe pipe : {kFused, kStaged}) {
+      for (G g : one_frame) {
+        if (replay && g.set != std::string("kp560") && g.set != std::string("kp600")) continue;
+        g.graph = replay;
+        g.pipe = pipe;
+        cases.push_back(g);
+      }
+    }
+  }
+  cases.insert(cases.end(),
+               {
+                   // Thrust-sorted ranks instead of the key minimum
+                   {"kp600", kKitti, 20.f, 1, RankMode::kSort, false},
+                   {"lidar5", kKitti, 8.f, 1, RankMode::kSort, false},
+                   {"lidar5", kKitti, 20.f, 1, RankMode::kSort, false},
+                   // batched VIO-like frames
+                   {"kp560", kTeddy, 8.f, 64, RankMode::kKey, false},
+                   {"kp600", kKitti, 20.f, 16, RankMode::kKey, false},
+                   {"kp600", kKitti, 20.f, 64, RankMode::kKey, false},
+                   {"kp600", kKitti, 20.f, 256, RankMode::kKey, false},
+                   // sweeps: density (R = 8), radius (5%), image size (5%, R = 8)
+                   {"lidar1", kKitti, 8.f, 1, RankMode::kKey, false},
+                   {"lidar2", kKitti, 8.f, 1, RankMode::kKey, false},
+                   {"lidar10", kKitti, 8.f, 1, RankMode::kKey, false},
+                   {"lidar5", kKitti, 4.f, 1, RankMode::kKey, false},
+                   {"lidar5", kKitti, 12.f, 1, RankMode::kKey, false},
+                   {"lidar5", kTeddy, 8.f, 1, RankMode::kKey, false},
+                   {"lidar5", "middlebury2014/Motorcycle_Q", 8.f, 1, RankMode::kKey, false},
+                   {"lidar5", "sceneflow/A-0032-0006", 8.f, 1, RankMode::kKey, false},
+                   {"lidar1", kKitti, 8.f, 1, RankMode::kKey, false, kFused},
+               });
   for (const G& g : cases) {
     std::string name = std::string("graph/cuda/") + short_scene(g.scene) + "/" + g.set + "/R" +
                        std::to_string(static_cast<int>(g.radius));
