@@ -277,7 +277,8 @@ TEST_F(CudaTest, EveryScanPathEqualsTheCpu) {
 }
 
 // A one-frame call runs in one cooperative launch with
-// GraphPipeline::kFused, in the staged kernels by default. Both equal the
+// GraphPipeline::kFused (the default), in the staged kernels with
+// kStaged. Both equal the
 // CPU: on random single frames, on frames whose hints and edges span every
 // block of the launch (dense, LiDAR-like, tall, wide), in place, and on the
 // benchmark's real VIO and LiDAR frames with their colour images (a frame
