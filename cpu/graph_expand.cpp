@@ -18,6 +18,12 @@
 #include "detail/validate.h"
 #include "vhx/graph.h"
 
+#if defined(__GNUC__) || defined(__clang__)
+#define VHX_PREFETCH(p) __builtin_prefetch(p)
+#else
+#define VHX_PREFETCH(p) ((void)(p))
+#endif
+
 namespace vhx {
 namespace detail {
 
@@ -219,9 +225,27 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
   // the low bits finds the edge.
   const EdgeList& list = *edges;
   sort_keys(&edges->key);
+  // Which pixels are taken (an input hint, or won by a shorter edge), a bit
+  // each: a frame's bits stay in the cache where its floats do not.
+  const std::size_t cols = static_cast<std::size_t>(out.cols);
+  std::vector<std::uint64_t> taken((static_cast<std::size_t>(out.rows) * cols + 63) / 64, 0);
+  for (const NodeRef& nd : nodes) {
+    const std::size_t p = static_cast<std::size_t>(nd.r) * cols + static_cast<std::size_t>(nd.c);
+    taken[p >> 6] |= 1ull << (p & 63);
+  }
   std::uint64_t filled = 0;
-  for (std::uint64_t key : list.key) {
-    const std::size_t e = static_cast<std::size_t>((key & 0xffffffffull) - first_position);
+  const std::size_t count = list.key.size();
+  // The keys are in rank order, so the edges they name are scattered over
+  // the lists: fetch an edge's ends a few edges ahead of its turn.
+  constexpr std::size_t kAhead = 16;
+  for (std::size_t k = 0; k < count; ++k) {
+    if (k + kAhead < count) {
+      const std::size_t f =
+          static_cast<std::size_t>((list.key[k + kAhead] & 0xffffffffull) - first_position);
+      VHX_PREFETCH(&list.i[f]);
+      VHX_PREFETCH(&list.j[f]);
+    }
+    const std::size_t e = static_cast<std::size_t>((list.key[k] & 0xffffffffull) - first_position);
     const NodeRef& a = nodes[list.i[e]];
     const NodeRef& b = nodes[list.j[e]];
     const int dr = b.r - a.r;
@@ -236,9 +260,11 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
     for (int m = 1; m < n; ++m) {
       const int r = a.r + wr.next();
       const int c = a.c + wc.next();
-      float* px = out.row(r) + c;
-      if (*px != 0.f) continue;  // an input hint, or written by a shorter edge
-      *px = line_value(a.d, dd, m, n);
+      const std::size_t p = static_cast<std::size_t>(r) * cols + static_cast<std::size_t>(c);
+      const std::uint64_t bit = 1ull << (p & 63);
+      if (taken[p >> 6] & bit) continue;
+      taken[p >> 6] |= bit;
+      out.row(r)[c] = line_value(a.d, dd, m, n);
       ++filled;
     }
   }
