@@ -34,13 +34,16 @@ if [ ! -f "$B/build.ninja" ]; then
   cmake -S . -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DVHX_WITH_CUDA=ON -DVHX_WITH_OPENCV=OFF \
     -DCMAKE_CUDA_ARCHITECTURES=90 > /dev/null
 fi
-take() {  # copy the build's binaries to .devcarry/$1
+take() {  # copy the build's binaries to .devcarry/$1 (a variant's benchmarks only)
   local d=.devcarry/$1
   rm -rf "$d"
-  mkdir -p "$d/tests" "$d/bench"
-  cp "$B/tests/vhx_tests" "$B/tests/vhx_cuda_tests" "$d/tests/"
+  mkdir -p "$d/bench"
+  if [ "$1" = main ]; then
+    mkdir -p "$d/tests"
+    cp "$B/tests/vhx_tests" "$B/tests/vhx_cuda_tests" "$d/tests/"
+  fi
   cp "$B/bench/vhx_bench" "$d/bench/"
-  strip "$d"/tests/* "$d"/bench/*
+  strip "$d"/*/*
   echo "device-variants: $1 -> $d ($(du -sh "$d" | cut -f1))"
 }
 cmake --build "$B" -j"$(nproc)" > /dev/null
