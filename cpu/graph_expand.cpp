@@ -59,20 +59,24 @@ using SearchParams = nanoflann::SearchParams;
 // proposes: the exact test decides later).
 class CollectWithin {
  public:
-  CollectWithin(double radius2, std::vector<std::uint32_t>* out) : radius2_(radius2), out_(out) {}
+  // Only points after `after` (pairs (i, j > i)): the others are dropped as
+  // the tree proposes them.
+  CollectWithin(double radius2, std::uint32_t after, std::vector<std::uint32_t>* out)
+      : radius2_(radius2), after_(after), out_(out) {}
   void init() { clear(); }
   void clear() { out_->clear(); }
   std::size_t size() const { return out_->size(); }
   bool empty() const { return out_->empty(); }
   bool full() const { return true; }
   bool addPoint(double dist, std::uint32_t index) {
-    if (dist <= radius2_) out_->push_back(index);
+    if (index > after_ && dist <= radius2_) out_->push_back(index);
     return true;
   }
   double worstDist() const { return radius2_; }
 
  private:
   double radius2_;
+  std::uint32_t after_;
   std::vector<std::uint32_t>* out_;
 };
 
@@ -167,15 +171,13 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   out->j.reserve(out->j.size() + guess);
   out->key.reserve(out->key.size() + guess);
   for (std::size_t a = 0; a < n; ++a) {
-    CollectWithin result(search_r2, &found);
+    CollectWithin result(search_r2, static_cast<std::uint32_t>(a), &found);
     const double query[3] = {points(static_cast<Eigen::Index>(a), 0),
                              points(static_cast<Eigen::Index>(a), 1),
                              points(static_cast<Eigen::Index>(a), 2)};
     found.clear();
     tree.findNeighbors(result, query, sp);
-    // Keep j > i, in increasing j: edge positions then follow (i, j) order.
-    found.erase(std::remove_if(found.begin(), found.end(), [a](std::uint32_t j) { return j <= a; }),
-                found.end());
+    // In increasing j: edge positions then follow (i, j) order.
     std::sort(found.begin(), found.end());
     for (std::uint32_t b : found) {
       const EdgeTest t = test_edge(nodes[a], nodes[b], params);
