@@ -977,6 +977,39 @@ __device__ __forceinline__ void write_frame_outcome(cuda::Outcome* o, unsigned l
   o->total.filled = filled;
 }
 
+// Stage C with the rows kept: node t's edge count (every lane gets it),
+// and where each of its window rows' edges start among them, into
+// row_off[round * 32 + lane] (the rows dr = round * 32 + lane <= last).
+__device__ __forceinline__ unsigned count_node_rows(const FusedArgs& a, unsigned t, unsigned lane,
+                                                    unsigned* row_off) {
+  const Query q = load_query(a.g, a.prm, t, a.node_pix, a.node_d, a.node_rgb);
+  const int last = last_row(a.g, a.w, q);
+  unsigned run = 0;
+  for (int d0 = 0; d0 <= last; d0 += 32) {
+    const int dr = d0 + static_cast<int>(lane);
+    const unsigned k = dr <= last ? row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
+                                              a.node_rgb, q, dr, [](unsigned, const EdgeTest&) {})
+                                  : 0u;
+    const unsigned incl = warp_inclusive_scan(k, lane);
+    if (dr <= last) row_off[dr] = run + incl - k;
+    run += __shfl_sync(0xffffffffu, incl, 31);
+  }
+  return run;
+}
+
+// Stage D with the rows kept: node t's edges from position e0 on, one walk
+// of its window (the rows' starts from count_node_rows).
+__device__ __forceinline__ void write_node_rows(const FusedArgs& a, unsigned t, unsigned lane,
+                                                unsigned long long e0, const unsigned* row_off) {
+  const Query q = load_query(a.g, a.prm, t, a.node_pix, a.node_d, a.node_rgb);
+  const int last = last_row(a.g, a.w, q);
+  for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
+    unsigned long long e = e0 + __ldcg(row_off + dr);
+    row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, q, dr,
+              [&](unsigned j, const EdgeTest&) { a.edges[e++] = make_uint2(t, j); });
+  }
+}
+
 __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
   cg::grid_group grid = cg::this_grid();
   __shared__ unsigned long long red[kFusedWarps];
@@ -1045,10 +1078,18 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
       static_cast<unsigned>(static_cast<unsigned long long>(nodes) * blockIdx.x / gridDim.x);
   const unsigned n1 =
       static_cast<unsigned>(static_cast<unsigned long long>(nodes) * (blockIdx.x + 1) / gridDim.x);
+  // Where the window rows' edges start, kept for stage D (32 words a round
+  // of 32 rows a node) in eoff past its nodes + 1 words, where they fit
+  // (grid-uniform): then stage D walks each window once, not twice.
+  const unsigned long long row_words = 32ull * static_cast<unsigned>((a.w.kmax + 32) / 32);
+  const bool keep_rows = static_cast<unsigned long long>(nodes) * row_words <=
+                         2ull * (static_cast<unsigned long long>(a.g.P) - nodes);
+  unsigned* const rows_base = reinterpret_cast<unsigned*>(a.eoff + nodes + 1);
   unsigned long long mine = 0;
   for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
-    const unsigned kc =
-        node_edge_count(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane);
+    const unsigned kc = keep_rows ? count_node_rows(a, t, lane, rows_base + t * row_words)
+                                  : node_edge_count(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
+                                                    a.node_rgb, t, lane);
     if (lane == 0) {
       a.cnt[t] = kc;
       mine += kc;
@@ -1075,8 +1116,12 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
     }
     __syncthreads();  // the block's offsets, for its warps
     for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
-      write_node_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane, a.eoff[t],
-                       a.edges, nullptr);
+      if (keep_rows) {
+        write_node_rows(a, t, lane, a.eoff[t], rows_base + t * row_words);
+      } else {
+        write_node_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane,
+                         a.eoff[t], a.edges, nullptr);
+      }
     }
     grid.sync();
 
