@@ -34,12 +34,12 @@ if [ ! -f "$B/build.ninja" ]; then
   cmake -S . -B "$B" -G Ninja -DCMAKE_BUILD_TYPE=Release -DVHX_WITH_CUDA=ON -DVHX_WITH_OPENCV=OFF \
     -DCMAKE_CUDA_ARCHITECTURES=90 > /dev/null
 fi
-take() {  # copy the build's binaries to .devcarry/$1 (a variant: no vhx_tests)
+take() {  # copy the build's binaries to .devcarry/$1
   local d=.devcarry/$1
   rm -rf "$d"
   mkdir -p "$d/bench" "$d/tests"
   cp "$B/tests/vhx_cuda_tests" "$d/tests/"
-  [ "$1" = main ] && cp "$B/tests/vhx_tests" "$d/tests/"
+  cp "$B/tests/vhx_tests" "$d/tests/"
   cp "$B/bench/vhx_bench" "$d/bench/"
   strip "$d"/*/*
   echo "device-variants: $1 -> $d ($(du -sh "$d" | cut -f1))"
