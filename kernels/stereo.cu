@@ -214,17 +214,26 @@ struct Costs {
   __device__ __forceinline__ int at(int k) const { return (w[k / 4] >> (8 * (k % 4))) & 0xffu; }
 };
 
+// The aggregation keeps its addresses as integers; its loads say they are
+// global and read-only (__ldg: ld.global.nc), and its sums' adds are global
+// reductions (red.global), so that the compiler need not emit generic
+// accesses with a shared-memory fallback (SASS of 2026-12-17: a generic
+// ATOM with a QSPC/ATOMS.CAST path at every step).
+__device__ __forceinline__ int load_grey(std::uintptr_t a) {
+  return __ldg(reinterpret_cast<const unsigned char*>(a));
+}
+
 template <int K, bool kVec>
-__device__ __forceinline__ Costs<K> load_costs(const std::uint8_t* __restrict__ c, int d0, int D) {
+__device__ __forceinline__ Costs<K> load_costs(std::uintptr_t a, int d0, int D) {
   Costs<K> r;
   if (kVec && K == 1) {
-    r.w[0] = *c;
+    r.w[0] = __ldg(reinterpret_cast<const unsigned char*>(a));
   } else if (kVec && K == 2) {
-    r.w[0] = *reinterpret_cast<const std::uint16_t*>(c);
+    r.w[0] = __ldg(reinterpret_cast<const unsigned short*>(a));
   } else if (kVec && K == 4) {
-    r.w[0] = *reinterpret_cast<const unsigned*>(c);
+    r.w[0] = __ldg(reinterpret_cast<const unsigned*>(a));
   } else if (kVec && K == 8) {
-    const uint2 v = *reinterpret_cast<const uint2*>(c);
+    const uint2 v = __ldg(reinterpret_cast<const uint2*>(a));
     r.w[0] = v.x;
     r.w[(K + 3) / 4 - 1] = v.y;
   } else {
@@ -232,7 +241,9 @@ __device__ __forceinline__ Costs<K> load_costs(const std::uint8_t* __restrict__ 
     for (int i = 0; i < (K + 3) / 4; ++i) r.w[i] = 0u;
 #pragma unroll
     for (int j = 0; j < K; ++j)
-      if (d0 + j < D) r.w[j / 4] |= static_cast<unsigned>(c[j]) << (8 * (j % 4));
+      if (d0 + j < D)
+        r.w[j / 4] |= static_cast<unsigned>(__ldg(reinterpret_cast<const unsigned char*>(a) + j))
+                      << (8 * (j % 4));
   }
   return r;
 }
@@ -251,8 +262,15 @@ constexpr int kPrefetch = 8;
 // below 2^14 (8 paths of at most 255 + 1024), so adding a 16-bit field
 // inside a wider word never carries into the next field, and the integer
 // sum does not depend on the order in which the paths add.
+__device__ __forceinline__ void red_add64(std::uintptr_t a, unsigned long long v) {
+  asm volatile("red.global.add.u64 [%0], %1;" ::"l"(a), "l"(v) : "memory");
+}
+__device__ __forceinline__ void red_add32(std::uintptr_t a, unsigned v) {
+  asm volatile("red.global.add.u32 [%0], %1;" ::"l"(a), "r"(v) : "memory");
+}
+
 template <int K, bool kVec>
-__device__ __forceinline__ void add_sums(std::uint16_t* dst, const int* v, int d0, int D) {
+__device__ __forceinline__ void add_sums(std::uintptr_t dst, const int* v, int d0, int D) {
   if (kVec && K % 4 == 0) {
 #pragma unroll
     for (int j = 0; j < K; j += 4) {
@@ -261,12 +279,10 @@ __device__ __forceinline__ void add_sums(std::uint16_t* dst, const int* v, int d
           __byte_perm(static_cast<unsigned>(v[j]), static_cast<unsigned>(v[j + 1]), 0x5410);
       const unsigned hi =
           __byte_perm(static_cast<unsigned>(v[j + 2]), static_cast<unsigned>(v[j + 3]), 0x5410);
-      atomicAdd(reinterpret_cast<unsigned long long*>(dst + j),
-                static_cast<unsigned long long>(hi) << 32 | lo);
+      red_add64(dst + 2 * j, static_cast<unsigned long long>(hi) << 32 | lo);
     }
   } else if (kVec && K == 2) {
-    atomicAdd(reinterpret_cast<unsigned*>(dst),
-              __byte_perm(static_cast<unsigned>(v[0]), static_cast<unsigned>(v[1]), 0x5410));
+    red_add32(dst, __byte_perm(static_cast<unsigned>(v[0]), static_cast<unsigned>(v[1]), 0x5410));
   } else {
     // A field at a time, in the 32-bit word that holds it (d0 + j is the
     // field's index from the 4-byte-aligned start of the pixel's sums when
@@ -274,10 +290,9 @@ __device__ __forceinline__ void add_sums(std::uint16_t* dst, const int* v, int d
 #pragma unroll
     for (int j = 0; j < K; ++j) {
       if (d0 + j < D) {
-        const std::uintptr_t a = reinterpret_cast<std::uintptr_t>(dst + j);
+        const std::uintptr_t a = dst + 2 * j;
         const unsigned shift = (a & 2u) ? 16u : 0u;
-        atomicAdd(reinterpret_cast<unsigned*>(a & ~static_cast<std::uintptr_t>(3)),
-                  static_cast<unsigned>(v[j]) << shift);
+        red_add32(a & ~static_cast<std::uintptr_t>(3), static_cast<unsigned>(v[j]) << shift);
       }
     }
   }
@@ -363,9 +378,9 @@ __global__ void __launch_bounds__(128)
     ri[j] = 0;
     if (j < n) {
       if (holds) {
-        rc[j] = load_costs<K, kVec>(reinterpret_cast<const std::uint8_t*>(c0 + j * cst), d0, g.D);
+        rc[j] = load_costs<K, kVec>(c0 + j * cst, d0, g.D);
       }
-      ri[j] = *reinterpret_cast<const std::uint8_t*>(i0 + j * ist);
+      ri[j] = load_grey(i0 + j * ist);
     }
   }
   std::uintptr_t ca = c0 + PF * cst, ia = i0 + PF * ist;
@@ -381,8 +396,8 @@ __global__ void __launch_bounds__(128)
       const Costs<K> cur = rc[j];
       const int ip = ri[j];
       if (i + PF < n) {
-        if (holds) rc[j] = load_costs<K, kVec>(reinterpret_cast<const std::uint8_t*>(ca), d0, g.D);
-        ri[j] = *reinterpret_cast<const std::uint8_t*>(ia);
+        if (holds) rc[j] = load_costs<K, kVec>(ca, d0, g.D);
+        ri[j] = load_grey(ia);
       }
       ca += cst;
       ia += ist;
@@ -401,7 +416,7 @@ __global__ void __launch_bounds__(128)
         mn = min(mn, v);
         nl[k] = v;
       }
-      if (holds) add_sums<K, kVec>(reinterpret_cast<std::uint16_t*>(sa), nl, d0, g.D);
+      if (holds) add_sums<K, kVec>(sa, nl, d0, g.D);
       sa += sst;
 #pragma unroll
       for (int k = 0; k < K; ++k) L[k] = nl[k];
