@@ -416,10 +416,10 @@ __device__ __forceinline__ unsigned long long warp_inclusive_scan64(unsigned lon
 //    hence the first layout for one round. This combined code still spills
 //    72 bytes at 1,024 threads (ptxas), and a teddy frame measured 1-2 us
 //    slower than the consecutive scan alone on a stream, about 5 us in a
-//    CUDA graph (H200, 2026-12-17); docs/pending/gpu-scan-nospill.patch
-//    separates the layouts (59 registers, no spill): on the H100
-//    (2026-12-17) 1-7% faster on VIO frames, 1.5% slower on KITTI lidar5,
-//    not taken.
+//    CUDA graph (H200, 2026-12-17). Separating the layouts (59 registers,
+//    no spill; the patch is in git history at 59bb5ba) measured 1-7% faster
+//    on VIO frames and 1.5% slower on KITTI lidar5 (H100, 2026-12-17): not
+//    taken.
 template <unsigned kPer, class In, class Out>
 __device__ void block_scan(const In* in, unsigned long long n, Out* out) {
   __shared__ unsigned long long warp_excl[32];
