@@ -296,6 +296,16 @@ TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
                         Case{2050, 2050, 1, 0.01, 8.f, 0, vhx::EdgeOrder::kLength2d, 1, 0}}) {
     cases.push_back(c);
   }
+  // The fused kernel keeps stage C's rows on chip in blocks of at most a
+  // node a warp (16) and takes the general path in the others; the nodes
+  // are spread evenly over its blocks (two a multiprocessor where they
+  // fit), so about 16.5 nodes a block gives a grid of both kinds at once.
+  int sms = 0;
+  CUDA_OK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, 0));
+  const double mixed = 16.5 * 2 * sms / (375.0 * 1242.0);
+  for (float radius : {8.f, 20.f}) {
+    cases.push_back(Case{375, 1242, 1, mixed, radius, 3, vhx::EdgeOrder::kLength3d, 0, 0});
+  }
   for_each_pipeline([&](vhx::cuda::GraphPipeline pipe) {
     std::mt19937 rng(4242);
     vhx::cuda::Workspace ws;
