@@ -38,8 +38,10 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
 void sort_keys(std::vector<std::uint64_t>* keys);
 
 // Draws the edges of `edges` (as find_edges_kdtree stores them) into `out`
-// (frame 0), shortest rank first, into pixels that are still 0; returns the
-// pixels written. Sorts edges->key in place (rank order after the call).
+// (frame 0, holding the sanitised input: 0 but at the nodes), shortest rank
+// first, into pixels that are neither a node nor drawn by an earlier edge;
+// returns the pixels written. Sorts edges->key in place (rank order after
+// the call).
 std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges,
                               std::uint64_t first_position, HintMapView out);
 

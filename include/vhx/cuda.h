@@ -78,9 +78,10 @@ enum class GraphPipeline {
   // (MPS limits) take the staged pipeline. Same output, same outcome. A
   // cooperative kernel starts only when all its blocks fit on the device at
   // once, which an application running other kernels beside vhx's may not
-  // want (it can ask for kStaged). Default. Measured on an H200: a VIO-like
-  // frame 17-26% faster than kStaged, a 5% LiDAR-like KITTI frame 2% faster
-  // at R = 8 and 3% slower at R = 20 (bench/README.md).
+  // want (it can ask for kStaged). Default. Measured on an H100: VIO-like
+  // frames about 30 us against kStaged's 41-49 us, a 5% LiDAR-like KITTI
+  // frame 141 against 178 us at R = 8 and 519 against 576 us at R = 20
+  // (bench/README.md).
   kFused,
 };
 
