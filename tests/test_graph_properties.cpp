@@ -61,6 +61,38 @@ TEST(GraphProperties, KdTreeFindsExactlyTheBruteForceEdges) {
   }
 }
 
+// The k-d tree works in float32: on disparities from 1e-30 to 3e38,
+// clustered where their squares and differences overflow float32, it still
+// finds exactly the brute-force edges.
+TEST(GraphProperties, KdTreeFindsTheEdgesOfHugeDisparities) {
+  std::mt19937 rng(4321);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  for (int trial = 0; trial < 40; ++trial) {
+    HintMap h(30, 50);
+    const float centre = std::pow(10.f, -30.f + 68.5f * u(rng));
+    for (int r = 0; r < h.rows(); ++r) {
+      for (int c = 0; c < h.cols(); ++c) {
+        const float p = u(rng);
+        if (p < 0.25f) {
+          h.at(r, c) = std::min(3e38f, centre * (1.f + (u(rng) - 0.5f) * 1e-6f));
+        } else if (p < 0.35f) {
+          h.at(r, c) = std::min(3e38f, centre + static_cast<float>(rng() % 9));
+        } else if (p < 0.45f) {
+          h.at(r, c) = std::pow(10.f, -30.f + 68.5f * u(rng));
+        }
+      }
+    }
+    GraphOptions o;
+    o.radius = trial % 2 == 0 ? 4.f : 11.f;
+    const auto p = vhx::detail::edge_params(o, nullptr);
+    const auto nodes = vhx::detail::extract_nodes(h.view(), nullptr, 0);
+    vhx::detail::EdgeList brute, tree;
+    vhx_test::brute_force_edges(nodes, p, &brute);
+    vhx::detail::find_edges_kdtree(nodes, p, 0, ~0ull, &tree);
+    ASSERT_EQ(tree.key, brute.key) << "centre " << centre;
+  }
+}
+
 TEST(GraphProperties, NearTheRadiusBoundaryTheFloatTestDecides) {
   // Pairs whose s lies within a few ulps of R*R: the candidate search must
   // hand every one of them to the exact test.
