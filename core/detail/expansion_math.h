@@ -187,15 +187,15 @@ struct MinorAxisWalker {
   int den;   // 2 * n
 
   VHX_HD MinorAxisWalker(int d, int n) : quot(0), rem(n), step(2 * d), den(2 * n) {}
-  VHX_HD int next() {  // advances m by one and returns line_offset(d, n, m)
+  // Advances m by one and returns line_offset(d, n, m). |d| <= n, so rem
+  // leaves [0, 2n) by at most one period a step; branch-free (on a line's
+  // minor axis the carries follow no pattern a predictor learns).
+  VHX_HD int next() {
     rem += step;
-    if (rem >= den) {
-      rem -= den;
-      ++quot;
-    } else if (rem < 0) {
-      rem += den;
-      --quot;
-    }
+    const int up = rem >= den ? 1 : 0;
+    const int down = rem < 0 ? 1 : 0;
+    rem += (down - up) * den;
+    quot += up - down;
     return quot;
   }
 };
