@@ -430,6 +430,76 @@ void too_few_edges(cudaStream_t stream_, vhx::cuda::GraphPipeline pipe) {
   EXPECT_EQ(ws.stats(), st);
 }
 
+// A VIO-like frame (a node a warp of the fused kernel at most) whose blocks
+// have very different edge counts: sparse nodes over a KITTI-sized frame
+// and a dense patch of them, at R = 20 (every patch node has hundreds of
+// edges), 142,619 edges in all. The fused kernel takes its on-chip path in
+// every block (with docs/pending/gpu-own.patch: some blocks keep their
+// edges in shared memory, the others write them to the scratch's edge list
+// at places they claim). Both pipelines equal the CPU, and with one edge too
+// few (the capacity, then the budget) the frame fails as a whole and comes
+// back as its sanitised input.
+TEST_F(CudaTest, GraphBlocksWithManyEdgesEqualTheCpu) {
+  std::mt19937 rng(808);
+  HintMap h = vhx_test::random_hints(rng, 375, 1242, 0.001);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  for (int r = 100; r < 140; ++r) {
+    for (int c = 600; c < 640; ++c) {
+      if (u(rng) < 0.5f) h.at(r, c) = 5.f + 20.f * u(rng);
+    }
+  }
+  GraphOptions o;
+  o.radius = 20.f;
+  HintMap want(h.rows(), h.cols());
+  ExpandStats st;
+  ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, want.view(), o, &st).ok());
+  ASSERT_GT(st.edges, 50000u);
+  ASSERT_LT(st.nodes, 2000u);  // well within 16 a fused block on any GPU vhx runs on
+  DevMaps d_in(h.rows(), h.cols(), 1, 0, 0), d_out(h.rows(), h.cols(), 1, 0, 0);
+  d_in.upload(0, h);
+  for_each_pipeline([&](vhx::cuda::GraphPipeline pipe) {
+    vhx::cuda::Workspace ws;
+    ws.set_graph_pipeline(pipe);
+    ASSERT_TRUE(ws.reserve(h.rows(), h.cols(), 1, st.edges).ok());
+    d_out.fill_bytes(0x7f);
+    ASSERT_TRUE(vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_out.view(), o, stream_).ok());
+    CUDA_OK(cudaStreamSynchronize(stream_));
+    ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
+    EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), want.view()));
+    EXPECT_EQ(ws.stats(), st);
+    // One edge too few: in the capacity, then in the budget.
+    for (int budget : {0, 1}) {
+      SCOPED_TRACE(budget != 0 ? "max_edges" : "capacity");
+      vhx::cuda::Workspace tight;
+      tight.set_graph_pipeline(pipe);
+      GraphOptions to = o;
+      if (budget != 0) {
+        ASSERT_TRUE(tight.reserve(h.rows(), h.cols(), 1, st.edges).ok());
+        to.max_edges = st.edges - 1;
+      } else {
+        ASSERT_TRUE(tight.reserve(h.rows(), h.cols(), 1, st.edges - 1).ok());
+      }
+      d_out.fill_bytes(0x7f);
+      ASSERT_TRUE(
+          vhx::cuda::graph_expand(tight, d_in.view(), nullptr, d_out.view(), to, stream_).ok());
+      CUDA_OK(cudaStreamSynchronize(stream_));
+      EXPECT_EQ(tight.result().code(), vhx::Code::kCapacityExceeded);
+      EXPECT_EQ(tight.result().needed(), st.edges);
+      EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), sanitized(h).view()));
+      EXPECT_EQ(tight.stats().edges, st.edges);
+      EXPECT_EQ(tight.stats().filled, 0u);
+      // Then with enough edges the same workspace expands the frame right.
+      to.max_edges = o.max_edges;
+      ASSERT_TRUE(tight.reserve(h.rows(), h.cols(), 1, st.edges).ok());
+      ASSERT_TRUE(
+          vhx::cuda::graph_expand(tight, d_in.view(), nullptr, d_out.view(), to, stream_).ok());
+      CUDA_OK(cudaStreamSynchronize(stream_));
+      ASSERT_TRUE(tight.result().ok()) << tight.result().to_string();
+      EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), want.view()));
+    }
+  });
+}
+
 TEST_F(CudaTest, InPlaceAndGrowingFrames) {
   std::mt19937 rng(23);
   vhx::cuda::Workspace ws;
