@@ -40,6 +40,22 @@ std::vector<Case> random_cases(int n, unsigned seed) {
   return cases;
 }
 
+// The k-d tree's edges and the brute-force search's on frame h (no image).
+struct TreeAndBrute {
+  vhx::detail::EdgeList tree, brute;
+};
+
+TreeAndBrute tree_and_brute(const HintMap& h, float radius) {
+  GraphOptions o;
+  o.radius = radius;
+  const auto p = vhx::detail::edge_params(o, nullptr);
+  const auto nodes = vhx::detail::extract_nodes(h.view(), nullptr, 0);
+  TreeAndBrute e;
+  vhx_test::brute_force_edges(nodes, p, &e.brute);
+  vhx::detail::find_edges_kdtree(nodes, p, 0, ~0ull, &e.tree);
+  return e;
+}
+
 TEST(GraphProperties, KdTreeFindsExactlyTheBruteForceEdges) {
   std::mt19937 rng(1234);
   for (const Case& c : random_cases(300, 99)) {
@@ -82,14 +98,8 @@ TEST(GraphProperties, KdTreeFindsTheEdgesOfHugeDisparities) {
         }
       }
     }
-    GraphOptions o;
-    o.radius = trial % 2 == 0 ? 4.f : 11.f;
-    const auto p = vhx::detail::edge_params(o, nullptr);
-    const auto nodes = vhx::detail::extract_nodes(h.view(), nullptr, 0);
-    vhx::detail::EdgeList brute, tree;
-    vhx_test::brute_force_edges(nodes, p, &brute);
-    vhx::detail::find_edges_kdtree(nodes, p, 0, ~0ull, &tree);
-    ASSERT_EQ(tree.key, brute.key) << "centre " << centre;
+    const TreeAndBrute e = tree_and_brute(h, trial % 2 == 0 ? 4.f : 11.f);
+    ASSERT_EQ(e.tree.key, e.brute.key) << "centre " << centre;
   }
 }
 
@@ -113,14 +123,8 @@ TEST(GraphProperties, NearTheRadiusBoundaryTheFloatTestDecides) {
       h.at(r, c) = base;
       if (r + dr < 24 && c + dc < 40) h.at(r + dr, c + dc) = d;
     }
-    GraphOptions o;
-    o.radius = radius;
-    const auto p = vhx::detail::edge_params(o, nullptr);
-    const auto nodes = vhx::detail::extract_nodes(h.view(), nullptr, 0);
-    vhx::detail::EdgeList brute, tree;
-    vhx_test::brute_force_edges(nodes, p, &brute);
-    vhx::detail::find_edges_kdtree(nodes, p, 0, ~0ull, &tree);
-    EXPECT_EQ(tree.key, brute.key) << "R=" << radius;
+    const TreeAndBrute e = tree_and_brute(h, radius);
+    EXPECT_EQ(e.tree.key, e.brute.key) << "R=" << radius;
   }
 }
 
