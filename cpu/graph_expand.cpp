@@ -11,6 +11,7 @@
 #include <cfloat>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <nanoflann.hpp>
 #include <new>
 
@@ -46,8 +47,36 @@ struct EigenCloud {
   }
 };
 
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, EigenCloud>,
-                                                   EigenCloud, 3, std::uint32_t>;
+// Squared Euclidean distance for a search that wants only the points after
+// the query (pairs (i, j > i), nodes in row-major order). nanoflann prunes a
+// branch by the squared distance from the query to the branch's bounding
+// plane (accum_dist(query value, bound, dimension)); a branch that lies wholly
+// at smaller rows (on dimension 0, its high bound below the query's row)
+// holds only nodes before the query, and an infinite distance prunes it. The
+// branch on the query's own row is kept (it holds the row's later nodes).
+// nanoflann asks accum_dist of the far branch's near bound only, so a bound
+// below the query's row is always such a branch's high bound.
+struct ForwardL2 {
+  using ElementType = float;
+  using DistanceType = float;
+  const EigenCloud& data_source;
+  explicit ForwardL2(const EigenCloud& cloud) : data_source(cloud) {}
+  float evalMetric(const float* a, std::uint32_t b, std::size_t size) const {
+    float sum = 0.f;
+    for (std::size_t k = 0; k < size; ++k) {
+      const float d = a[k] - data_source.kdtree_get_pt(b, k);
+      sum += d * d;
+    }
+    return sum;
+  }
+  template <typename U, typename V>
+  float accum_dist(U a, V b, std::size_t dim) const {
+    if (dim == 0 && b < a) return std::numeric_limits<float>::infinity();
+    return (a - b) * (a - b);
+  }
+};
+
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<ForwardL2, EigenCloud, 3, std::uint32_t>;
 
 #if NANOFLANN_VERSION >= 0x150
 using SearchParams = nanoflann::SearchParameters;
