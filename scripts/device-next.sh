@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# The next device call (bench/README.md, "The next call"), within CALL_S
+# seconds (default 570): the fused-kernel changes waiting in docs/pending
+# (own, ownearly, ownstamps) and the Lin 3D ones (linskip, lindiv) against
+# main, main's and ownearly's whole CUDA suites, sanitizers, the Python tests.
+# Shorter calls leave out, in turn, the stamps build (CALL_S < 450), then the
+# own and linskip builds (< 300). Needs, built by
+#   bash scripts/device-variants.sh own:docs/pending/gpu-own.patch \
+#     ownearly:docs/pending/gpu-ownearly.patch ownstamps:docs/pending/gpu-ownstamps.patch
+# and the lin/skip and lin/div builds of gpu-linskip.patch and gpu-lindiv.patch
+# (bench/README.md says how), carried as .devcarry/{main,own,ownearly,
+# ownstamps,lin,lib,bench-inputs,py} (61 MiB; the tests of own and ownstamps
+# are left out to fit 64 MiB).
+set -u
+CALL_S=${CALL_S:-570}  # the whole call ends within this
+export OUT=${OUT:-/tmp/vhx-out}
+SF='*BothGraphPipelines*:*ManyEdges*:*TooFewEdges*:*InPlace*:*FrameUnderCudaGraph*'
+for b in ownearly; do
+  SMOKE_FILTER="$SF" SMOKE_TIMEOUT=50 B=.devcarry/$b bash scripts/device-smoke.sh
+  cp "$OUT/smoke.log" "$OUT/smoke-$b.log"
+done
+GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual'
+O="stereo/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256"
+# Short calls leave out the stamps build (a diagnostic).
+STAMPS=()
+[ "$CALL_S" -ge 450 ] && STAMPS=("ownstamps:.devcarry/ownstamps/bench/vhx_bench@$GF")
+# Shorter still: only main, ownearly and lindiv.
+OWN=() SKIP=()
+[ "$CALL_S" -ge 300 ] && OWN=("own:.devcarry/own/bench/vhx_bench@$O") SKIP=("linskip:.devcarry/lin/skip/bench/vhx_bench@linear/cuda")
+export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-} VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
+for v in skip:vhx_cuda_tests div:vhx_cuda_tests div:vhx_tests; do
+  d=.devcarry/lin/${v%%:*} t=${v#*:}
+  timeout 40 $d/tests/$t --gtest_filter='*Linear*:Math.*' > "$OUT/lin-${v/:/-}.log" 2>&1
+  echo "lin $v *Linear* rc=$?"; tail -1 "$OUT/lin-${v/:/-}.log"; grep -E "FAILED|Failure" -A5 "$OUT/lin-${v/:/-}.log" | head -20
+done
+BENCH_FILTER="stereo/cuda|linear/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256" TOTAL=$(( CALL_S - 240 )) \
+  B=.devcarry/ownearly TEST_BUILDS=".devcarry/ownearly .devcarry/main" CUDA_TEST_FILTER='-*TwoGigabytes*' \
+  TEST_TIMEOUT=70 SAN_LIMIT=35 \
+  SANITIZE="racecheck:.devcarry/ownearly/tests/vhx_cuda_tests:*BothGraphPipelines*:*ManyEdges* memcheck:.devcarry/ownearly/tests/vhx_cuda_tests:*ManyEdges*:*TooFew*:*InPlace* racecheck:.devcarry/lin/div/tests/vhx_cuda_tests:*LinearFused*" \
+  bash scripts/device-ab.sh main:.devcarry/main/bench/vhx_bench "${OWN[@]}" \
+  ownearly:.devcarry/ownearly/bench/vhx_bench@"$O" "${SKIP[@]}" lindiv:.devcarry/lin/div/bench/vhx_bench@'linear/cuda' \
+  "${STAMPS[@]}"
+# Python last, in what is left.
+left=$(( CALL_S - SECONDS )); [ $left -gt 20 ] && B=.devcarry/py timeout $left bash scripts/device-python.sh
