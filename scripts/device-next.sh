@@ -4,7 +4,8 @@
 # (own, ownearly, ownstamps) and the Lin 3D ones (linskip, lindiv) against
 # main, main's and ownearly's whole CUDA suites, sanitizers, the Python tests.
 # Shorter calls leave out, in turn, the stamps build (CALL_S < 450), then the
-# own and linskip builds (< 300). Needs, built by
+# own and linskip builds (< 300); below 200 only ownearly's and main's smoke
+# tests, lindiv's Lin 3D tests and one pair of benchmark runs. Needs, built by
 #   bash scripts/device-variants.sh own:docs/pending/gpu-own.patch \
 #     ownearly:docs/pending/gpu-ownearly.patch ownstamps:docs/pending/gpu-ownstamps.patch
 # and the lin/skip and lin/div builds of gpu-linskip.patch and gpu-lindiv.patch
@@ -15,11 +16,26 @@ set -u
 CALL_S=${CALL_S:-570}  # the whole call ends within this
 export OUT=${OUT:-/tmp/vhx-out}
 SF='*BothGraphPipelines*:*ManyEdges*:*TooFewEdges*:*InPlace*:*FrameUnderCudaGraph*'
+GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual'
+export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-} VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
+if [ "$CALL_S" -lt 200 ]; then
+  # The least that says whether ownearly and lindiv may land: their tests
+  # and one interleaved pair of benchmark runs against main.
+  SMOKE_FILTER="$SF" SMOKE_TIMEOUT=40 B=.devcarry/ownearly bash scripts/device-smoke.sh
+  SMOKE_FILTER='*BothGraphPipelines*:*FrameUnderCudaGraph*' SMOKE_TIMEOUT=30 B=.devcarry/main bash scripts/device-smoke.sh
+  timeout 25 .devcarry/lin/div/tests/vhx_cuda_tests --gtest_filter='*Linear*' 2>&1 | tail -3
+  for run in 1 2; do
+    for p in "main:$GF|linear/cuda" "ownearly:$GF" "lin/div:linear/cuda"; do
+      timeout 25 .devcarry/${p%%:*}/bench/vhx_bench --benchmark_filter="${p#*:}" --benchmark_min_time=0.05 \
+        2>/dev/null | grep -E "^(graph|linear)" | awk -v t="${p%%:*}$run" '{print t, $1, $2, $3}'
+    done
+  done
+  exit 0
+fi
 for b in ownearly; do
   SMOKE_FILTER="$SF" SMOKE_TIMEOUT=50 B=.devcarry/$b bash scripts/device-smoke.sh
   cp "$OUT/smoke.log" "$OUT/smoke-$b.log"
 done
-GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual'
 O="stereo/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256"
 # Short calls leave out the stamps build (a diagnostic).
 STAMPS=()
@@ -27,7 +43,6 @@ STAMPS=()
 # Shorter still: only main, ownearly and lindiv.
 OWN=() SKIP=()
 [ "$CALL_S" -ge 300 ] && OWN=("own:.devcarry/own/bench/vhx_bench@$O") SKIP=("linskip:.devcarry/lin/skip/bench/vhx_bench@linear/cuda")
-export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-} VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
 for v in skip:vhx_cuda_tests div:vhx_cuda_tests div:vhx_tests; do
   d=.devcarry/lin/${v%%:*} t=${v#*:}
   timeout 40 $d/tests/$t --gtest_filter='*Linear*:Math.*' > "$OUT/lin-${v/:/-}.log" 2>&1
