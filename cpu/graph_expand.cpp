@@ -55,20 +55,10 @@ struct EigenCloud {
 // holds only nodes before the query, and an infinite distance prunes it. The
 // branch on the query's own row is kept (it holds the row's later nodes).
 // nanoflann asks accum_dist of the far branch's near bound only, so a bound
-// below the query's row is always such a branch's high bound.
-struct ForwardL2 {
-  using ElementType = float;
-  using DistanceType = float;
-  const EigenCloud& data_source;
-  explicit ForwardL2(const EigenCloud& cloud) : data_source(cloud) {}
-  float evalMetric(const float* a, std::uint32_t b, std::size_t size) const {
-    float sum = 0.f;
-    for (std::size_t k = 0; k < size; ++k) {
-      const float d = a[k] - data_source.kdtree_get_pt(b, k);
-      sum += d * d;
-    }
-    return sum;
-  }
+// below the query's row is always the high bound of a branch at smaller rows.
+struct ForwardL2 : nanoflann::L2_Simple_Adaptor<float, EigenCloud> {
+  explicit ForwardL2(const EigenCloud& cloud) : L2_Simple_Adaptor(cloud) {}
+  // Hides the base's (nanoflann calls it on this type, not virtually).
   template <typename U, typename V>
   float accum_dist(U a, V b, std::size_t dim) const {
     if (dim == 0 && b < a) return std::numeric_limits<float>::infinity();
