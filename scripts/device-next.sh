@@ -5,13 +5,10 @@
 # main, main's and ownearly's whole CUDA suites, sanitizers, the Python tests.
 # Shorter calls leave out, in turn, the stamps build (CALL_S < 450), then the
 # own and linskip builds (< 300); below 200 only ownearly's and main's smoke
-# tests, lindiv's Lin 3D tests and one pair of benchmark runs. Needs, built by
-#   bash scripts/device-variants.sh own:docs/pending/gpu-own.patch \
-#     ownearly:docs/pending/gpu-ownearly.patch ownstamps:docs/pending/gpu-ownstamps.patch
-# and the lin/skip and lin/div builds of gpu-linskip.patch and gpu-lindiv.patch
-# (bench/README.md says how), carried as .devcarry/{main,own,ownearly,
-# ownstamps,lin,lib,bench-inputs,py} (61 MiB; the tests of own and ownstamps
-# are left out to fit 64 MiB).
+# tests, lindiv's Lin 3D tests and one pair of benchmark runs. Needs what
+# scripts/device-next-build.sh builds, carried as .devcarry/{main,own,
+# ownearly,ownstamps,lin,lib,bench-inputs,py} (61 MiB; the tests of own and
+# ownstamps are left out to fit 64 MiB).
 set -u
 CALL_S=${CALL_S:-570}  # the whole call ends within this
 export OUT=${OUT:-/tmp/vhx-out}
@@ -32,10 +29,7 @@ if [ "$CALL_S" -lt 200 ]; then
   done
   exit 0
 fi
-for b in ownearly; do
-  SMOKE_FILTER="$SF" SMOKE_TIMEOUT=50 B=.devcarry/$b bash scripts/device-smoke.sh
-  cp "$OUT/smoke.log" "$OUT/smoke-$b.log"
-done
+SMOKE_FILTER="$SF" SMOKE_TIMEOUT=50 B=.devcarry/ownearly bash scripts/device-smoke.sh
 O="stereo/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256"
 # Short calls leave out the stamps build (a diagnostic).
 STAMPS=()
