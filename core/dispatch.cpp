@@ -53,6 +53,33 @@ std::vector<Backend> available_backends() {
   return b;
 }
 
+Status PinnedHostMemory::pin(const void* data, std::size_t bytes) {
+  reset();
+  if (bytes == 0) return Status::Ok();
+  if (data == nullptr)
+    return Status(Code::kInvalidArgument,
+                  "pin: null pointer with " + std::to_string(bytes) + " bytes");
+#if VHX_WITH_CUDA
+  // cudaHostRegister takes a non-const pointer; it changes no byte.
+  void* p = const_cast<void*>(data);
+  Status s = detail::cuda_host_register(p, bytes);
+  if (!s.ok()) return s;
+  data_ = p;
+  bytes_ = bytes;
+  return Status::Ok();
+#else
+  return not_built();
+#endif
+}
+
+void PinnedHostMemory::reset() noexcept {
+#if VHX_WITH_CUDA
+  if (data_ != nullptr) detail::cuda_host_unregister(data_);
+#endif
+  data_ = nullptr;
+  bytes_ = 0;
+}
+
 Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
                     const GraphOptions& options, ExpandStats* stats, Backend backend) {
   Status s = detail::check_graph_call(hints, image, out, options);

@@ -39,5 +39,28 @@ std::string cuda_runtime_description() {
   return std::string(p.name) + buf;
 }
 
+Status cuda_host_register(void* data, std::size_t bytes) {
+  ErrorStateGuard guard;
+  VHX_TRY(cuda_runtime_status());
+  const cudaError_t e = cudaHostRegister(data, bytes, cudaHostRegisterPortable);
+  if (e == cudaErrorHostMemoryAlreadyRegistered) {
+    return Status(Code::kInvalidArgument,
+                  "pin: part of the " + std::to_string(bytes) + " bytes is pinned already");
+  }
+  if (e == cudaErrorMemoryAllocation) {
+    return Status(Code::kOutOfMemory,
+                  "pin: could not page-lock " + std::to_string(bytes) + " bytes of host memory");
+  }
+  if (e != cudaSuccess) {
+    return cuda_error(e, ("cudaHostRegister(" + std::to_string(bytes) + " bytes)").c_str());
+  }
+  return Status::Ok();
+}
+
+void cuda_host_unregister(void* data) noexcept {
+  ErrorStateGuard guard;
+  (void)cudaHostUnregister(data);
+}
+
 }  // namespace detail
 }  // namespace vhx

@@ -148,6 +148,9 @@ Status Workspace::reserve(int rows, int cols, int frames, std::uint64_t edge_cap
 
 std::uint64_t Workspace::edge_capacity() const { return impl_->plan.shape().edge_capacity; }
 std::size_t Workspace::device_bytes() const { return impl_->bytes(); }
+std::size_t Workspace::host_bytes() const {
+  return impl_->host_map.bytes() + impl_->host_img.bytes();
+}
 const Plan& Workspace::plan() const { return impl_->plan; }
 void Workspace::set_graph_pipeline(GraphPipeline pipeline) { impl_->pipeline = pipeline; }
 GraphPipeline Workspace::graph_pipeline() const { return impl_->pipeline; }

@@ -518,6 +518,121 @@ TEST_F(CudaTest, InPlaceAndGrowingFrames) {
   }
 }
 
+// Host views packed in pinned memory (vhx::PinnedHostMemory) go straight to
+// and from the GPU: the workspace stages nothing for them, and every output
+// equals the CPU's (pinned input and output, pageable output, in place, a
+// padded view of pinned memory, which is staged, Lin 3D, the dispatcher).
+TEST_F(CudaTest, PinnedHostViewsAreCopiedDirectlyAndEqualTheCpu) {
+  std::mt19937 rng(77);
+  const int rows = 61, cols = 97, frames = 3;
+  const std::size_t plane = static_cast<std::size_t>(rows) * cols;
+  HintMap in(rows * frames, cols);
+  vhx::Image img(rows * frames, cols, 3);
+  for (int f = 0; f < frames; ++f) {
+    const HintMap h = vhx_test::random_hints(rng, rows, cols, 0.05 * (f + 1));
+    const vhx::Image im = vhx_test::random_image(rng, rows, cols, 3);
+    std::copy(h.values().begin(), h.values().end(), in.values().begin() + plane * f);
+    std::copy(im.data(), im.data() + plane * 3, img.data() + plane * 3 * f);
+  }
+  const std::size_t pitch = cols * sizeof(float);
+  auto stack = [&](HintMap& m) { return vhx::HintMapView{m.data(), rows, cols, pitch, frames}; };
+  const vhx::ImageView iv{img.data(), rows, cols, 3, static_cast<std::size_t>(cols) * 3, frames};
+  GraphOptions o;
+  o.radius = 6.f;
+  HintMap want(rows * frames, cols), want_lin(rows * frames, cols);
+  ExpandStats want_st, want_lin_st;
+  ASSERT_TRUE(vhx::graph_expand(stack(in), &iv, stack(want), o, &want_st).ok());
+  ASSERT_TRUE(vhx::linear_expand(stack(in), stack(want_lin), LinearOptions{}, &want_lin_st).ok());
+  ASSERT_GT(want_st.filled, 0u);
+
+  vhx::PinnedHostMemory pin_in, pin_img, pin_out;
+  HintMap got(rows * frames, cols, -1.f);
+  ASSERT_TRUE(pin_in.pin(in.data(), in.values().size() * sizeof(float)).ok());
+  ASSERT_TRUE(pin_img.pin(img.data(), plane * 3 * frames).ok());
+  ASSERT_TRUE(pin_out.pin(got.data(), got.values().size() * sizeof(float)).ok());
+  EXPECT_TRUE(pin_in.pinned());
+  {
+    vhx::cuda::Workspace ws;
+    ExpandStats st;
+    ASSERT_TRUE(vhx::cuda::graph_expand_host(ws, stack(in), &iv, stack(got), o, &st).ok());
+    EXPECT_EQ(ws.host_bytes(), 0u) << "a pinned, packed call was staged";
+    EXPECT_TRUE(vhx_test::SameBits(got.view(), want.view()));
+    EXPECT_EQ(st, want_st);
+    // A pageable output is staged (and only it).
+    HintMap page(rows * frames, cols, -1.f);
+    ASSERT_TRUE(vhx::cuda::graph_expand_host(ws, stack(in), &iv, stack(page), o, &st).ok());
+    EXPECT_EQ(ws.host_bytes(), page.values().size() * sizeof(float));
+    EXPECT_TRUE(vhx_test::SameBits(page.view(), want.view()));
+    // Lin 3D, pinned.
+    std::fill(got.values().begin(), got.values().end(), -1.f);
+    ASSERT_TRUE(
+        vhx::cuda::linear_expand_host(ws, stack(in), stack(got), LinearOptions{}, &st).ok());
+    EXPECT_TRUE(vhx_test::SameBits(got.view(), want_lin.view()));
+    EXPECT_EQ(st, want_lin_st);
+  }
+  {
+    // In place, pinned.
+    HintMap same = in;
+    vhx::PinnedHostMemory pin_same;
+    ASSERT_TRUE(pin_same.pin(same.data(), same.values().size() * sizeof(float)).ok());
+    vhx::cuda::Workspace ws;
+    ASSERT_TRUE(vhx::cuda::graph_expand_host(ws, stack(same), &iv, stack(same), o, nullptr).ok());
+    EXPECT_EQ(ws.host_bytes(), 0u);
+    EXPECT_TRUE(vhx_test::SameBits(same.view(), want.view()));
+  }
+  {
+    // Padded rows in pinned memory are staged; the padding stays.
+    const int wide = cols + 3;
+    HintMap pin_pad_in(rows * frames, wide, 7.f), pin_pad_out(rows * frames, wide, -1.f);
+    for (int r = 0; r < rows * frames; ++r)
+      std::copy(in.data() + static_cast<std::size_t>(r) * cols,
+                in.data() + static_cast<std::size_t>(r + 1) * cols,
+                pin_pad_in.data() + static_cast<std::size_t>(r) * wide);
+    vhx::PinnedHostMemory p1, p2;
+    ASSERT_TRUE(p1.pin(pin_pad_in.data(), pin_pad_in.values().size() * sizeof(float)).ok());
+    ASSERT_TRUE(p2.pin(pin_pad_out.data(), pin_pad_out.values().size() * sizeof(float)).ok());
+    const std::size_t wp = wide * sizeof(float);
+    vhx::cuda::Workspace ws;
+    ASSERT_TRUE(vhx::cuda::graph_expand_host(
+                    ws, vhx::HintMapView{pin_pad_in.data(), rows, cols, wp, frames}, &iv,
+                    vhx::HintMapView{pin_pad_out.data(), rows, cols, wp, frames}, o, nullptr)
+                    .ok());
+    EXPECT_GT(ws.host_bytes(), 0u);
+    for (int r = 0; r < rows * frames; ++r) {
+      for (int c = 0; c < wide; ++c) {
+        const float v = pin_pad_out.at(r, c);
+        if (c >= cols) {
+          ASSERT_EQ(v, -1.f) << "padding written at row " << r;
+        } else {
+          ASSERT_EQ(std::memcmp(&v, &want.at(r, c), sizeof v), 0) << r << "," << c;
+        }
+      }
+    }
+  }
+  // The dispatcher (the thread's workspace) takes the same path.
+  std::fill(got.values().begin(), got.values().end(), -1.f);
+  ASSERT_TRUE(vhx::graph_expand(stack(in), &iv, stack(got), o, nullptr, vhx::Backend::kCuda).ok());
+  EXPECT_TRUE(vhx_test::SameBits(got.view(), want.view()));
+
+  // Pinning memory pinned already fails cleanly, with no CUDA error left.
+  vhx::PinnedHostMemory twice;
+  const vhx::Status s = twice.pin(in.data() + 10, 400);
+  EXPECT_EQ(s.code(), vhx::Code::kInvalidArgument) << s.to_string();
+  EXPECT_NE(s.message().find("pinned already"), std::string::npos) << s.message();
+  EXPECT_FALSE(twice.pinned());
+  EXPECT_EQ(cudaGetLastError(), cudaSuccess);
+  // Moving hands the pin over; reset unpins.
+  vhx::PinnedHostMemory moved(std::move(pin_in));
+  EXPECT_FALSE(pin_in.pinned());  // NOLINT(bugprone-use-after-move): documented state
+  EXPECT_TRUE(moved.pinned());
+  EXPECT_EQ(moved.data(), static_cast<const void*>(in.data()));
+  moved.reset();
+  cudaPointerAttributes a{};
+  CUDA_OK(cudaPointerGetAttributes(&a, in.data()));
+  EXPECT_NE(a.type, cudaMemoryTypeHost);
+  EXPECT_TRUE(moved.pin(in.data(), 64).ok());  // pinnable again
+}
+
 TEST_F(CudaTest, EmptyAndHintFreeFrames) {
   vhx::cuda::Workspace ws;
   HintMap none(7, 9);

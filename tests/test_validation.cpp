@@ -126,6 +126,25 @@ TEST(Backends, CudaWithoutCudaSaysSo) {
   EXPECT_EQ(vhx::available_backends().size(), 1u);
 }
 
+// Without a GPU (or without CUDA) pinning says why, holds nothing, and the
+// memory is untouched; the CPU path works on it as before.
+TEST(Backends, PinningWithoutAGpuSaysSoAndHoldsNothing) {
+  if (vhx::cuda_status().ok()) GTEST_SKIP() << "a GPU is present here";
+  HintMap h(4, 5, 3.f);
+  vhx::PinnedHostMemory pin;
+  const vhx::Status s = pin.pin(h.data(), h.values().size() * sizeof(float));
+  EXPECT_TRUE(s.code() == Code::kNotBuilt || s.code() == Code::kNoDevice) << s.to_string();
+  EXPECT_FALSE(s.message().empty());
+  EXPECT_FALSE(pin.pinned());
+  EXPECT_EQ(pin.bytes(), 0u);
+  for (float v : h.values()) ASSERT_EQ(v, 3.f);
+  EXPECT_TRUE(pin.pin(h.data(), 0).ok());  // nothing to pin
+  EXPECT_FALSE(pin.pinned());
+  const vhx::Status null = pin.pin(nullptr, 16);
+  EXPECT_EQ(null.code(), Code::kInvalidArgument);
+  EXPECT_NE(null.message().find("null"), std::string::npos) << null.message();
+}
+
 }  // namespace
 
 // Shapes whose pixel count does not fit vhx's 32-bit pixel, node and edge

@@ -2,6 +2,7 @@
 // dispatcher has already validated every argument.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 #include "vhx/graph.h"
@@ -23,6 +24,9 @@ Status cuda_linear_expand_host(ConstHintMapView hints, HintMapView out,
                                const LinearOptions& options, ExpandStats* stats);
 Status cuda_runtime_status();
 std::string cuda_runtime_description();
+// cudaHostRegister / cudaHostUnregister (kernels/device.cu).
+Status cuda_host_register(void* data, std::size_t bytes);
+void cuda_host_unregister(void* data) noexcept;
 #endif
 
 }  // namespace detail

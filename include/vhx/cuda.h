@@ -229,6 +229,9 @@ class Workspace {
   Status reserve(int rows, int cols, int frames, std::uint64_t edge_capacity);
   std::uint64_t edge_capacity() const;
   std::size_t device_bytes() const;  // device memory held now
+  // Pinned host memory held now for the host-pointer calls' staging (none
+  // while their views are packed in pinned memory: PinnedHostMemory).
+  std::size_t host_bytes() const;
   const Plan& plan() const;
   // The graph pipeline of this workspace's calls (GraphPipeline::kFused
   // unless set).
@@ -263,11 +266,13 @@ Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
 
 // ---- host-pointer conveniences -----------------------------------------------
 
-// Copy to the GPU (through the workspace's pinned staging buffers), expand,
-// copy back, wait for `stream` (nullptr: the workspace's own non-blocking
-// stream, never the legacy default stream). The graph version grows the
-// edge capacity and retries when the frames need more edges (up to
-// options.max_edges). On error `out` is not written.
+// Copy to the GPU, expand, copy back. A view packed in
+// pinned memory (cudaHostAlloc, cudaHostRegister, vhx::PinnedHostMemory) is
+// copied straight to or from the GPU; any other goes through the
+// workspace's pinned staging buffers (one host copy more). Wait for `stream` (nullptr: the
+// workspace's own non-blocking stream, never the legacy default stream). The graph version grows
+// the edge capacity and retries when the frames need more edges (up to options.max_edges). On error
+// `out` is not written.
 Status graph_expand_host(Workspace& ws, ConstHintMapView hints, const ImageView* image,
                          HintMapView out, const GraphOptions& options, ExpandStats* stats,
                          cudaStream_t stream = nullptr);
