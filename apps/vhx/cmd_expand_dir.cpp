@@ -274,7 +274,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     // GPU batch, so they run on threads of their own, not on this one.
     struct Write {
       std::size_t job;
-      std::shared_ptr<const vhx::HintMap> batch;
+      std::shared_ptr<const void> batch;  // keeps the batch's output alive
       vhx::ConstHintMapView frame;
     };
     std::mutex wmu;
@@ -302,15 +302,28 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     // costs its page faults and zero-fill on this one thread, which then bounds
     // the GPU. The inputs are reused as they are (sized for `batch` frames of
     // the shape); outputs, which writers hold, return to a pool when the last
-    // frame of their batch is written.
+    // frame of their batch is written. On the GPU every batch buffer is
+    // pinned for as long as it lives, so the CUDA backend copies it straight
+    // to and from the GPU, without its own staging copy (where pinning
+    // fails, the buffers work as before, staged).
+    const bool pin = backend == vhx::Backend::kCuda;
+    auto pin_buffer = [&](vhx::PinnedHostMemory* p, const void* data, std::size_t bytes) {
+      if (pin) (void)p->pin(data, bytes);  // an optimisation: its failure is harmless
+    };
+    // A buffer is unpinned before it is freed (a pin's members go first).
+    struct PinnedMap {
+      vhx::HintMap map;
+      vhx::PinnedHostMemory pin;
+    };
     vhx::HintMap in_buf;
     vhx::Image img_buf;
+    vhx::PinnedHostMemory in_pin, img_pin;
     std::mutex pool_mu;
-    std::vector<std::unique_ptr<vhx::HintMap>> out_pool;
+    std::vector<std::unique_ptr<PinnedMap>> out_pool;
     constexpr std::size_t kPoolMax = 64;  // batches in flight stay far fewer
     out_pool.reserve(kPoolMax);           // so the deleter's push_back never allocates
     auto take_out = [&](int rows, int cols) {
-      std::unique_ptr<vhx::HintMap> m;
+      std::unique_ptr<PinnedMap> m;
       {
         std::lock_guard<std::mutex> lk(pool_mu);
         if (!out_pool.empty()) {
@@ -318,12 +331,14 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
           out_pool.pop_back();
         }
       }
-      if (!m || m->rows() != rows || m->cols() != cols) {
+      if (!m || m->map.rows() != rows || m->map.cols() != cols) {
         m.reset();  // free the old one first
-        m = std::make_unique<vhx::HintMap>(rows, cols);
+        m = std::make_unique<PinnedMap>();
+        m->map = vhx::HintMap(rows, cols);
+        pin_buffer(&m->pin, m->map.data(), m->map.values().size() * sizeof(float));
       }
-      return std::shared_ptr<vhx::HintMap>(m.release(), [&](vhx::HintMap* p) {
-        std::unique_ptr<vhx::HintMap> back(p);
+      return std::shared_ptr<PinnedMap>(m.release(), [&](PinnedMap* p) {
+        std::unique_ptr<PinnedMap> back(p);
         std::lock_guard<std::mutex> lk(pool_mu);
         if (out_pool.size() < kPoolMax) out_pool.push_back(std::move(back));
       });
@@ -360,7 +375,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       const int rows = run[0].hints.rows(), cols = run[0].hints.cols();
       const int n = static_cast<int>(run.size());
       const std::size_t plane = static_cast<std::size_t>(rows) * cols;
-      std::shared_ptr<vhx::HintMap> out;
+      std::shared_ptr<PinnedMap> out;
       const Status st = guarded([&]() -> Status {
         const int ch = run[0].image.empty() ? 0 : run[0].image.channels();
         // Room for the largest batch of this shape (at most kMaxMapPixels, so
@@ -371,13 +386,17 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
             1, std::min<std::size_t>(static_cast<std::size_t>(batch), per_call));
         const int cap_rows = rows * static_cast<int>(cap_frames);
         if (in_buf.rows() != cap_rows || in_buf.cols() != cols) {
+          in_pin.reset();
           in_buf = vhx::HintMap();
           in_buf = vhx::HintMap(cap_rows, cols);
+          pin_buffer(&in_pin, in_buf.data(), in_buf.values().size() * sizeof(float));
         }
         if (ch &&
             (img_buf.rows() != cap_rows || img_buf.cols() != cols || img_buf.channels() != ch)) {
+          img_pin.reset();
           img_buf = vhx::Image();
           img_buf = vhx::Image(cap_rows, cols, ch);
+          pin_buffer(&img_pin, img_buf.data(), static_cast<std::size_t>(cap_rows) * cols * ch);
         }
         out = take_out(cap_rows, cols);
         for (int f = 0; f < n; ++f) {
@@ -388,7 +407,8 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
                       img_buf.data() + plane * ch * f);
         }
         const vhx::HintMapView iv{in_buf.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
-        const vhx::HintMapView ov{out->data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
+        const vhx::HintMapView ov{out->map.data(), rows, cols, static_cast<std::size_t>(cols) * 4,
+                                  n};
         const vhx::ImageView im{ch ? img_buf.data() : nullptr,
                                 rows,
                                 cols,
@@ -407,8 +427,8 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       } else {
         // The writers take the frames; the batch's memory lives until its last
         // frame is written.
-        const vhx::ConstHintMapView ov{out->data(), rows, cols, static_cast<std::size_t>(cols) * 4,
-                                       n};
+        const vhx::ConstHintMapView ov{out->map.data(), rows, cols,
+                                       static_cast<std::size_t>(cols) * 4, n};
         std::unique_lock<std::mutex> lk(wmu);
         wcv.wait(lk, [&] { return writes.size() < cap; });
         for (int f = 0; f < n; ++f) writes.push_back(Write{run[f].job, out, ov.frame(f)});
