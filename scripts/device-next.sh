@@ -30,24 +30,41 @@ if [ "$CALL_S" -lt 200 ]; then
   exit 0
 fi
 SMOKE_FILTER="$SF" SMOKE_TIMEOUT=50 B=.devcarry/ownearly bash scripts/device-smoke.sh
+# The sixteenth session's pinned host path (its CUDA test program, where
+# carried) and, later, the data-set A/B of two vhx tools (.devcarry/cli).
+EXTRA=0
+if [ -x .devcarry/lin/pin/vhx_cuda_tests ]; then
+  timeout 40 .devcarry/lin/pin/vhx_cuda_tests \
+    --gtest_filter='*Pinned*:*InPlace*:*PendingError*:*StreamsAndThreads*' > "$OUT/pin.log" 2>&1
+  echo "pin vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED|  OK) " "$OUT/pin.log"
+  grep -E "Failure" -A6 "$OUT/pin.log" | head -30
+fi
+[ -x .devcarry/cli/new/vhx ] && EXTRA=45
 O="stereo/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256"
 # Short calls leave out the stamps build (a diagnostic).
 STAMPS=()
 [ "$CALL_S" -ge 450 ] && STAMPS=("ownstamps:.devcarry/ownstamps/bench/vhx_bench@$GF")
 # Shorter still: only main, ownearly and lindiv.
 OWN=() SKIP=()
-[ "$CALL_S" -ge 300 ] && OWN=("own:.devcarry/own/bench/vhx_bench@$O") SKIP=("linskip:.devcarry/lin/skip/bench/vhx_bench@linear/cuda")
+[ "$CALL_S" -ge 300 ] && [ -x .devcarry/own/bench/vhx_bench ] && OWN=("own:.devcarry/own/bench/vhx_bench@$O")
+[ "$CALL_S" -ge 300 ] && [ -x .devcarry/lin/skip/bench/vhx_bench ] && SKIP=("linskip:.devcarry/lin/skip/bench/vhx_bench@linear/cuda")
+[ -x .devcarry/ownstamps/bench/vhx_bench ] || STAMPS=()
 for v in skip:vhx_cuda_tests div:vhx_cuda_tests div:vhx_tests; do
   d=.devcarry/lin/${v%%:*} t=${v#*:}
+  [ -x "$d/tests/$t" ] || continue
   timeout 40 $d/tests/$t --gtest_filter='*Linear*:Math.*' > "$OUT/lin-${v/:/-}.log" 2>&1
   echo "lin $v *Linear* rc=$?"; tail -1 "$OUT/lin-${v/:/-}.log"; grep -E "FAILED|Failure" -A5 "$OUT/lin-${v/:/-}.log" | head -20
 done
-BENCH_FILTER="stereo/cuda|linear/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256" TOTAL=$(( CALL_S - 240 )) \
+BENCH_FILTER="stereo/cuda|linear/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256" TOTAL=$(( CALL_S - 240 - EXTRA )) \
   B=.devcarry/ownearly TEST_BUILDS=".devcarry/ownearly .devcarry/main" CUDA_TEST_FILTER='-*TwoGigabytes*' \
   TEST_TIMEOUT=70 SAN_LIMIT=35 \
   SANITIZE="racecheck:.devcarry/ownearly/tests/vhx_cuda_tests:*BothGraphPipelines*:*ManyEdges* memcheck:.devcarry/ownearly/tests/vhx_cuda_tests:*ManyEdges*:*TooFew*:*InPlace* racecheck:.devcarry/lin/div/tests/vhx_cuda_tests:*LinearFused*" \
   bash scripts/device-ab.sh main:.devcarry/main/bench/vhx_bench "${OWN[@]}" \
   ownearly:.devcarry/ownearly/bench/vhx_bench@"$O" "${SKIP[@]}" lindiv:.devcarry/lin/div/bench/vhx_bench@'linear/cuda' \
   "${STAMPS[@]}"
+if [ "$EXTRA" -gt 0 ]; then
+  timeout 45 bash scripts/device-dataset-ab.sh .devcarry/bench-inputs 1500 \
+    old:.devcarry/cli/old/vhx new:.devcarry/cli/new/vhx 2>&1 | tee "$OUT/dataset-ab.txt"
+fi
 # Python last, in what is left.
 left=$(( CALL_S - SECONDS )); [ $left -gt 20 ] && B=.devcarry/py timeout $left bash scripts/device-python.sh
