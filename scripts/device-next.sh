@@ -30,11 +30,11 @@ if [ "$CALL_S" -lt 200 ]; then
   exit 0
 fi
 SMOKE_FILTER="$SF" SMOKE_TIMEOUT=50 B=.devcarry/ownearly bash scripts/device-smoke.sh
-# The sixteenth session's pinned host path (its CUDA test program, where
-# carried) and, later, the data-set A/B of two vhx tools (.devcarry/cli).
+# The pinned host path first (main's CUDA tests of it: they run again in the
+# whole suite below) and, later, the data-set A/B of two vhx tools (.devcarry/cli).
 EXTRA=0
-if [ -x .devcarry/lin/pin/vhx_cuda_tests ]; then
-  timeout 40 .devcarry/lin/pin/vhx_cuda_tests \
+if [ -x .devcarry/main/tests/vhx_cuda_tests ]; then
+  timeout 40 .devcarry/main/tests/vhx_cuda_tests \
     --gtest_filter='*Pinned*:*InPlace*:*PendingError*:*StreamsAndThreads*' > "$OUT/pin.log" 2>&1
   echo "pin vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED|  OK) " "$OUT/pin.log"
   grep -E "Failure" -A6 "$OUT/pin.log" | head -30
