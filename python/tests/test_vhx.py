@@ -179,6 +179,26 @@ def test_torch_cuda_tensors_equal_the_cpu_bit_for_bit_without_copies():
         assert np.array_equal(lin.cpu().numpy().view(np.uint32), vhx.linear_expand(h).view(np.uint32))
 
 
+def test_pinned_host_arrays_on_the_cuda_backend_equal_the_cpu():
+    # NumPy views of pin_memory() tensors are packed pinned memory: the CUDA
+    # backend copies them straight to and from the GPU (no staging).
+    torch = torch_cuda()
+    rng = np.random.default_rng(11)
+    h = random_hints(rng, (2, 75, 124), 0.03)
+    img = rng.integers(0, 256, (2, 75, 124, 3), dtype=np.uint8)
+    want = vhx.graph_expand(h, img, radius=12.0)
+    th = torch.from_numpy(h).pin_memory()
+    ti = torch.from_numpy(img).pin_memory()
+    out = torch.full_like(th, -1.0).pin_memory()
+    assert th.is_pinned() and ti.is_pinned() and out.is_pinned()
+    got = vhx.graph_expand(th.numpy(), ti.numpy(), radius=12.0, out=out.numpy(), backend="cuda")
+    assert got.ctypes.data == out.data_ptr()
+    assert np.array_equal(out.numpy().view(np.uint32), want.view(np.uint32))
+    lin = torch.full_like(th, -1.0).pin_memory()
+    vhx.linear_expand(th.numpy(), out=lin.numpy(), backend="cuda")
+    assert np.array_equal(lin.numpy().view(np.uint32), vhx.linear_expand(h).view(np.uint32))
+
+
 def test_work_queued_on_a_side_stream_is_ordered_on_it():
     torch = torch_cuda()
     rng = np.random.default_rng(9)
