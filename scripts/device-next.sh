@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # The next device call (bench/README.md, "The next call"), within CALL_S
-# seconds (default 570): the fused-kernel changes waiting in docs/pending
-# (own, ownearly, ownstamps) and the Lin 3D ones (linskip, lindiv) against
-# main, main's and ownearly's whole CUDA suites, sanitizers, the Python tests.
-# Shorter calls leave out, in turn, the stamps build (CALL_S < 450), then the
-# own and linskip builds (< 300); below 200 only ownearly's and main's smoke
-# tests, lindiv's Lin 3D tests and one pair of benchmark runs. Needs what
-# scripts/device-next-build.sh builds, carried as .devcarry/{main,own,
-# ownearly,ownstamps,lin,lib,bench-inputs,py} (61 MiB; the tests of own and
-# ownstamps are left out to fit 64 MiB).
+# seconds (default 570): ownearly's smoke tests, main's whole CUDA suite
+# (before any benchmark), the Lin 3D tests of lin/div (and lin/skip where
+# carried), then the pending fused-kernel changes (own, ownearly, and
+# ownstamps where carried) and lindiv against main, ownearly's whole suite,
+# sanitizers, the data-set A/B of two vhx tools (.devcarry/cli, where
+# carried) and the Python tests. Shorter calls leave out, in turn, the
+# stamps build (CALL_S < 450), then own and linskip (< 300); below 200 only
+# ownearly's and main's smoke tests, lindiv's Lin 3D tests and one pair of
+# benchmark runs. Needs what scripts/device-next-build.sh builds; the
+# sixteenth session carried .devcarry/{main,own,ownearly,lin,lib,
+# bench-inputs,py,cli} (57 MiB: lin/skip and ownstamps left out).
 set -u
 CALL_S=${CALL_S:-570}  # the whole call ends within this
 export OUT=${OUT:-/tmp/vhx-out}
@@ -30,15 +32,15 @@ if [ "$CALL_S" -lt 200 ]; then
   exit 0
 fi
 SMOKE_FILTER="$SF" SMOKE_TIMEOUT=50 B=.devcarry/ownearly bash scripts/device-smoke.sh
-# The pinned host path first (main's CUDA tests of it: they run again in the
-# whole suite below) and, later, the data-set A/B of two vhx tools (.devcarry/cli).
+# main's whole CUDA suite next (the pinned host path among it; main has never
+# run as one binary on a GPU), before any benchmark; later, the data-set A/B
+# of two vhx tools (.devcarry/cli).
 EXTRA=0
-if [ -x .devcarry/main/tests/vhx_cuda_tests ]; then
-  timeout 40 .devcarry/main/tests/vhx_cuda_tests \
-    --gtest_filter='*Pinned*:*InPlace*:*PendingError*:*StreamsAndThreads*' > "$OUT/pin.log" 2>&1
-  echo "pin vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED|  OK) " "$OUT/pin.log"
-  grep -E "Failure" -A6 "$OUT/pin.log" | head -30
-fi
+timeout 100 .devcarry/main/tests/vhx_cuda_tests --gtest_filter='-*TwoGigabytes*' > "$OUT/main-cuda.log" 2>&1
+echo "main vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED|SKIPPED) |tests ran" "$OUT/main-cuda.log"
+grep -E "Failure" -A6 "$OUT/main-cuda.log" | head -30
+timeout 60 .devcarry/main/tests/vhx_tests --gtest_filter='*cuda*:*Cuda*' > "$OUT/main-tests.log" 2>&1
+echo "main vhx_tests (CUDA cases) rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-tests.log"
 [ -x .devcarry/cli/new/vhx ] && EXTRA=45
 O="stereo/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256"
 # Short calls leave out the stamps build (a diagnostic).
@@ -55,10 +57,10 @@ for v in skip:vhx_cuda_tests div:vhx_cuda_tests div:vhx_tests; do
   timeout 40 $d/tests/$t --gtest_filter='*Linear*:Math.*' > "$OUT/lin-${v/:/-}.log" 2>&1
   echo "lin $v *Linear* rc=$?"; tail -1 "$OUT/lin-${v/:/-}.log"; grep -E "FAILED|Failure" -A5 "$OUT/lin-${v/:/-}.log" | head -20
 done
-BENCH_FILTER="stereo/cuda|linear/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256" TOTAL=$(( CALL_S - 240 - EXTRA )) \
-  B=.devcarry/ownearly TEST_BUILDS=".devcarry/ownearly .devcarry/main" CUDA_TEST_FILTER='-*TwoGigabytes*' \
+BENCH_FILTER="stereo/cuda|linear/cuda|$GF|graph/cuda/kitti1242x375/kp600/R20/batch256" TOTAL=$(( CALL_S - SECONDS - 60 - EXTRA )) \
+  B=.devcarry/ownearly TEST_BUILDS=".devcarry/ownearly" CUDA_TEST_FILTER='-*TwoGigabytes*' \
   TEST_TIMEOUT=70 SAN_LIMIT=35 \
-  SANITIZE="racecheck:.devcarry/ownearly/tests/vhx_cuda_tests:*BothGraphPipelines*:*ManyEdges* memcheck:.devcarry/ownearly/tests/vhx_cuda_tests:*ManyEdges*:*TooFew*:*InPlace* racecheck:.devcarry/lin/div/tests/vhx_cuda_tests:*LinearFused*" \
+  SANITIZE="racecheck:.devcarry/ownearly/tests/vhx_cuda_tests:*BothGraphPipelines*:*ManyEdges* memcheck:.devcarry/ownearly/tests/vhx_cuda_tests:*ManyEdges*:*TooFew*:*InPlace* racecheck:.devcarry/lin/div/tests/vhx_cuda_tests:*LinearFused* memcheck:.devcarry/main/tests/vhx_cuda_tests:*Pinned*" \
   bash scripts/device-ab.sh main:.devcarry/main/bench/vhx_bench "${OWN[@]}" \
   ownearly:.devcarry/ownearly/bench/vhx_bench@"$O" "${SKIP[@]}" lindiv:.devcarry/lin/div/bench/vhx_bench@'linear/cuda' \
   "${STAMPS[@]}"
