@@ -10,10 +10,12 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <thread>
 #include <vector>
 
@@ -31,6 +33,42 @@ namespace {
 
 struct Job {
   fs::path in, out, image;  // image: empty when there is none
+};
+
+// A batch buffer of whole pages of its own (page-aligned, its size rounded
+// up to pages), on the GPU pinned for as long as it lives so that the CUDA
+// backend copies it straight to and from the GPU without its staging copy.
+// Pages of its own: pinning works on whole pages, and a second pin of a page
+// another buffer pinned already fails. Where pinning fails the buffer works
+// as before, staged. It grows only (a smaller batch uses its start).
+class BatchBuffer {
+ public:
+  // Throws std::bad_alloc (the caller's guard turns it into a Status).
+  void reserve(std::size_t bytes, bool pin) {
+    if (bytes <= bytes_) return;
+    pin_.reset();  // unpinned before it is freed
+    mem_.reset();
+    bytes_ = 0;
+    const std::size_t page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+    const std::size_t size = (bytes + page - 1) / page * page;
+    void* p = std::aligned_alloc(page, size);
+    if (p == nullptr) throw std::bad_alloc();
+    mem_.reset(p);
+    bytes_ = size;
+    if (pin) (void)pin_.pin(p, size);  // an optimisation: its failure is harmless
+  }
+  template <class T>
+  T* as() const {
+    return static_cast<T*>(mem_.get());
+  }
+
+ private:
+  struct Free {
+    void operator()(void* p) const { std::free(p); }
+  };
+  std::unique_ptr<void, Free> mem_;  // declared first: destroyed after the pin
+  vhx::PinnedHostMemory pin_;
+  std::size_t bytes_ = 0;
 };
 
 struct Loaded {
@@ -307,23 +345,13 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     // to and from the GPU, without its own staging copy (where pinning
     // fails, the buffers work as before, staged).
     const bool pin = backend == vhx::Backend::kCuda;
-    auto pin_buffer = [&](vhx::PinnedHostMemory* p, const void* data, std::size_t bytes) {
-      if (pin) (void)p->pin(data, bytes);  // an optimisation: its failure is harmless
-    };
-    // A buffer is unpinned before it is freed (a pin's members go first).
-    struct PinnedMap {
-      vhx::HintMap map;
-      vhx::PinnedHostMemory pin;
-    };
-    vhx::HintMap in_buf;
-    vhx::Image img_buf;
-    vhx::PinnedHostMemory in_pin, img_pin;
+    BatchBuffer in_buf, img_buf;
     std::mutex pool_mu;
-    std::vector<std::unique_ptr<PinnedMap>> out_pool;
+    std::vector<std::unique_ptr<BatchBuffer>> out_pool;
     constexpr std::size_t kPoolMax = 64;  // batches in flight stay far fewer
     out_pool.reserve(kPoolMax);           // so the deleter's push_back never allocates
-    auto take_out = [&](int rows, int cols) {
-      std::unique_ptr<PinnedMap> m;
+    auto take_out = [&](std::size_t bytes) {
+      std::unique_ptr<BatchBuffer> m;
       {
         std::lock_guard<std::mutex> lk(pool_mu);
         if (!out_pool.empty()) {
@@ -331,14 +359,10 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
           out_pool.pop_back();
         }
       }
-      if (!m || m->map.rows() != rows || m->map.cols() != cols) {
-        m.reset();  // free the old one first
-        m = std::make_unique<PinnedMap>();
-        m->map = vhx::HintMap(rows, cols);
-        pin_buffer(&m->pin, m->map.data(), m->map.values().size() * sizeof(float));
-      }
-      return std::shared_ptr<PinnedMap>(m.release(), [&](PinnedMap* p) {
-        std::unique_ptr<PinnedMap> back(p);
+      if (!m) m = std::make_unique<BatchBuffer>();
+      m->reserve(bytes, pin);
+      return std::shared_ptr<BatchBuffer>(m.release(), [&](BatchBuffer* p) {
+        std::unique_ptr<BatchBuffer> back(p);
         std::lock_guard<std::mutex> lk(pool_mu);
         if (out_pool.size() < kPoolMax) out_pool.push_back(std::move(back));
       });
@@ -375,7 +399,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       const int rows = run[0].hints.rows(), cols = run[0].hints.cols();
       const int n = static_cast<int>(run.size());
       const std::size_t plane = static_cast<std::size_t>(rows) * cols;
-      std::shared_ptr<PinnedMap> out;
+      std::shared_ptr<BatchBuffer> out;
       const Status st = guarded([&]() -> Status {
         const int ch = run[0].image.empty() ? 0 : run[0].image.channels();
         // Room for the largest batch of this shape (at most kMaxMapPixels, so
@@ -385,31 +409,23 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
         const std::size_t cap_frames = std::max<std::size_t>(
             1, std::min<std::size_t>(static_cast<std::size_t>(batch), per_call));
         const int cap_rows = rows * static_cast<int>(cap_frames);
-        if (in_buf.rows() != cap_rows || in_buf.cols() != cols) {
-          in_pin.reset();
-          in_buf = vhx::HintMap();
-          in_buf = vhx::HintMap(cap_rows, cols);
-          pin_buffer(&in_pin, in_buf.data(), in_buf.values().size() * sizeof(float));
-        }
-        if (ch &&
-            (img_buf.rows() != cap_rows || img_buf.cols() != cols || img_buf.channels() != ch)) {
-          img_pin.reset();
-          img_buf = vhx::Image();
-          img_buf = vhx::Image(cap_rows, cols, ch);
-          pin_buffer(&img_pin, img_buf.data(), static_cast<std::size_t>(cap_rows) * cols * ch);
-        }
-        out = take_out(cap_rows, cols);
+        const std::size_t cap_plane = static_cast<std::size_t>(cap_rows) * cols;
+        in_buf.reserve(cap_plane * sizeof(float), pin);
+        if (ch) img_buf.reserve(cap_plane * ch, pin);
+        out = take_out(cap_plane * sizeof(float));
+        float* const in_data = in_buf.as<float>();
+        std::uint8_t* const img_data = img_buf.as<std::uint8_t>();
         for (int f = 0; f < n; ++f) {
           std::copy(run[f].hints.values().begin(), run[f].hints.values().end(),
-                    in_buf.values().begin() + static_cast<std::ptrdiff_t>(plane * f));
+                    in_data + plane * f);
           if (ch)
             std::copy(run[f].image.data(), run[f].image.data() + plane * ch,
-                      img_buf.data() + plane * ch * f);
+                      img_data + plane * ch * f);
         }
-        const vhx::HintMapView iv{in_buf.data(), rows, cols, static_cast<std::size_t>(cols) * 4, n};
-        const vhx::HintMapView ov{out->map.data(), rows, cols, static_cast<std::size_t>(cols) * 4,
+        const vhx::HintMapView iv{in_data, rows, cols, static_cast<std::size_t>(cols) * 4, n};
+        const vhx::HintMapView ov{out->as<float>(), rows, cols, static_cast<std::size_t>(cols) * 4,
                                   n};
-        const vhx::ImageView im{ch ? img_buf.data() : nullptr,
+        const vhx::ImageView im{ch ? img_data : nullptr,
                                 rows,
                                 cols,
                                 ch ? ch : 1,
@@ -427,7 +443,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       } else {
         // The writers take the frames; the batch's memory lives until its last
         // frame is written.
-        const vhx::ConstHintMapView ov{out->map.data(), rows, cols,
+        const vhx::ConstHintMapView ov{out->as<float>(), rows, cols,
                                        static_cast<std::size_t>(cols) * 4, n};
         std::unique_lock<std::mutex> lk(wmu);
         wcv.wait(lk, [&] { return writes.size() < cap; });
