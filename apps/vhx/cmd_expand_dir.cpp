@@ -38,9 +38,11 @@ struct Job {
 // A batch buffer of whole pages of its own (page-aligned, its size rounded
 // up to pages), on the GPU pinned for as long as it lives so that the CUDA
 // backend copies it straight to and from the GPU without its staging copy.
-// Pages of its own: pinning works on whole pages, and a second pin of a page
-// another buffer pinned already fails. Where pinning fails the buffer works
-// as before, staged. It grows only (a smaller batch uses its start).
+// The driver page-locks whole pages; a buffer that shares no page with
+// another never depends on how it treats two registrations that meet on one
+// page (it accepts them, as far as public reports go; pages of their own
+// cost nothing to be sure). Where pinning fails the buffer works as before,
+// staged. It grows only (a smaller batch uses its start).
 class BatchBuffer {
  public:
   // Throws std::bad_alloc (the caller's guard turns it into a Status).
