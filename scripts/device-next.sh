@@ -7,8 +7,9 @@
 # sanitizers, the data-set A/B of two vhx tools (.devcarry/cli, where
 # carried) and the Python tests. Shorter calls leave out, in turn, the
 # stamps build (CALL_S < 450), then own and linskip (< 300); below 200 only
-# main's whole CUDA suite, ownearly's smoke tests, lindiv's Lin 3D tests,
-# one pair of benchmark runs, the Python tests and the data-set A/B. Needs
+# main's whole CUDA suite and the Python tests, then, while time is left,
+# ownearly's smoke tests, lindiv's Lin 3D tests, one pair of benchmark runs
+# and the data-set A/B. Needs
 # what scripts/device-next-build.sh builds; the sixteenth session carried .devcarry/{main,own,ownearly,lin,lib,
 # bench-inputs,py,cli} (57 MiB: lin/skip and ownstamps left out).
 set -u
@@ -18,24 +19,27 @@ SF='*BothGraphPipelines*:*ManyEdges*:*TooFewEdges*:*InPlace*:*FrameUnderCudaGrap
 GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual'
 export LD_LIBRARY_PATH=$PWD/.devcarry/lib:${LD_LIBRARY_PATH:-} VHX_BENCH_INPUTS=$PWD/.devcarry/bench-inputs
 if [ "$CALL_S" -lt 200 ]; then
-  # The least that says whether main is sound as one binary and whether
-  # ownearly and lindiv may land: main's whole CUDA suite, their tests, one
-  # interleaved pair of benchmark runs against main, the Python tests, and
-  # the data-set A/B in what is left.
+  # The least that says whether main is sound as one binary (its whole CUDA
+  # suite, then the Python tests), then, each while time is left, whether
+  # ownearly and lindiv may land (their tests, one interleaved pair of
+  # benchmark runs against main) and the data-set A/B.
+  left() { echo $(( CALL_S - SECONDS )); }
   timeout 60 .devcarry/main/tests/vhx_cuda_tests --gtest_filter='-*TwoGigabytes*' > "$OUT/main-cuda.log" 2>&1
   echo "main vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED|SKIPPED) |tests ran" "$OUT/main-cuda.log"
   grep -E "Failure" -A6 "$OUT/main-cuda.log" | head -30
-  SMOKE_FILTER="$SF" SMOKE_TIMEOUT=30 B=.devcarry/ownearly bash scripts/device-smoke.sh
-  timeout 20 .devcarry/lin/div/tests/vhx_cuda_tests --gtest_filter='*Linear*' 2>&1 | tail -3
+  l=$(left); [ "$l" -gt 75 ] && l=75
+  [ "$l" -gt 20 ] && B=.devcarry/py timeout "$l" bash scripts/device-python.sh
+  [ "$(left)" -gt 35 ] && SMOKE_FILTER="$SF" SMOKE_TIMEOUT=30 B=.devcarry/ownearly bash scripts/device-smoke.sh
+  [ "$(left)" -gt 20 ] && timeout 20 .devcarry/lin/div/tests/vhx_cuda_tests --gtest_filter='*Linear*' 2>&1 | tail -3
   for run in 1 2; do
     for p in "main:$GF|linear/cuda" "ownearly:$GF" "lin/div:linear/cuda"; do
+      [ "$(left)" -gt 22 ] || continue
       timeout 20 .devcarry/${p%%:*}/bench/vhx_bench --benchmark_filter="${p#*:}" --benchmark_min_time=0.05 \
         2>/dev/null | grep -E "^(graph|linear)" | awk -v t="${p%%:*}$run" '{print t, $1, $2, $3}'
     done
   done
-  left=$(( CALL_S - SECONDS )); [ $left -gt 20 ] && B=.devcarry/py timeout $left bash scripts/device-python.sh
-  left=$(( CALL_S - SECONDS - 3 ))
-  [ $left -gt 15 ] && [ -x .devcarry/cli/new/vhx ] && timeout $left bash scripts/device-dataset-ab.sh \
+  l=$(( $(left) - 3 ))
+  [ "$l" -gt 15 ] && [ -x .devcarry/cli/new/vhx ] && timeout "$l" bash scripts/device-dataset-ab.sh \
     .devcarry/bench-inputs 600 old:.devcarry/cli/old/vhx new:.devcarry/cli/new/vhx
   exit 0
 fi
