@@ -266,13 +266,13 @@ Status linear_expand(Workspace& ws, ConstHintMapView hints, HintMapView out,
 
 // ---- host-pointer conveniences -----------------------------------------------
 
-// Copy to the GPU, expand, copy back. A view packed in
-// pinned memory (cudaHostAlloc, cudaHostRegister, vhx::PinnedHostMemory) is
-// copied straight to or from the GPU; any other goes through the
-// workspace's pinned staging buffers (one host copy more). Wait for `stream` (nullptr: the
-// workspace's own non-blocking stream, never the legacy default stream). The graph version grows
-// the edge capacity and retries when the frames need more edges (up to options.max_edges). On error
-// `out` is not written.
+// Copy to the GPU, expand, copy back, and wait for `stream` (nullptr: the
+// workspace's own non-blocking stream, never the legacy default stream). A
+// view packed in pinned memory (cudaHostAlloc, cudaHostRegister,
+// vhx::PinnedHostMemory) is copied straight to or from the GPU; any other
+// goes through the workspace's pinned staging buffers (one host copy more).
+// The graph version grows the edge capacity and retries when the frames need
+// more edges (up to options.max_edges). On error `out` is not written.
 Status graph_expand_host(Workspace& ws, ConstHintMapView hints, const ImageView* image,
                          HintMapView out, const GraphOptions& options, ExpandStats* stats,
                          cudaStream_t stream = nullptr);
