@@ -350,6 +350,16 @@ TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
     EXPECT_EQ(c.code, 1);
     EXPECT_EQ(lines(c.err), 1) << c.err;
     EXPECT_FALSE(fs::exists(dir_ / "gpu"));
+  } else {  // CUDA batches (through pinned batch buffers) write what the CPU wrote
+    Result c = vhx("expand --hints-dir set --out-dir gpu --backend cuda --batch 4 --no-fsync");
+    EXPECT_EQ(c.code, 1);
+    EXPECT_NE(c.err.find("broken.pfm"), std::string::npos) << c.err;
+    for (int k = 0; k < 17; ++k) {
+      const std::string name =
+          k == 16 ? "h0.pfm" : (k < 9 ? "f" : "g") + std::to_string(k < 9 ? k : k - 9) + ".pfm";
+      EXPECT_EQ(slurp((dir_ / "gpu" / name).string()), slurp((dir_ / "one" / name).string()))
+          << name;
+    }
   }
 }
 
