@@ -17,20 +17,20 @@ namespace cuda {
 
 namespace {
 
-// Whether a view's bytes are one packed block ([data, data + bytes): rows
-// at their width, frames one after another) in page-locked host memory
-// (cudaHostAlloc or cudaHostRegister, e.g. vhx::PinnedHostMemory), which
-// the stream can copy directly. Both ends are checked; a range that starts
-// and ends in pinned memory but crosses pageable memory between (two
-// registrations with a gap) is still copied correctly, as cudaMemcpyAsync
-// stages pageable memory itself.
-bool packed_and_pinned(const void* data, std::size_t row, std::size_t pitch, int rows, int frames,
-                       std::size_t frame_stride) {
-  if (data == nullptr || pitch != row || row == 0 || rows == 0 || frames == 0) return false;
-  if (frames > 1 && frame_stride != 0 && frame_stride != pitch * rows) return false;
-  const std::size_t bytes = row * rows * frames;
-  for (const void* p :
-       {data, static_cast<const void*>(static_cast<const char*>(data) + bytes - 1)}) {
+// Whether a view's bytes (rows of `row` bytes) are one packed block ([data,
+// data + bytes): rows at their width, frames one after another) in
+// page-locked host memory (cudaHostAlloc or cudaHostRegister, e.g.
+// vhx::PinnedHostMemory), which the stream can copy directly. Both ends are
+// checked; a range that starts and ends in pinned memory but crosses
+// pageable memory between (two registrations with a gap) is still copied
+// correctly, as cudaMemcpyAsync stages pageable memory itself.
+template <class View>
+bool packed_and_pinned(const View& v, std::size_t row) {
+  if (v.data == nullptr || v.pitch != row || row == 0 || v.rows == 0 || v.frames == 0) return false;
+  if (v.frames > 1 && v.frame_stride != 0 && v.frame_stride != v.pitch * v.rows) return false;
+  const std::size_t bytes = row * v.rows * v.frames;
+  const char* first = reinterpret_cast<const char*>(v.data);
+  for (const char* p : {first, first + bytes - 1}) {
     cudaPointerAttributes a{};
     if (cudaPointerGetAttributes(&a, p) != cudaSuccess || a.type != cudaMemoryTypeHost) {
       return false;
@@ -39,51 +39,46 @@ bool packed_and_pinned(const void* data, std::size_t row, std::size_t pitch, int
   return true;
 }
 
-// Copies a host map stack to `dev` (packed rows) on the stream: straight
-// from pinned memory, or packed into the pinned staging buffer first.
+// Copies a host view (a map stack or an image stack, rows of `row` bytes) to
+// `dev` as packed rows on the stream: straight from pinned memory, or packed
+// into the pinned staging buffer first.
+template <class View>
+Status upload(const View& v, std::size_t row, detail::PinnedBuffer& staging, const char* what,
+              void* dev, cudaStream_t stream) {
+  const std::size_t bytes = row * v.rows * v.frames;
+  if (bytes == 0) return Status::Ok();
+  const void* src = v.data;
+  if (!packed_and_pinned(v, row)) {
+    VHX_TRY(staging.ensure(bytes, what));
+    char* pinned = staging.as<char>();
+    for (int f = 0; f < v.frames; ++f) {
+      for (int r = 0; r < v.rows; ++r) {
+        std::memcpy(pinned + (static_cast<std::size_t>(f) * v.rows + r) * row, v.row(f, r), row);
+      }
+    }
+    src = pinned;
+  }
+  VHX_CUDA_TRY(cudaMemcpyAsync(dev, src, bytes, cudaMemcpyHostToDevice, stream));
+  return Status::Ok();
+}
+
 Status upload_map(Workspace::Impl& w, ConstHintMapView h, float** dev, cudaStream_t stream) {
   const std::size_t row = static_cast<std::size_t>(h.cols) * sizeof(float);
   const std::size_t bytes = row * h.rows * h.frames;
   VHX_TRY(w.dev_in.ensure(bytes, "the device copy of the hints"));
   VHX_TRY(w.dev_out.ensure(bytes, "the device copy of the output"));
   *dev = w.dev_in.as<float>();
-  if (bytes == 0) return Status::Ok();
-  const void* src = h.data;
-  if (!packed_and_pinned(h.data, row, h.pitch, h.rows, h.frames, h.frame_stride)) {
-    VHX_TRY(w.host_map.ensure(bytes, "the pinned staging buffer for hint maps"));
-    char* pinned = w.host_map.as<char>();
-    for (int f = 0; f < h.frames; ++f) {
-      for (int r = 0; r < h.rows; ++r) {
-        std::memcpy(pinned + (static_cast<std::size_t>(f) * h.rows + r) * row, h.row(f, r), row);
-      }
-    }
-    src = pinned;
-  }
-  VHX_CUDA_TRY(cudaMemcpyAsync(w.dev_in.as<void>(), src, bytes, cudaMemcpyHostToDevice, stream));
-  return Status::Ok();
+  return upload(h, row, w.host_map, "the pinned staging buffer for hint maps", w.dev_in.as<void>(),
+                stream);
 }
 
 Status upload_image(Workspace::Impl& w, const ImageView& img, ImageView* dev, cudaStream_t stream) {
   const std::size_t row = static_cast<std::size_t>(img.cols) * img.channels;
-  const std::size_t bytes = row * img.rows * img.frames;
-  VHX_TRY(w.dev_img.ensure(bytes, "the device copy of the image"));
+  VHX_TRY(w.dev_img.ensure(row * img.rows * img.frames, "the device copy of the image"));
   *dev =
       ImageView{w.dev_img.as<std::uint8_t>(), img.rows, img.cols, img.channels, row, img.frames, 0};
-  if (bytes == 0) return Status::Ok();
-  const void* src = img.data;
-  if (!packed_and_pinned(img.data, row, img.pitch, img.rows, img.frames, img.frame_stride)) {
-    VHX_TRY(w.host_img.ensure(bytes, "the pinned staging buffer for images"));
-    auto* pinned = w.host_img.as<std::uint8_t>();
-    for (int f = 0; f < img.frames; ++f) {
-      for (int r = 0; r < img.rows; ++r) {
-        std::memcpy(pinned + (static_cast<std::size_t>(f) * img.rows + r) * row, img.row(f, r),
-                    row);
-      }
-    }
-    src = pinned;
-  }
-  VHX_CUDA_TRY(cudaMemcpyAsync(w.dev_img.as<void>(), src, bytes, cudaMemcpyHostToDevice, stream));
-  return Status::Ok();
+  return upload(img, row, w.host_img, "the pinned staging buffer for images", w.dev_img.as<void>(),
+                stream);
 }
 
 // Copies the device output back (straight into pinned memory, or through
@@ -95,7 +90,7 @@ Status download_map(Workspace::Impl& w, HintMapView out, cudaStream_t stream) {
     VHX_CUDA_TRY(cudaStreamSynchronize(stream));
     return Status::Ok();
   }
-  if (packed_and_pinned(out.data, row, out.pitch, out.rows, out.frames, out.frame_stride)) {
+  if (packed_and_pinned(out, row)) {
     VHX_CUDA_TRY(
         cudaMemcpyAsync(out.data, w.dev_out.as<void>(), bytes, cudaMemcpyDeviceToHost, stream));
     VHX_CUDA_TRY(cudaStreamSynchronize(stream));
