@@ -26,7 +26,8 @@ void set_counters(benchmark::State& st, const Input& in, const vhx::ExpandStats&
                        in.hints.cols());
 }
 
-void graph_cpu(benchmark::State& st, std::string set, std::string scene, float radius) {
+void graph_cpu(benchmark::State& st, std::string set, std::string scene, float radius,
+               bool workspace) {
   std::string why;
   const Input* in = vhx_bench::input(set, scene, &why);
   if (in == nullptr) {
@@ -38,8 +39,11 @@ void graph_cpu(benchmark::State& st, std::string set, std::string scene, float r
   const vhx::ImageView iv = in->image.view();
   vhx::HintMap out(in->hints.rows(), in->hints.cols());
   vhx::ExpandStats s;
+  vhx::CpuWorkspace ws;  // `workspace` rows: one kept across the calls, as a pipeline would
   for (auto _ : st) {
-    const vhx::Status status = vhx::graph_expand(in->hints.view(), &iv, out.view(), o, &s);
+    const vhx::Status status = workspace
+                                   ? vhx::graph_expand(ws, in->hints.view(), &iv, out.view(), o, &s)
+                                   : vhx::graph_expand(in->hints.view(), &iv, out.view(), o, &s);
     if (!status.ok()) {
       st.SkipWithError(status.to_string().c_str());
       return;
@@ -108,9 +112,11 @@ void register_cpu_benchmarks() {
   for (const G& g : graph) {
     const std::string name = std::string("graph/cpu/") + short_scene(g.scene) + "/" + g.set + "/R" +
                              std::to_string(static_cast<int>(g.radius));
-    benchmark::RegisterBenchmark(name.c_str(), graph_cpu, std::string(g.set), std::string(g.scene),
-                                 g.radius)
-        ->Unit(benchmark::kMillisecond);
+    for (bool ws : {false, true}) {
+      benchmark::RegisterBenchmark((name + (ws ? "/workspace" : "")).c_str(), graph_cpu,
+                                   std::string(g.set), std::string(g.scene), g.radius, ws)
+          ->Unit(benchmark::kMillisecond);
+    }
   }
   for (const char* set : {"kp600", "lidar5"}) {
     const std::string name =

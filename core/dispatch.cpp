@@ -1,6 +1,7 @@
 // The public entry points: validate once, then hand over to a backend.
 #include <new>
 
+#include "cpu/graph_cpu.h"
 #include "detail/backends.h"
 #include "detail/validate.h"
 #include "vhx/config.h"
@@ -78,6 +79,30 @@ void PinnedHostMemory::reset() noexcept {
 #endif
   data_ = nullptr;
   bytes_ = 0;
+}
+
+CpuWorkspace::CpuWorkspace() noexcept = default;
+CpuWorkspace::~CpuWorkspace() = default;
+CpuWorkspace::CpuWorkspace(CpuWorkspace&&) noexcept = default;
+CpuWorkspace& CpuWorkspace::operator=(CpuWorkspace&&) noexcept = default;
+std::size_t CpuWorkspace::bytes() const noexcept {
+  return scratch_ != nullptr ? scratch_->bytes() : 0;
+}
+void CpuWorkspace::release() noexcept { scratch_.reset(); }
+
+Status graph_expand(CpuWorkspace& ws, ConstHintMapView hints, const ImageView* image,
+                    HintMapView out, const GraphOptions& options, ExpandStats* stats) {
+  Status s = detail::check_graph_call(hints, image, out, options);
+  if (!s.ok()) return s;
+  try {
+    if (ws.scratch_ == nullptr) {
+      ws.scratch_.reset(new detail::CpuGraphScratch());
+      ws.scratch_->kept = true;
+    }
+    return detail::cpu_graph_expand_with(*ws.scratch_, hints, image, out, options, stats);
+  } catch (const std::bad_alloc&) {
+    return Status(Code::kOutOfMemory, "graph_expand: out of host memory");
+  }
 }
 
 Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "detail/expansion_math.h"
+#include "vhx/graph.h"
 #include "vhx/views.h"
 
 namespace vhx {
@@ -12,6 +13,9 @@ namespace detail {
 
 // The hint pixels of frame `frame`, in row-major order (their node numbers).
 std::vector<NodeRef> extract_nodes(ConstHintMapView hints, const ImageView* image, int frame);
+// The same into `nodes` (cleared first; its capacity is kept).
+void extract_nodes_into(ConstHintMapView hints, const ImageView* image, int frame,
+                        std::vector<NodeRef>* nodes);
 
 // Edges in (i, j) order: endpoints and rank key (see edge_key).
 struct EdgeList {
@@ -25,17 +29,38 @@ struct EdgeList {
   }
 };
 
+// Every buffer of a CPU graph expansion; one kept from call to call (in a
+// vhx::CpuWorkspace) keeps its capacity, so a frame's work touches no fresh
+// pages once the buffers have grown to it.
+struct CpuGraphScratch {
+  std::vector<std::vector<NodeRef>> nodes;  // a list a frame
+  std::vector<EdgeList> edges;              // a list a frame
+  std::vector<std::uint64_t> first;         // a frame's first edge position
+  std::vector<float> points;                // the k-d tree's (row, col, d) points
+  std::vector<std::uint32_t> found;         // one query's candidates
+  std::vector<std::uint64_t> window;        // their bitmap sort
+  std::vector<std::uint64_t> taken;         // a bit a pixel
+  std::vector<std::uint64_t> sort_buffer;   // the radix sort's second array
+  std::vector<std::uint32_t> sort_count;    // and its digit counts
+  bool kept = false;          // a workspace's, kept across calls (else one call's own)
+  std::size_t bytes() const;  // the capacity held
+};
+
 // Appends to `out` every edge among `nodes` that passes the spec's test, found
 // with a nanoflann k-d tree over the (row, col, disparity) points, numbered
 // from `first_position` on in (i, j) order. Stops storing (but keeps counting)
 // once `out` holds `budget` edges. Returns the number of edges found.
+// `scratch`, when given, lends the search its buffers.
 std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgeParams& params,
-                                std::uint64_t first_position, std::uint64_t budget, EdgeList* out);
+                                std::uint64_t first_position, std::uint64_t budget, EdgeList* out,
+                                CpuGraphScratch* scratch = nullptr);
 
 // Sorts rank keys ascending. The keys must come in ascending order of their
 // low 32 bits (the edge positions, as find_edges_kdtree stores them): the
 // radix sort orders only the high halves, stably.
-void sort_keys(std::vector<std::uint64_t>* keys);
+// `buffer` and `count`, when given, are the sort's working arrays.
+void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buffer = nullptr,
+               std::vector<std::uint32_t>* count = nullptr);
 
 // Draws the edges of `edges` (as find_edges_kdtree stores them) into `out`
 // (frame 0, holding the sanitised input: 0 but at the nodes), shortest rank
@@ -43,7 +68,14 @@ void sort_keys(std::vector<std::uint64_t>* keys);
 // returns the pixels written. Sorts edges->key in place (rank order after
 // the call).
 std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges,
-                              std::uint64_t first_position, HintMapView out);
+                              std::uint64_t first_position, HintMapView out,
+                              CpuGraphScratch* scratch = nullptr);
+
+// The CPU backend of graph_expand with its buffers in `scratch` (the
+// dispatcher's plain call passes a scratch of its own).
+Status cpu_graph_expand_with(CpuGraphScratch& scratch, ConstHintMapView hints,
+                             const ImageView* image, HintMapView out, const GraphOptions& options,
+                             ExpandStats* stats);
 
 }  // namespace detail
 }  // namespace vhx

@@ -1,7 +1,6 @@
 // CPU reference of graph expansion (spec section 1): a nanoflann k-d tree over
 // the 3D nodes proposes candidate pairs, the spec's exact test decides, edges
 // are sorted by their total rank key and drawn first-writer-wins.
-#include <Eigen/Core>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #elif defined(__ARM_NEON) && defined(__aarch64__)
@@ -30,17 +29,14 @@ namespace detail {
 
 namespace {
 
-using PointMatrix = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
-
-// nanoflann dataset adaptor over an Eigen N x 3 matrix. (The library's own
-// KDTreeEigenMatrixAdaptor renamed its members between releases; this small
-// adaptor works with every nanoflann from 1.3 on.)
-struct EigenCloud {
-  const PointMatrix& m;
-  std::size_t kdtree_get_point_count() const { return static_cast<std::size_t>(m.rows()); }
-  float kdtree_get_pt(std::size_t idx, std::size_t dim) const {
-    return m(static_cast<Eigen::Index>(idx), static_cast<Eigen::Index>(dim));
-  }
+// nanoflann dataset adaptor over n points (row, col, d), packed 3 floats a
+// point. (The library's own Eigen adaptor renamed its members between
+// releases; this small adaptor works with every nanoflann from 1.3 on.)
+struct PointCloud {
+  const float* p;
+  std::size_t n;
+  std::size_t kdtree_get_point_count() const { return n; }
+  float kdtree_get_pt(std::size_t idx, std::size_t dim) const { return p[3 * idx + dim]; }
   template <class BBox>
   bool kdtree_get_bbox(BBox&) const {
     return false;
@@ -56,8 +52,8 @@ struct EigenCloud {
 // branch on the query's own row is kept (it holds the row's later nodes).
 // nanoflann asks accum_dist of the far branch's near bound only, so a bound
 // below the query's row is always the high bound of a branch at smaller rows.
-struct ForwardL2 : nanoflann::L2_Simple_Adaptor<float, EigenCloud> {
-  explicit ForwardL2(const EigenCloud& cloud) : L2_Simple_Adaptor(cloud) {}
+struct ForwardL2 : nanoflann::L2_Simple_Adaptor<float, PointCloud> {
+  explicit ForwardL2(const PointCloud& cloud) : L2_Simple_Adaptor(cloud) {}
   // Hides the base's (nanoflann calls it on this type, not virtually).
   template <typename U, typename V>
   float accum_dist(U a, V b, std::size_t dim) const {
@@ -66,7 +62,7 @@ struct ForwardL2 : nanoflann::L2_Simple_Adaptor<float, EigenCloud> {
   }
 };
 
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<ForwardL2, EigenCloud, 3, std::uint32_t>;
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<ForwardL2, PointCloud, 3, std::uint32_t>;
 
 #if NANOFLANN_VERSION >= 0x150
 using SearchParams = nanoflann::SearchParameters;
@@ -181,6 +177,14 @@ inline void sort_after(std::uint32_t a, std::vector<std::uint32_t>* found,
 
 std::vector<NodeRef> extract_nodes(ConstHintMapView hints, const ImageView* image, int frame) {
   std::vector<NodeRef> nodes;
+  extract_nodes_into(hints, image, frame, &nodes);
+  return nodes;
+}
+
+void extract_nodes_into(ConstHintMapView hints, const ImageView* image, int frame,
+                        std::vector<NodeRef>* out) {
+  std::vector<NodeRef>& nodes = *out;
+  nodes.clear();
   constexpr int kBlock = 16;
   for (int r = 0; r < hints.rows; ++r) {
     const float* row = hints.row(frame, r);
@@ -202,7 +206,6 @@ std::vector<NodeRef> extract_nodes(ConstHintMapView hints, const ImageView* imag
     }
     for (; c < hints.cols; ++c) take(c);
   }
-  return nodes;
 }
 
 // The tree works in float32 (8% faster than double on KITTI 1% LiDAR at
@@ -212,17 +215,20 @@ std::vector<NodeRef> extract_nodes(ConstHintMapView hints, const ImageView* imag
 // beyond the radius already on the axis that overflowed, so pruning it
 // loses nothing (tests: KdTreeFindsTheEdgesOfHugeDisparities).
 std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgeParams& params,
-                                std::uint64_t first_position, std::uint64_t budget, EdgeList* out) {
+                                std::uint64_t first_position, std::uint64_t budget, EdgeList* out,
+                                CpuGraphScratch* scratch) {
   const std::size_t n = nodes.size();
   if (n < 2) return 0;
-  PointMatrix points(static_cast<Eigen::Index>(n), 3);
+  CpuGraphScratch local;
+  CpuGraphScratch& sc = scratch != nullptr ? *scratch : local;
+  std::vector<float>& points = sc.points;
+  points.resize(3 * n);
   for (std::size_t k = 0; k < n; ++k) {
-    const auto row = static_cast<Eigen::Index>(k);
-    points(row, 0) = static_cast<float>(nodes[k].r);
-    points(row, 1) = static_cast<float>(nodes[k].c);
-    points(row, 2) = nodes[k].d;
+    points[3 * k] = static_cast<float>(nodes[k].r);
+    points[3 * k + 1] = static_cast<float>(nodes[k].c);
+    points[3 * k + 2] = nodes[k].d;
   }
-  EigenCloud cloud{points};
+  PointCloud cloud{points.data(), n};
   KdTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
 #if NANOFLANN_VERSION < 0x150
   tree.buildIndex();
@@ -233,9 +239,9 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   const float search_r2 = params.r2 * (1.f + 1e-5f) + 1e-5f;
   SearchParams sp;
   sp.sorted = false;
-  std::vector<std::uint32_t> found;
+  std::vector<std::uint32_t>& found = sc.found;
   found.reserve(256);
-  std::vector<std::uint64_t> window;
+  std::vector<std::uint64_t>& window = sc.window;
   std::uint64_t count = 0;
   // LiDAR-like frames have 10-20 edges a node (KITTI 5% at R = 8: 13.6; 1%
   // at R = 20: 16.5); reserving for 16 spares most of the regrowth copies.
@@ -245,9 +251,7 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   out->key.reserve(out->key.size() + guess);
   for (std::size_t a = 0; a < n; ++a) {
     CollectWithin result(search_r2, static_cast<std::uint32_t>(a), &found);
-    const float query[3] = {points(static_cast<Eigen::Index>(a), 0),
-                            points(static_cast<Eigen::Index>(a), 1),
-                            points(static_cast<Eigen::Index>(a), 2)};
+    const float query[3] = {points[3 * a], points[3 * a + 1], points[3 * a + 2]};
     found.clear();
     tree.findNeighbors(result, query, sp);
     // In increasing j: edge positions then follow (i, j) order.
@@ -267,7 +271,8 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   return count;
 }
 
-void sort_keys(std::vector<std::uint64_t>* keys) {
+void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buffer,
+               std::vector<std::uint32_t>* counts) {
   // LSD radix sort of the high 32 bits (s or q), 16 bits a pass: the keys
   // come in ascending order of their low 32 bits (the edge positions), and a
   // stable sort keeps that order among equal high halves, so the low passes
@@ -277,8 +282,22 @@ void sort_keys(std::vector<std::uint64_t>* keys) {
     std::sort(a.begin(), a.end());
     return;
   }
-  std::vector<std::uint64_t> b(a.size());
-  std::vector<std::uint32_t> count(1u << 16);
+  std::vector<std::uint64_t> own_b;
+  std::vector<std::uint32_t> own_count;
+  std::vector<std::uint64_t>& b = buffer != nullptr ? *buffer : own_b;
+  std::vector<std::uint32_t>& count = counts != nullptr ? *counts : own_count;
+  // The passes swap the two arrays: a workspace's (`buffer` given) both get
+  // the larger capacity, so that its keys never come back smaller than they
+  // were. (Not for a call's own buffer: reserving it at the keys' capacity
+  // rather than their size made KITTI 1% LiDAR at R = 20 take 16.5 ms
+  // instead of 9.6 on the build VM, through glibc's fresh mappings.)
+  if (buffer != nullptr) {
+    const std::size_t cap = std::max(a.capacity(), b.capacity());
+    a.reserve(cap);
+    b.reserve(cap);
+  }
+  b.resize(a.size());
+  count.resize(1u << 16);
   for (int shift = 32; shift < 64; shift += 16) {
     std::fill(count.begin(), count.end(), 0u);
     for (std::uint64_t k : a) ++count[(k >> shift) & 0xffffu];
@@ -295,15 +314,19 @@ void sort_keys(std::vector<std::uint64_t>* keys) {
 }
 
 std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges,
-                              std::uint64_t first_position, HintMapView out) {
+                              std::uint64_t first_position, HintMapView out,
+                              CpuGraphScratch* scratch) {
+  CpuGraphScratch local;
+  CpuGraphScratch& sc = scratch != nullptr ? *scratch : local;
   // Process edges in rank order (the keys sorted in place); the position in
   // the low bits finds the edge.
   const EdgeList& list = *edges;
-  sort_keys(&edges->key);
+  sort_keys(&edges->key, sc.kept ? &sc.sort_buffer : nullptr, sc.kept ? &sc.sort_count : nullptr);
   // Which pixels are taken (an input hint, or won by a shorter edge), a bit
   // each: a frame's bits stay in the cache where its floats do not.
   const std::size_t cols = static_cast<std::size_t>(out.cols);
-  std::vector<std::uint64_t> taken((static_cast<std::size_t>(out.rows) * cols + 63) / 64, 0);
+  std::vector<std::uint64_t>& taken = sc.taken;
+  taken.assign((static_cast<std::size_t>(out.rows) * cols + 63) / 64, 0);
   for (const NodeRef& nd : nodes) {
     const std::size_t p = static_cast<std::size_t>(nd.r) * cols + static_cast<std::size_t>(nd.c);
     taken[p >> 6] |= 1ull << (p & 63);
@@ -348,19 +371,43 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
 
 Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
                         const GraphOptions& options, ExpandStats* stats) {
+  CpuGraphScratch scratch;
+  return cpu_graph_expand_with(scratch, hints, image, out, options, stats);
+}
+
+std::size_t CpuGraphScratch::bytes() const {
+  std::size_t b = 0;
+  for (const auto& v : nodes) b += v.capacity() * sizeof(NodeRef);
+  for (const auto& e : edges)
+    b += (e.i.capacity() + e.j.capacity()) * sizeof(std::uint32_t) +
+         e.key.capacity() * sizeof(std::uint64_t);
+  b += first.capacity() * sizeof(std::uint64_t) + points.capacity() * sizeof(float) +
+       found.capacity() * sizeof(std::uint32_t) +
+       (window.capacity() + taken.capacity() + sort_buffer.capacity()) * sizeof(std::uint64_t) +
+       sort_count.capacity() * sizeof(std::uint32_t);
+  return b;
+}
+
+Status cpu_graph_expand_with(CpuGraphScratch& sc, ConstHintMapView hints, const ImageView* image,
+                             HintMapView out, const GraphOptions& options, ExpandStats* stats) {
   const EdgeParams params = edge_params(options, image);
   const ImageView* gate_image = params.gate ? image : nullptr;
   // Find every frame's edges before writing anything: a call that exceeds the
   // edge budget must leave `out` untouched.
-  std::vector<std::vector<NodeRef>> nodes(static_cast<std::size_t>(hints.frames));
-  std::vector<EdgeList> edges(static_cast<std::size_t>(hints.frames));
-  std::vector<std::uint64_t> first(static_cast<std::size_t>(hints.frames), 0);
+  const std::size_t frames = static_cast<std::size_t>(hints.frames);
+  if (sc.nodes.size() < frames) sc.nodes.resize(frames);
+  if (sc.edges.size() < frames) sc.edges.resize(frames);
+  sc.first.assign(frames, 0);
+  std::vector<std::vector<NodeRef>>& nodes = sc.nodes;
+  std::vector<EdgeList>& edges = sc.edges;
+  std::vector<std::uint64_t>& first = sc.first;
   std::uint64_t total = 0;
   for (int f = 0; f < hints.frames; ++f) {
-    nodes[f] = extract_nodes(hints, gate_image, f);
+    extract_nodes_into(hints, gate_image, f, &nodes[f]);
+    edges[f].clear();
     first[f] = total;
     const std::uint64_t budget = total < options.max_edges ? options.max_edges - total : 0;
-    total += find_edges_kdtree(nodes[f], params, total, budget, &edges[f]);
+    total += find_edges_kdtree(nodes[f], params, total, budget, &edges[f], &sc);
   }
   if (total > options.max_edges) {
     return Status(Code::kCapacityExceeded,
@@ -379,7 +426,7 @@ Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapV
     for (const NodeRef& n : nodes[f]) o.row(n.r)[n.c] = n.d;
     sum.nodes += nodes[f].size();
     sum.edges += edges[f].key.size();
-    sum.filled += rasterise_edges(nodes[f], &edges[f], first[f], o);
+    sum.filled += rasterise_edges(nodes[f], &edges[f], first[f], o, &sc);
   }
   if (stats != nullptr) *stats = sum;
   return Status::Ok();

@@ -212,3 +212,108 @@ TEST(GraphProperties, ManyEdgesAreInRankOrderInBothOrders) {
 }
 
 }  // namespace
+
+namespace {
+
+// One CpuWorkspace through a run of frames that grow, shrink and come in
+// stacks: every result equals the plain call's and the oracle's, bit for
+// bit, with the same statistics; the workspace grows to the largest frame
+// and then stays; an over-budget call fails as the plain one does and writes
+// nothing; release and moves leave a workspace that still works.
+TEST(GraphProperties, CpuWorkspaceCallsEqualPlainCalls) {
+  std::mt19937 rng(8);
+  vhx::CpuWorkspace ws;
+  EXPECT_EQ(ws.bytes(), 0u);
+  const int sizes[][2] = {{90, 120}, {7, 9}, {150, 200}, {1, 1}, {60, 80}, {150, 200}};
+  struct Frame {
+    HintMap h;
+    vhx::Image img;
+    GraphOptions o;
+    HintMap plain;
+  };
+  std::vector<Frame> seen;
+  for (int k = 0; k < 6; ++k) {
+    const int rows = sizes[k][0], cols = sizes[k][1];
+    HintMap h = vhx_test::random_hints(rng, rows, cols, k % 2 ? 0.3 : 0.08);
+    vhx::Image img = vhx_test::random_image(rng, rows, cols, 3);
+    vhx::ImageView iv = img.view();
+    GraphOptions o;
+    o.radius = k % 3 == 0 ? 12.f : 6.f;
+    o.order = k % 2 ? vhx::EdgeOrder::kLength2d : vhx::EdgeOrder::kLength3d;
+    vhx::ExpandStats want, plain_stats, got;
+    HintMap oracle = vhx_test::oracle_expand(h, &img, o, &want);
+    HintMap plain(rows, cols), out(rows, cols, 7.f);
+    ASSERT_TRUE(vhx::graph_expand(h.view(), &iv, plain.view(), o, &plain_stats).ok());
+    ASSERT_TRUE(vhx::graph_expand(ws, h.view(), &iv, out.view(), o, &got).ok()) << k;
+    ASSERT_TRUE(vhx_test::SameBits(out.view(), plain.view())) << k;
+    ASSERT_TRUE(vhx_test::SameBits(out.view(), oracle.view())) << k;
+    EXPECT_EQ(got, plain_stats);
+    EXPECT_EQ(got, want);
+    seen.push_back(Frame{std::move(h), std::move(img), o, std::move(plain)});
+  }
+  // Every frame again: the buffers have held each of them, so nothing grows.
+  const std::size_t held = ws.bytes();
+  EXPECT_GT(held, 0u);
+  for (Frame& f : seen) {
+    vhx::ImageView iv = f.img.view();
+    HintMap out(f.h.rows(), f.h.cols());
+    ASSERT_TRUE(vhx::graph_expand(ws, f.h.view(), &iv, out.view(), f.o).ok());
+    ASSERT_TRUE(vhx_test::SameBits(out.view(), f.plain.view()));
+    EXPECT_EQ(ws.bytes(), held) << "a frame seen before grew the workspace";
+  }
+
+  // A stack of three frames (the middle one empty) in one call, against the
+  // plain call on the same stack.
+  const int rows = 40, cols = 50;
+  std::vector<float> stack(3 * rows * cols, 0.f), a(stack.size()), b(stack.size(), 3.f);
+  for (int f : {0, 2}) {
+    HintMap h = vhx_test::random_hints(rng, rows, cols, 0.2);
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c) stack[(f * rows + r) * cols + c] = h.at(r, c);
+  }
+  auto view = [&](std::vector<float>& v) {
+    vhx::HintMapView m{v.data(), rows, cols, cols * sizeof(float)};
+    m.frames = 3;
+    return m;
+  };
+  vhx::HintMapView sv = view(stack);
+  vhx::ExpandStats sa, sb;
+  ASSERT_TRUE(vhx::graph_expand(sv, nullptr, view(a), GraphOptions{}, &sa).ok());
+  ASSERT_TRUE(vhx::graph_expand(ws, sv, nullptr, view(b), GraphOptions{}, &sb).ok());
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(sa, sb);
+  EXPECT_GT(sa.filled, 0u);
+
+  // Over the edge budget: the same error and `needed` as the plain call,
+  // and nothing written.
+  GraphOptions tight;
+  tight.max_edges = sa.edges - 1;
+  std::vector<float> keep(stack.size(), 5.f);
+  const vhx::Status plain_s = vhx::graph_expand(sv, nullptr, view(keep), tight);
+  const vhx::Status ws_s = vhx::graph_expand(ws, sv, nullptr, view(keep), tight);
+  EXPECT_EQ(ws_s.code(), vhx::Code::kCapacityExceeded);
+  EXPECT_EQ(ws_s.message(), plain_s.message());
+  EXPECT_EQ(ws_s.needed(), sa.edges);
+  for (float v : keep) ASSERT_EQ(v, 5.f);
+
+  // A bad argument names the problem as the plain call does.
+  HintMap small(3, 3);
+  const vhx::Status bad = vhx::graph_expand(ws, sv, nullptr, small.view(), GraphOptions{});
+  EXPECT_EQ(bad.code(), vhx::graph_expand(sv, nullptr, small.view(), GraphOptions{}).code());
+  EXPECT_FALSE(bad.ok());
+
+  // Moves and release.
+  vhx::CpuWorkspace moved(std::move(ws));
+  EXPECT_GT(moved.bytes(), 0u);
+  EXPECT_EQ(ws.bytes(), 0u);  // NOLINT(bugprone-use-after-move): a moved-from workspace is empty
+  std::fill(b.begin(), b.end(), 0.f);
+  ASSERT_TRUE(vhx::graph_expand(ws, sv, nullptr, view(b), GraphOptions{}, &sb).ok());
+  EXPECT_EQ(a, b);
+  moved.release();
+  EXPECT_EQ(moved.bytes(), 0u);
+  std::fill(b.begin(), b.end(), 0.f);
+  ASSERT_TRUE(vhx::graph_expand(moved, sv, nullptr, view(b), GraphOptions{}, &sb).ok());
+  EXPECT_EQ(a, b);
+}
+
+}  // namespace

@@ -7,7 +7,9 @@
 // shortest first, into pixels that are still empty.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "vhx/backend.h"
@@ -42,6 +44,41 @@ struct GraphOptions {
 Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
                     const GraphOptions& options, ExpandStats* stats = nullptr,
                     Backend backend = Backend::kCpu);
+
+namespace detail {
+struct CpuGraphScratch;
+}
+
+// The host buffers of the CPU graph expansion (nodes, edges, sort and
+// drawing arrays), kept from call to call. A pipeline that expands frame
+// after frame on the CPU passes one workspace to every call: once its
+// buffers have grown to the largest frame, a call allocates almost nothing
+// (the k-d tree's own small arrays) and touches no fresh pages. Results
+// are identical to the plain call's. Used by one call at a time; movable;
+// default construction allocates nothing and cannot fail.
+class CpuWorkspace {
+ public:
+  CpuWorkspace() noexcept;
+  ~CpuWorkspace();
+  CpuWorkspace(CpuWorkspace&&) noexcept;
+  CpuWorkspace& operator=(CpuWorkspace&&) noexcept;
+  CpuWorkspace(const CpuWorkspace&) = delete;
+  CpuWorkspace& operator=(const CpuWorkspace&) = delete;
+
+  std::size_t bytes() const noexcept;  // host memory held
+  void release() noexcept;             // frees it all (the next call grows it again)
+
+ private:
+  friend Status graph_expand(CpuWorkspace& ws, ConstHintMapView hints, const ImageView* image,
+                             HintMapView out, const GraphOptions& options, ExpandStats* stats);
+  std::unique_ptr<detail::CpuGraphScratch> scratch_;
+};
+
+// graph_expand on the CPU with the buffers of `ws`. Same arguments, errors
+// and results as graph_expand(..., Backend::kCpu); on error nothing is
+// written to `out` (the workspace keeps what it held).
+Status graph_expand(CpuWorkspace& ws, ConstHintMapView hints, const ImageView* image,
+                    HintMapView out, const GraphOptions& options, ExpandStats* stats = nullptr);
 
 // One edge of the radius graph.
 struct GraphEdge {
