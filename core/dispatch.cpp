@@ -95,10 +95,7 @@ Status graph_expand(CpuWorkspace& ws, ConstHintMapView hints, const ImageView* i
   Status s = detail::check_graph_call(hints, image, out, options);
   if (!s.ok()) return s;
   try {
-    if (ws.scratch_ == nullptr) {
-      ws.scratch_.reset(new detail::CpuGraphScratch());
-      ws.scratch_->kept = true;
-    }
+    if (ws.scratch_ == nullptr) ws.scratch_.reset(new detail::CpuGraphScratch());
     return detail::cpu_graph_expand_with(*ws.scratch_, hints, image, out, options, stats);
   } catch (const std::bad_alloc&) {
     return Status(Code::kOutOfMemory, "graph_expand: out of host memory");

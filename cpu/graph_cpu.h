@@ -42,8 +42,7 @@ struct CpuGraphScratch {
   std::vector<std::uint64_t> taken;         // a bit a pixel
   std::vector<std::uint64_t> sort_buffer;   // the radix sort's second array
   std::vector<std::uint32_t> sort_count;    // and its digit counts
-  bool kept = false;          // a workspace's, kept across calls (else one call's own)
-  std::size_t bytes() const;  // the capacity held
+  std::size_t bytes() const;                // the capacity held
 };
 
 // Appends to `out` every edge among `nodes` that passes the spec's test, found

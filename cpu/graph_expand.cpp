@@ -286,12 +286,13 @@ void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buf
   std::vector<std::uint32_t> own_count;
   std::vector<std::uint64_t>& b = buffer != nullptr ? *buffer : own_b;
   std::vector<std::uint32_t>& count = counts != nullptr ? *counts : own_count;
-  // The passes swap the two arrays: a workspace's (`buffer` given) both get
-  // the larger capacity, so that its keys never come back smaller than they
-  // were. (Not for a call's own buffer: reserving it at the keys' capacity
-  // rather than their size made KITTI 1% LiDAR at R = 20 take 16.5 ms
-  // instead of 9.6 on the build VM, through glibc's fresh mappings.)
-  if (buffer != nullptr) {
+  // The passes swap the two arrays. A buffer that has held keys before (a
+  // workspace's, from its second call on) and the keys both get the larger
+  // capacity, so that a workspace's keys never come back smaller than they
+  // were. A fresh buffer is sized to the keys alone: reserving it at their
+  // capacity made the plain call on KITTI 1% LiDAR at R = 20 take 16.5 ms
+  // instead of 9.6 on the build VM, through glibc's fresh mappings.
+  if (b.capacity() > 0) {
     const std::size_t cap = std::max(a.capacity(), b.capacity());
     a.reserve(cap);
     b.reserve(cap);
@@ -321,7 +322,7 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
   // Process edges in rank order (the keys sorted in place); the position in
   // the low bits finds the edge.
   const EdgeList& list = *edges;
-  sort_keys(&edges->key, sc.kept ? &sc.sort_buffer : nullptr, sc.kept ? &sc.sort_count : nullptr);
+  sort_keys(&edges->key, &sc.sort_buffer, &sc.sort_count);
   // Which pixels are taken (an input hint, or won by a shorter edge), a bit
   // each: a frame's bits stay in the cache where its floats do not.
   const std::size_t cols = static_cast<std::size_t>(out.cols);
