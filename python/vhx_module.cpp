@@ -133,6 +133,13 @@ cudaStream_t as_stream(std::uintptr_t s) { return reinterpret_cast<cudaStream_t>
 vhx::cuda::Workspace& workspace() { return vhx::cuda::thread_workspace(); }
 #endif
 
+// The CPU graph expansion's buffers: one workspace per host thread (kept, so
+// repeated calls on frames of one size touch no fresh pages).
+vhx::CpuWorkspace& cpu_workspace() {
+  thread_local vhx::CpuWorkspace ws;
+  return ws;
+}
+
 vhx::GraphOptions graph_options(float radius, float tau, const std::string& order) {
   vhx::GraphOptions o;
   o.radius = radius;
@@ -167,7 +174,10 @@ py::dict graph_expand(const py::dict& hints_d, const py::object& image_d, const 
     vhx::Status s;
     {
       py::gil_scoped_release nogil;
-      s = vhx::graph_expand(hv, has_image ? &iv : nullptr, ov, opt, &st, backend_of(backend));
+      const vhx::Backend b = backend_of(backend);
+      s = b == vhx::Backend::kCpu
+              ? vhx::graph_expand(cpu_workspace(), hv, has_image ? &iv : nullptr, ov, opt, &st)
+              : vhx::graph_expand(hv, has_image ? &iv : nullptr, ov, opt, &st, b);
     }
     raise(s);
     return stats_dict(st);
@@ -526,6 +536,8 @@ PYBIND11_MODULE(_vhx, m) {
   m.def("confidence_filter", &confidence_filter);
   m.def("stereo", &stereo);
   m.def("dlpack_desc", &dlpack_desc);
+  m.def("cpu_workspace_bytes", [] { return cpu_workspace().bytes(); });
+  m.def("release_cpu_workspace", [] { cpu_workspace().release(); });
   m.def("cuda_built", &vhx::cuda_built);
   m.def("cuda_available", [] { return vhx::cuda_status().ok(); });
   m.def("cuda_device_description", &vhx::cuda_device_description);

@@ -313,7 +313,9 @@ TEST_F(Cli, ExpandsAWholeFolderResumesAndReportsFailures) {
 // --batch: the batched path (the GPU's, here on the CPU backend), whose
 // writers run on threads of their own, gives the same files as the per-file
 // path, and reports the broken file the same way. Two shapes, interleaved, and
-// partial batches: its reused batch buffers change shape mid-run.
+// partial batches: its reused batch buffers change shape mid-run (as do the
+// per-file path's CPU workspaces, one a worker, which the batched path does
+// not use).
 TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
   fs::create_directories(dir_ / "set");
   for (int k = 0; k < 9; ++k)

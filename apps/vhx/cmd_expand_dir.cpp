@@ -253,14 +253,17 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     if (!st.ok()) report(j, st);
     ++done;
   };
-  auto expand_one = [&](Loaded& l, vhx::HintMap* out) {
+  // `ws`: the CPU worker's graph buffers, kept from file to file.
+  auto expand_one = [&](Loaded& l, vhx::HintMap* out, vhx::CpuWorkspace* ws) {
     return guarded([&]() -> Status {
       *out = vhx::HintMap(l.hints.rows(), l.hints.cols());
       const vhx::ImageView iv = l.image.view();
-      return method == "graph"
-                 ? vhx::graph_expand(l.hints.view(), l.image.empty() ? nullptr : &iv, out->view(),
-                                     gopt, nullptr, backend)
-                 : vhx::linear_expand(l.hints.view(), out->view(), lopt, nullptr, backend);
+      const vhx::ImageView* image = l.image.empty() ? nullptr : &iv;
+      if (method != "graph")
+        return vhx::linear_expand(l.hints.view(), out->view(), lopt, nullptr, backend);
+      return ws != nullptr
+                 ? vhx::graph_expand(*ws, l.hints.view(), image, out->view(), gopt, nullptr)
+                 : vhx::graph_expand(l.hints.view(), image, out->view(), gopt, nullptr, backend);
     });
   };
 
@@ -270,10 +273,11 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     std::vector<std::thread> pool;
     for (long long t = 0; t < jobs_n; ++t) {
       pool.emplace_back([&] {
+        vhx::CpuWorkspace ws;
         for (std::size_t k; (k = next++) < jobs.size();) {
           Loaded l = load(k);
           vhx::HintMap out;
-          if (l.status.ok()) l.status = expand_one(l, &out);
+          if (l.status.ok()) l.status = expand_one(l, &out, &ws);
           if (!l.status.ok()) {
             report(jobs[k], l.status);
             ++done;

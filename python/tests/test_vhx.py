@@ -56,6 +56,38 @@ def test_batches_and_strided_views_equal_frame_by_frame():
     assert np.array_equal(vhx.graph_expand(t), vhx.graph_expand(np.ascontiguousarray(t)))
 
 
+def test_cpu_workspace_is_kept_per_thread_and_changes_no_result():
+    import threading
+    rng = np.random.default_rng(11)
+    big = random_hints(rng, (120, 160), 0.05)
+    small = random_hints(rng, (30, 40), 0.1)
+    vhx.release_cpu_workspace()
+    assert vhx.cpu_workspace_bytes() == 0
+    first = vhx.graph_expand(big, radius=12.0)
+    assert vhx.cpu_workspace_bytes() > 0
+    # From its second call on (when the sort's second array is kept too) a
+    # frame seen before grows nothing; a smaller frame in between keeps the
+    # larger buffers and leaves no trace in the results.
+    assert np.array_equal(vhx.graph_expand(big, radius=12.0), first)
+    held = vhx.cpu_workspace_bytes()
+    assert np.array_equal(vhx.graph_expand(small, radius=12.0),
+                          vhx.graph_expand(small.copy(), radius=12.0))
+    again = vhx.graph_expand(big, radius=12.0)
+    assert vhx.cpu_workspace_bytes() == held
+    assert np.array_equal(first, again)
+    # Another thread has a workspace of its own (empty until it expands).
+    seen = []
+    t = threading.Thread(target=lambda: seen.append(vhx.cpu_workspace_bytes()))
+    t.start()
+    t.join()
+    assert seen == [0]
+    vhx.release_cpu_workspace()
+    assert vhx.cpu_workspace_bytes() == 0
+    assert np.array_equal(vhx.graph_expand(big, radius=12.0), first)
+    # The spec's example after all that: a workspace never changes a result.
+    assert list(vhx.graph_expand(spec_example())[2, 5:10]) == [10.0, 11.0, 12.0, 13.0, 14.0]
+
+
 def test_linear_expand_options():
     h = np.zeros((16, 16), np.float32)
     h[2, 2], h[2, 6], h[6, 2] = 5.0, 6.0, 7.0

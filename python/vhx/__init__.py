@@ -26,7 +26,7 @@ from . import _vhx
 __all__ = [
     "graph_expand", "linear_expand", "downsample_hints", "gsm_modulate", "hint_search_range",
     "confidence_filter", "stereo", "read_hints", "write_hints", "read_image", "write_image",
-    "colorize", "cuda_available", "__version__",
+    "colorize", "cuda_available", "cpu_workspace_bytes", "release_cpu_workspace", "__version__",
 ]
 __version__ = _vhx.__version__
 cuda_available = _vhx.cuda_available
@@ -285,3 +285,16 @@ def colorize(hints, *, vmin=0.0, vmax=0.0):
     data, r, c = _vhx.colorize(d, float(vmin), float(vmax))
     del k
     return _np.frombuffer(data, dtype=_np.uint8).reshape(r, c, 3).copy()
+
+
+def cpu_workspace_bytes():
+    """Host memory held by this thread's CPU graph-expansion workspace. The CPU
+    backend keeps its buffers per thread from call to call, so repeated calls
+    on frames of one size allocate nothing; this says how much that is."""
+    return int(_vhx.cpu_workspace_bytes())
+
+
+def release_cpu_workspace():
+    """Frees this thread's CPU graph-expansion workspace (the next CPU call
+    grows it again)."""
+    _vhx.release_cpu_workspace()
