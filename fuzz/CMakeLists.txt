@@ -27,3 +27,10 @@ endif()
 
 vhx_fuzzer(fuzz_args fuzz_args.cpp ${PROJECT_SOURCE_DIR}/apps/vhx/args.cpp)
 target_link_libraries(fuzz_args PRIVATE vhx)
+
+# The expansions' CPU API with arbitrary arguments, against the tests' graph
+# oracle and a linear reference (fuzz_expand.cpp).
+vhx_fuzzer(fuzz_expand fuzz_expand.cpp)
+target_include_directories(fuzz_expand PRIVATE ${PROJECT_SOURCE_DIR}/core ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(fuzz_expand PRIVATE vhx)
+vhx_set_compile_flags(fuzz_expand)

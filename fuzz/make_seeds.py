@@ -84,3 +84,26 @@ put("fuzz_scenes", "pfm.tsv", "s\tl.png\tr.png\tgt.pfm\tpfm\n\ns2\t/abs/l.png\tr
 put("fuzz_args", "expand", "--hints\nh.csv\n--out\no.pfm\n--radius\n20\n--tiles\n8,16")
 put("fuzz_args", "flags", "--json\n--density\n5%\n--count\n560\n--in\na\n--in\nb\n--backend\ncuda")
 put("fuzz_args", "bad", "--radius\nnan\n--tiles\n8,,x\n--help")
+
+
+def expand_seed(rows, cols, frames, pad, cells, image=0, gsel=1, radius=7, lsel=2, tiles=(7, 15)):
+    """fuzz_expand's input (see its decoder): shape, then hint cells (a byte,
+    and a value byte for 200..235), image, colour seed, graph and linear
+    options."""
+    out = bytearray([2, rows - 1, cols - 1, frames - 1, pad])
+    for v in cells:
+        out += bytes([0]) if v == 0 else bytes([200, v])
+    out += bytes([image]) + struct.pack("<I", 12345) + bytes([gsel, radius, lsel]) + bytes(tiles)
+    return bytes(out)
+
+
+# The spec's worked example: H(2,5) = 10 and H(2,9) = 14 on a 5 x 12 map, R = 8.
+cells = [0] * 60
+cells[2 * 12 + 5], cells[2 * 12 + 9] = 19, 27
+put("fuzz_expand", "spec-example", expand_seed(5, 12, 1, 0, cells))
+# Denser stacks with padding, a colour image and 2D order; grey and no gate.
+for name, (rows, cols, frames, pad, image, gsel) in {
+        "colour-stack": (16, 20, 3, 1, 2, 33), "grey": (12, 9, 2, 2, 1, 16)}.items():
+    cells = [((r * 7 + c * 3 + f) % 5 == 0) * (1 + (r * 13 + c * 5) % 60)
+             for f in range(frames) for r in range(rows) for c in range(cols)]
+    put("fuzz_expand", name, expand_seed(rows, cols, frames, pad, cells, image, gsel, 9, 6, (4, 8)))
