@@ -171,10 +171,10 @@ py::dict graph_expand(const py::dict& hints_d, const py::object& image_d, const 
   const vhx::GraphOptions opt = graph_options(radius, tau, order);
   vhx::ExpandStats st;
   if (h.device == "cpu") {
+    const vhx::Backend b = backend_of(backend);  // may raise: before the GIL is let go
     vhx::Status s;
     {
       py::gil_scoped_release nogil;
-      const vhx::Backend b = backend_of(backend);
       s = b == vhx::Backend::kCpu
               ? vhx::graph_expand(cpu_workspace(), hv, has_image ? &iv : nullptr, ov, opt, &st)
               : vhx::graph_expand(hv, has_image ? &iv : nullptr, ov, opt, &st, b);

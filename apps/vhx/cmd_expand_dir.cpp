@@ -253,17 +253,17 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     if (!st.ok()) report(j, st);
     ++done;
   };
-  // `ws`: the CPU worker's graph buffers, kept from file to file.
-  auto expand_one = [&](Loaded& l, vhx::HintMap* out, vhx::CpuWorkspace* ws) {
+  // The per-file path runs on the CPU only; `ws` is its worker's graph
+  // buffers, kept from file to file.
+  auto expand_one = [&](Loaded& l, vhx::HintMap* out, vhx::CpuWorkspace& ws) {
     return guarded([&]() -> Status {
       *out = vhx::HintMap(l.hints.rows(), l.hints.cols());
       const vhx::ImageView iv = l.image.view();
-      const vhx::ImageView* image = l.image.empty() ? nullptr : &iv;
-      if (method != "graph")
-        return vhx::linear_expand(l.hints.view(), out->view(), lopt, nullptr, backend);
-      return ws != nullptr
-                 ? vhx::graph_expand(*ws, l.hints.view(), image, out->view(), gopt, nullptr)
-                 : vhx::graph_expand(l.hints.view(), image, out->view(), gopt, nullptr, backend);
+      return method == "graph"
+                 ? vhx::graph_expand(ws, l.hints.view(), l.image.empty() ? nullptr : &iv,
+                                     out->view(), gopt, nullptr)
+                 : vhx::linear_expand(l.hints.view(), out->view(), lopt, nullptr,
+                                      vhx::Backend::kCpu);
     });
   };
 
@@ -277,7 +277,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
         for (std::size_t k; (k = next++) < jobs.size();) {
           Loaded l = load(k);
           vhx::HintMap out;
-          if (l.status.ok()) l.status = expand_one(l, &out, &ws);
+          if (l.status.ok()) l.status = expand_one(l, &out, ws);
           if (!l.status.ok()) {
             report(jobs[k], l.status);
             ++done;
