@@ -42,6 +42,15 @@ struct CpuGraphScratch {
   std::vector<std::uint64_t> taken;         // a bit a pixel
   std::vector<std::uint64_t> sort_buffer;   // the radix sort's second array
   std::vector<std::uint32_t> sort_count;    // and its digit counts
+  std::vector<std::uint64_t> band_blocks;   // a band's nodes by column block
+  std::vector<std::uint32_t> members;       // one search's group of nodes
+  std::vector<std::uint32_t> band_a;        // a band's edges: i (in the band),
+  std::vector<std::uint32_t> band_j;        // j,
+  std::vector<std::uint64_t> band_key;      // rank key without the position
+  std::vector<std::uint32_t> band_slot;     // their counting sort by i
+  std::vector<std::uint32_t> band_order;    // the band's nodes, then edges, in order
+  std::vector<float> cand;                  // a group's candidates: rows, cols, d
+  std::vector<std::uint32_t> near;          // those near one member
   std::size_t bytes() const;                // the capacity held
 };
 

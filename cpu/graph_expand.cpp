@@ -8,6 +8,7 @@
 #endif
 #include <algorithm>
 #include <cfloat>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
@@ -208,6 +209,44 @@ void extract_nodes_into(ConstHintMapView hints, const ImageView* image, int fram
   }
 }
 
+namespace {
+
+// The block of pixels whose nodes share one k-d tree search (find_edges_kdtree),
+// for radius r = sqrt(r2): rows x 4 rows pixels, sized to hold about three
+// nodes at the frame's density (its nodes over their bounding rows and
+// columns) and at most 0.4 r rows high (the query's radius grows by the
+// group's spread, about 0.9 r at most for the block alone). No groups
+// (cols = 0) where a block would hold under 1.5 nodes: sparse keypoints
+// search node by node. A group whose farthest member lies over max_spread
+// (r) from the query, disparities included, searches node by node too.
+// On one core of the build VM, against a search a node: KITTI 1% LiDAR at
+// R = 20 (8 x 32 blocks) 9.7 -> 8.3 ms, 5% at R = 8 (3 x 12) 33 -> 26 ms,
+// 10% at R = 8 119 -> 100 ms; keypoint frames unchanged (no groups).
+struct GroupShape {
+  int rows;
+  int cols;  // 0: no groups
+  double max_spread;
+};
+
+GroupShape group_shape(float r2, const std::vector<NodeRef>& nodes) {
+  constexpr double kMembers = 3.0;  // the nodes a block should hold
+  constexpr double kRowsOfR = 0.4;  // the most rows a block has, over r
+  const double r = std::sqrt(static_cast<double>(r2));
+  GroupShape g{1, 0, r};
+  if (nodes.size() < 2) return g;
+  int cmax = 0;
+  for (const NodeRef& nd : nodes) cmax = std::max(cmax, nd.c);
+  const double area = (static_cast<double>(nodes.back().r) - nodes.front().r + 1.0) * (cmax + 1.0);
+  const double rho = static_cast<double>(nodes.size()) / area;
+  const double rows = std::floor(std::min(std::sqrt(kMembers / (4.0 * rho)), kRowsOfR * r));
+  if (!(rows >= 1.0) || rho * 4.0 * rows * rows < 0.5 * kMembers) return g;
+  g.rows = static_cast<int>(rows);
+  g.cols = 4 * g.rows;
+  return g;
+}
+
+}  // namespace
+
 // The tree works in float32 (8% faster than double on KITTI 1% LiDAR at
 // R = 20, one thread). A squared distance that overflows to inf (huge
 // disparities) is one the exact test rejects too (its dd^2 is the same
@@ -249,24 +288,175 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   out->i.reserve(out->i.size() + guess);
   out->j.reserve(out->j.size() + guess);
   out->key.reserve(out->key.size() + guess);
-  for (std::size_t a = 0; a < n; ++a) {
-    CollectWithin result(search_r2, static_cast<std::uint32_t>(a), &found);
-    const float query[3] = {points[3 * a], points[3 * a + 1], points[3 * a + 2]};
+  // One search serves a group of nodes: those of a block of kGroupRows x
+  // kGroupCols pixels (GroupShape). The query sits on the group's first row
+  // (the forward pruning then keeps every row a member's partner can lie
+  // on), at the middle of its columns and disparities, and its radius grows
+  // by the farthest member's distance from it, so that it proposes every
+  // partner of every member; the exact test then decides pair by pair. The
+  // members' edges are gathered a band of block rows at a time and put back
+  // in (i, j) order before they are numbered.
+  const GroupShape shape = group_shape(params.r2, nodes);
+  const double search_r = std::sqrt(static_cast<double>(search_r2));
+  std::vector<std::uint32_t>& members = sc.members;
+  std::vector<std::uint32_t>& band_a = sc.band_a;
+  std::vector<std::uint32_t>& band_j = sc.band_j;
+  std::vector<std::uint64_t>& band_key = sc.band_key;
+  std::vector<std::uint32_t>& slot = sc.band_slot;
+  std::vector<std::uint32_t>& order = sc.band_order;
+  std::vector<float>& cand = sc.cand;
+  std::vector<std::uint32_t>& near = sc.near;
+  auto search = [&](std::uint32_t after, const float query[3], float radius2) {
+    CollectWithin result(radius2, after, &found);
     found.clear();
     tree.findNeighbors(result, query, sp);
-    // In increasing j: edge positions then follow (i, j) order.
-    sort_after(static_cast<std::uint32_t>(a), &found, &window);
-    for (std::uint32_t b : found) {
-      const EdgeTest t = test_edge(nodes[a], nodes[b], params);
-      if (!t.pass) continue;
+    sort_after(after, &found, &window);  // in increasing j
+  };
+  auto emit = [&](std::uint32_t a, std::uint32_t b, const EdgeTest& t) {
+    if (count < budget) {
+      out->i.push_back(a);
+      out->j.push_back(b);
+      out->key.push_back(
+          edge_key(t, static_cast<std::uint32_t>(first_position + count), params.length2d));
+    }
+    ++count;
+  };
+  auto singles = [&](std::size_t from, std::size_t to) {  // a search a node
+    for (std::size_t a = from; a < to; ++a) {
+      const std::uint32_t a32 = static_cast<std::uint32_t>(a);
+      const float query[3] = {points[3 * a], points[3 * a + 1], points[3 * a + 2]};
+      search(a32, query, search_r2);
+      for (std::uint32_t b : found) {
+        const EdgeTest t = test_edge(nodes[a], nodes[b], params);
+        if (t.pass) emit(a32, b, t);
+      }
+    }
+  };
+  if (shape.cols == 0) {
+    singles(0, n);
+    return count;
+  }
+  for (std::size_t s = 0; s < n;) {
+    // The band of block rows that holds node s: nodes [s, e).
+    const int r0 = nodes[s].r - nodes[s].r % shape.rows;
+    std::size_t e = s;
+    while (e < n && nodes[e].r < r0 + shape.rows) ++e;
+    if (e - s == 1) {
+      singles(s, e);
+      s = e;
+      continue;
+    }
+    // The band's nodes by column block, each block's in increasing order.
+    std::vector<std::uint64_t>& blocks = sc.band_blocks;
+    blocks.resize(e - s);
+    bool shared = false;
+    for (std::size_t k = 0; k < e - s; ++k) {
+      const std::uint64_t block = static_cast<std::uint64_t>(nodes[s + k].c / shape.cols);
+      blocks[k] = block << 32 | static_cast<std::uint32_t>(s + k);
+    }
+    std::sort(blocks.begin(), blocks.end());
+    for (std::size_t k = 1; k < blocks.size() && !shared; ++k)
+      shared = (blocks[k] >> 32) == (blocks[k - 1] >> 32);
+    if (!shared) {  // no two nodes share a block
+      singles(s, e);
+      s = e;
+      continue;
+    }
+    band_a.clear();
+    band_j.clear();
+    band_key.clear();
+    for (std::size_t g = 0; g < blocks.size();) {
+      std::size_t h = g;
+      members.clear();
+      while (h < blocks.size() && (blocks[h] >> 32) == (blocks[g] >> 32))
+        members.push_back(static_cast<std::uint32_t>(blocks[h++]));
+      g = h;
+      // The query: the first member's row, the middle of the columns and
+      // disparities; the radius grows by the farthest member's distance.
+      const std::uint32_t first = members.front();
+      float cmin = points[3 * first + 1], cmax = cmin, dmin = points[3 * first + 2], dmax = dmin;
+      for (std::uint32_t m : members) {
+        cmin = std::min(cmin, points[3 * m + 1]);
+        cmax = std::max(cmax, points[3 * m + 1]);
+        dmin = std::min(dmin, points[3 * m + 2]);
+        dmax = std::max(dmax, points[3 * m + 2]);
+      }
+      const float query[3] = {points[3 * first], 0.5f * (cmin + cmax), 0.5f * dmin + 0.5f * dmax};
+      double spread = 0.0;
+      for (std::uint32_t m : members) {
+        const double dr = static_cast<double>(points[3 * m]) - query[0];
+        const double dc = static_cast<double>(points[3 * m + 1]) - query[1];
+        const double dd = static_cast<double>(points[3 * m + 2]) - query[2];
+        spread = std::max(spread, std::sqrt(dr * dr + dc * dc + dd * dd));
+      }
+      const bool grouped = members.size() > 1 && spread <= shape.max_spread;
+      const std::size_t searches = grouped ? 1 : members.size();
+      for (std::size_t q = 0; q < searches; ++q) {
+        std::uint32_t lo = members[q], hi = members[q];
+        if (grouped) {
+          const double r = (search_r + spread) * (1.0 + 1e-6) + 1e-4;
+          search(first, query, static_cast<float>(r * r));
+          hi = members.back();
+        } else {
+          const float own[3] = {points[3 * lo], points[3 * lo + 1], points[3 * lo + 2]};
+          search(lo, own, search_r2);
+        }
+        // The candidates' coordinates side by side, for a float pre-test:
+        // the group's search proposes several times a member's partners.
+        const std::size_t nf = found.size();
+        cand.resize(3 * nf);
+        float* cr = cand.data();
+        float* cc = cr + nf;
+        float* cd = cc + nf;
+        for (std::size_t k = 0; k < nf; ++k) {
+          cr[k] = points[3 * found[k]];
+          cc[k] = points[3 * found[k] + 1];
+          cd[k] = points[3 * found[k] + 2];
+        }
+        near.resize(nf);
+        std::size_t from = 0;
+        for (std::uint32_t a : members) {
+          if (a < lo || a > hi) continue;
+          while (from < nf && found[from] <= a) ++from;
+          // The squared distance in float32, in the exact test's order
+          // (q + dd^2) against the search's widened radius: it keeps every
+          // pair the test can accept, and the test decides.
+          const float ar = points[3 * a], ac = points[3 * a + 1], ad = points[3 * a + 2];
+          std::size_t kept = 0;
+          for (std::size_t k = from; k < nf; ++k) {
+            const float dr = cr[k] - ar, dc = cc[k] - ac, dd = cd[k] - ad;
+            const float d2 = (dr * dr + dc * dc) + dd * dd;
+            near[kept] = static_cast<std::uint32_t>(k);
+            kept += d2 <= search_r2 ? 1 : 0;
+          }
+          for (std::size_t x = 0; x < kept; ++x) {
+            const std::uint32_t b = found[near[x]];
+            const EdgeTest t = test_edge(nodes[a], nodes[b], params);
+            if (!t.pass) continue;
+            band_a.push_back(a - static_cast<std::uint32_t>(s));
+            band_j.push_back(b);
+            band_key.push_back(edge_key(t, 0, params.length2d));
+          }
+        }
+      }
+    }
+    // Back in (i, j) order: a stable counting sort by i (each node's edges
+    // were found in increasing j, all by one search).
+    slot.assign(e - s + 1, 0);
+    for (std::uint32_t a : band_a) ++slot[a + 1];
+    for (std::size_t k = 1; k < slot.size(); ++k) slot[k] += slot[k - 1];
+    order.resize(band_a.size());
+    for (std::size_t k = 0; k < band_a.size(); ++k)
+      order[slot[band_a[k]]++] = static_cast<std::uint32_t>(k);
+    for (std::uint32_t k : order) {
       if (count < budget) {
-        out->i.push_back(static_cast<std::uint32_t>(a));
-        out->j.push_back(b);
-        out->key.push_back(
-            edge_key(t, static_cast<std::uint32_t>(first_position + count), params.length2d));
+        out->i.push_back(band_a[k] + static_cast<std::uint32_t>(s));
+        out->j.push_back(band_j[k]);
+        out->key.push_back(band_key[k] | static_cast<std::uint32_t>(first_position + count));
       }
       ++count;
     }
+    s = e;
   }
   return count;
 }

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "oracle.h"
 #include "test_util.h"
 #include "vhx/eval.h"
 #include "vhx/io.h"
@@ -228,6 +229,49 @@ TEST(Hints, LidarSamplesTheValidGroundTruthAtTheDensity) {
   EXPECT_EQ(got, valid);
   o.density = 0.0;
   EXPECT_EQ(ev::lidar_hints(o)->make(ls, 3, &h2).code(), vhx::Code::kInvalidArgument);
+}
+
+// The k-d tree search shares one query among the nodes of a small block
+// where LiDAR-like hints are dense enough (find_edges_kdtree's groups): on
+// real KITTI and Middlebury ground truth at several densities and radii,
+// colour gate on and off, in both orders, it finds exactly the edges of the
+// brute-force search, numbered alike.
+TEST(Hints, KdTreeEdgesEqualTheBruteForceOnRealLidarHints) {
+  REQUIRE_DATA();
+  struct Run {
+    const char* scene;
+    double density;
+    float radius;
+  };
+  const Run runs[] = {{"kitti2015/000046_10", 0.01, 20.f},
+                      {"kitti2015/000046_10", 0.01, 8.f},
+                      {"kitti2015/000046_10", 0.03, 8.f},
+                      {"kitti2015/000046_10", 0.03, 4.5f},
+                      {"middlebury2014/Motorcycle_Q", 0.02, 12.f}};
+  for (const Run& run : runs) {
+    ev::LoadedScene ls;
+    ASSERT_TRUE(ev::load_scene(scene_named(run.scene), &ls).ok()) << run.scene;
+    ev::LidarOptions lo;
+    lo.density = run.density;
+    HintMap h;
+    ASSERT_TRUE(ev::lidar_hints(lo)->make(ls, 5, &h).ok());
+    const vhx::ImageView iv = ls.left.view();
+    for (int variant = 0; variant < 3; ++variant) {
+      vhx::GraphOptions o;
+      o.radius = run.radius;
+      o.order = variant == 2 ? vhx::EdgeOrder::kLength2d : vhx::EdgeOrder::kLength3d;
+      const vhx::ImageView* image = variant == 1 ? &iv : nullptr;
+      const auto p = vhx::detail::edge_params(o, image);
+      const auto nodes = vhx::detail::extract_nodes(h.view(), p.gate ? image : nullptr, 0);
+      vhx::detail::EdgeList tree, brute;
+      vhx_test::brute_force_edges(nodes, p, &brute);
+      const std::uint64_t n = vhx::detail::find_edges_kdtree(nodes, p, 0, ~0ull, &tree);
+      ASSERT_GT(brute.key.size(), nodes.size()) << run.scene;  // a dense graph
+      EXPECT_EQ(n, brute.key.size()) << run.scene << " R=" << run.radius << " variant " << variant;
+      EXPECT_TRUE(tree.i == brute.i && tree.j == brute.j && tree.key == brute.key)
+          << run.scene << " R=" << run.radius << " variant " << variant;
+    }
+  }
 }
 
 TEST(Hints, FilesByScene) {
