@@ -43,14 +43,9 @@ struct CpuGraphScratch {
   std::vector<std::uint64_t> sort_buffer;   // the radix sort's second array
   std::vector<std::uint32_t> sort_count;    // and its digit counts
   std::vector<std::uint64_t> band_blocks;   // a band's nodes by column block
-  std::vector<std::uint32_t> members;       // one search's group of nodes
-  std::vector<std::uint32_t> band_a;        // a band's edges: i (in the band),
-  std::vector<std::uint32_t> band_j;        // j,
-  std::vector<std::uint64_t> band_key;      // rank key without the position
-  std::vector<std::uint32_t> band_slot;     // their counting sort by i
-  std::vector<std::uint32_t> band_order;    // the band's nodes, then edges, in order
-  std::vector<float> cand;                  // a group's candidates: rows, cols, d
-  std::vector<std::uint32_t> near;          // those near one member
+  std::vector<std::uint32_t> pool;          // a band's candidates, group by group
+  std::vector<float> pool_at;               // and their (row, col, d)
+  std::vector<std::uint32_t> span;          // a node's range of the pool
   std::size_t bytes() const;                // the capacity held
 };
 

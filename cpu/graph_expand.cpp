@@ -288,24 +288,17 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   out->i.reserve(out->i.size() + guess);
   out->j.reserve(out->j.size() + guess);
   out->key.reserve(out->key.size() + guess);
-  // One search serves a group of nodes: those of a block of kGroupRows x
-  // kGroupCols pixels (GroupShape). The query sits on the group's first row
-  // (the forward pruning then keeps every row a member's partner can lie
-  // on), at the middle of its columns and disparities, and its radius grows
-  // by the farthest member's distance from it, so that it proposes every
-  // partner of every member; the exact test then decides pair by pair. The
-  // members' edges are gathered a band of block rows at a time and put back
-  // in (i, j) order before they are numbered.
+  // One search serves a group of nodes: those of a block of pixels
+  // (GroupShape). The query sits on the group's first row (the forward
+  // pruning then keeps every row a member's partner can lie on), at the
+  // middle of its columns and disparities, and its radius grows by the
+  // farthest member's distance from it, so that it proposes every partner of
+  // every member; the exact test then decides pair by pair. A band of block
+  // rows at a time: first its groups' searches, their candidates kept in a
+  // pool (a few hundred numbers), then its nodes in order, each against its
+  // group's candidates, so that edges come in (i, j) order as they are found.
   const GroupShape shape = group_shape(params.r2, nodes);
   const double search_r = std::sqrt(static_cast<double>(search_r2));
-  std::vector<std::uint32_t>& members = sc.members;
-  std::vector<std::uint32_t>& band_a = sc.band_a;
-  std::vector<std::uint32_t>& band_j = sc.band_j;
-  std::vector<std::uint64_t>& band_key = sc.band_key;
-  std::vector<std::uint32_t>& slot = sc.band_slot;
-  std::vector<std::uint32_t>& order = sc.band_order;
-  std::vector<float>& cand = sc.cand;
-  std::vector<std::uint32_t>& near = sc.near;
   auto search = [&](std::uint32_t after, const float query[3], float radius2) {
     CollectWithin result(radius2, after, &found);
     found.clear();
@@ -336,46 +329,55 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
     singles(0, n);
     return count;
   }
+  std::vector<std::uint64_t>& blocks = sc.band_blocks;  // (column block, node)
+  std::vector<std::uint32_t>& pool = sc.pool;           // the band's candidates
+  std::vector<float>& pool_at = sc.pool_at;             // and their (row, col, d)
+  std::vector<std::uint32_t>& span = sc.span;           // a node's pool range
   for (std::size_t s = 0; s < n;) {
     // The band of block rows that holds node s: nodes [s, e).
     const int r0 = nodes[s].r - nodes[s].r % shape.rows;
     std::size_t e = s;
     while (e < n && nodes[e].r < r0 + shape.rows) ++e;
-    if (e - s == 1) {
-      singles(s, e);
-      s = e;
-      continue;
-    }
-    // The band's nodes by column block, each block's in increasing order.
-    std::vector<std::uint64_t>& blocks = sc.band_blocks;
     blocks.resize(e - s);
-    bool shared = false;
     for (std::size_t k = 0; k < e - s; ++k) {
       const std::uint64_t block = static_cast<std::uint64_t>(nodes[s + k].c / shape.cols);
       blocks[k] = block << 32 | static_cast<std::uint32_t>(s + k);
     }
     std::sort(blocks.begin(), blocks.end());
+    bool shared = false;
     for (std::size_t k = 1; k < blocks.size() && !shared; ++k)
       shared = (blocks[k] >> 32) == (blocks[k - 1] >> 32);
-    if (!shared) {  // no two nodes share a block
+    if (!shared) {  // no two nodes share a block (one node, or sparse)
       singles(s, e);
       s = e;
       continue;
     }
-    band_a.clear();
-    band_j.clear();
-    band_key.clear();
+    pool.clear();
+    pool_at.clear();
+    span.resize(2 * (e - s));
+    auto keep = [&](std::uint32_t a, std::size_t begin) {  // a's candidates: pool[begin, end)
+      span[2 * (a - s)] = static_cast<std::uint32_t>(begin);
+      span[2 * (a - s) + 1] = static_cast<std::uint32_t>(pool.size());
+    };
+    auto add_found = [&]() {
+      const std::size_t begin = pool.size();
+      pool.insert(pool.end(), found.begin(), found.end());
+      for (std::uint32_t b : found) {
+        pool_at.push_back(points[3 * b]);
+        pool_at.push_back(points[3 * b + 1]);
+        pool_at.push_back(points[3 * b + 2]);
+      }
+      return begin;
+    };
     for (std::size_t g = 0; g < blocks.size();) {
-      std::size_t h = g;
-      members.clear();
-      while (h < blocks.size() && (blocks[h] >> 32) == (blocks[g] >> 32))
-        members.push_back(static_cast<std::uint32_t>(blocks[h++]));
-      g = h;
+      std::size_t h = g + 1;
+      while (h < blocks.size() && (blocks[h] >> 32) == (blocks[g] >> 32)) ++h;
       // The query: the first member's row, the middle of the columns and
       // disparities; the radius grows by the farthest member's distance.
-      const std::uint32_t first = members.front();
+      const std::uint32_t first = static_cast<std::uint32_t>(blocks[g]);
       float cmin = points[3 * first + 1], cmax = cmin, dmin = points[3 * first + 2], dmax = dmin;
-      for (std::uint32_t m : members) {
+      for (std::size_t k = g; k < h; ++k) {
+        const std::uint32_t m = static_cast<std::uint32_t>(blocks[k]);
         cmin = std::min(cmin, points[3 * m + 1]);
         cmax = std::max(cmax, points[3 * m + 1]);
         dmin = std::min(dmin, points[3 * m + 2]);
@@ -383,78 +385,46 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
       }
       const float query[3] = {points[3 * first], 0.5f * (cmin + cmax), 0.5f * dmin + 0.5f * dmax};
       double spread = 0.0;
-      for (std::uint32_t m : members) {
+      for (std::size_t k = g; k < h; ++k) {
+        const std::uint32_t m = static_cast<std::uint32_t>(blocks[k]);
         const double dr = static_cast<double>(points[3 * m]) - query[0];
         const double dc = static_cast<double>(points[3 * m + 1]) - query[1];
         const double dd = static_cast<double>(points[3 * m + 2]) - query[2];
         spread = std::max(spread, std::sqrt(dr * dr + dc * dc + dd * dd));
       }
-      const bool grouped = members.size() > 1 && spread <= shape.max_spread;
-      const std::size_t searches = grouped ? 1 : members.size();
-      for (std::size_t q = 0; q < searches; ++q) {
-        std::uint32_t lo = members[q], hi = members[q];
-        if (grouped) {
-          const double r = (search_r + spread) * (1.0 + 1e-6) + 1e-4;
-          search(first, query, static_cast<float>(r * r));
-          hi = members.back();
-        } else {
-          const float own[3] = {points[3 * lo], points[3 * lo + 1], points[3 * lo + 2]};
-          search(lo, own, search_r2);
-        }
-        // The candidates' coordinates side by side, for a float pre-test:
-        // the group's search proposes several times a member's partners.
-        const std::size_t nf = found.size();
-        cand.resize(3 * nf);
-        float* cr = cand.data();
-        float* cc = cr + nf;
-        float* cd = cc + nf;
-        for (std::size_t k = 0; k < nf; ++k) {
-          cr[k] = points[3 * found[k]];
-          cc[k] = points[3 * found[k] + 1];
-          cd[k] = points[3 * found[k] + 2];
-        }
-        near.resize(nf);
-        std::size_t from = 0;
-        for (std::uint32_t a : members) {
-          if (a < lo || a > hi) continue;
-          while (from < nf && found[from] <= a) ++from;
-          // The squared distance in float32, in the exact test's order
-          // (q + dd^2) against the search's widened radius: it keeps every
-          // pair the test can accept, and the test decides.
-          const float ar = points[3 * a], ac = points[3 * a + 1], ad = points[3 * a + 2];
-          std::size_t kept = 0;
-          for (std::size_t k = from; k < nf; ++k) {
-            const float dr = cr[k] - ar, dc = cc[k] - ac, dd = cd[k] - ad;
-            const float d2 = (dr * dr + dc * dc) + dd * dd;
-            near[kept] = static_cast<std::uint32_t>(k);
-            kept += d2 <= search_r2 ? 1 : 0;
-          }
-          for (std::size_t x = 0; x < kept; ++x) {
-            const std::uint32_t b = found[near[x]];
-            const EdgeTest t = test_edge(nodes[a], nodes[b], params);
-            if (!t.pass) continue;
-            band_a.push_back(a - static_cast<std::uint32_t>(s));
-            band_j.push_back(b);
-            band_key.push_back(edge_key(t, 0, params.length2d));
-          }
+      if (h - g > 1 && spread <= shape.max_spread) {
+        const double r = (search_r + spread) * (1.0 + 1e-6) + 1e-4;
+        search(first, query, static_cast<float>(r * r));
+        const std::size_t begin = add_found();
+        for (std::size_t k = g; k < h; ++k) keep(static_cast<std::uint32_t>(blocks[k]), begin);
+      } else {  // a search a member
+        for (std::size_t k = g; k < h; ++k) {
+          const std::uint32_t m = static_cast<std::uint32_t>(blocks[k]);
+          const float own[3] = {points[3 * m], points[3 * m + 1], points[3 * m + 2]};
+          search(m, own, search_r2);
+          keep(m, add_found());
         }
       }
+      g = h;
     }
-    // Back in (i, j) order: a stable counting sort by i (each node's edges
-    // were found in increasing j, all by one search).
-    slot.assign(e - s + 1, 0);
-    for (std::uint32_t a : band_a) ++slot[a + 1];
-    for (std::size_t k = 1; k < slot.size(); ++k) slot[k] += slot[k - 1];
-    order.resize(band_a.size());
-    for (std::size_t k = 0; k < band_a.size(); ++k)
-      order[slot[band_a[k]]++] = static_cast<std::uint32_t>(k);
-    for (std::uint32_t k : order) {
-      if (count < budget) {
-        out->i.push_back(band_a[k] + static_cast<std::uint32_t>(s));
-        out->j.push_back(band_j[k]);
-        out->key.push_back(band_key[k] | static_cast<std::uint32_t>(first_position + count));
+    // The band's nodes in order, each against its group's candidates after
+    // it: first a float32 pre-test of the squared distance, in the exact
+    // test's order (q + dd^2), against the search's widened radius (it keeps
+    // every pair the test can accept; a group's search proposes several
+    // times a member's partners), then the exact test.
+    for (std::size_t a = s; a < e; ++a) {
+      const std::uint32_t a32 = static_cast<std::uint32_t>(a);
+      std::size_t k = span[2 * (a - s)];
+      const std::size_t end = span[2 * (a - s) + 1];
+      while (k < end && pool[k] <= a32) ++k;
+      const float ar = points[3 * a], ac = points[3 * a + 1], ad = points[3 * a + 2];
+      for (; k < end; ++k) {
+        const float dr = pool_at[3 * k] - ar, dc = pool_at[3 * k + 1] - ac,
+                    dd = pool_at[3 * k + 2] - ad;
+        if ((dr * dr + dc * dc) + dd * dd > search_r2) continue;
+        const EdgeTest t = test_edge(nodes[a], nodes[pool[k]], params);
+        if (t.pass) emit(a32, pool[k], t);
       }
-      ++count;
     }
     s = e;
   }
@@ -575,7 +545,10 @@ std::size_t CpuGraphScratch::bytes() const {
   b += first.capacity() * sizeof(std::uint64_t) + points.capacity() * sizeof(float) +
        found.capacity() * sizeof(std::uint32_t) +
        (window.capacity() + taken.capacity() + sort_buffer.capacity()) * sizeof(std::uint64_t) +
-       sort_count.capacity() * sizeof(std::uint32_t);
+       sort_count.capacity() * sizeof(std::uint32_t) +
+       band_blocks.capacity() * sizeof(std::uint64_t) +
+       (pool.capacity() + span.capacity()) * sizeof(std::uint32_t) +
+       pool_at.capacity() * sizeof(float);
   return b;
 }
 
