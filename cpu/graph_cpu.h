@@ -1,6 +1,7 @@
 // vhx internal: the pieces of the CPU graph expansion, exposed to the tests.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -33,20 +34,21 @@ struct EdgeList {
 // vhx::CpuWorkspace) keeps its capacity, so a frame's work touches no fresh
 // pages once the buffers have grown to it.
 struct CpuGraphScratch {
-  std::vector<std::vector<NodeRef>> nodes;  // a list a frame
-  std::vector<EdgeList> edges;              // a list a frame
-  std::vector<std::uint64_t> first;         // a frame's first edge position
-  std::vector<float> points;                // the k-d tree's (row, col, d) points
-  std::vector<std::uint32_t> found;         // one query's candidates
-  std::vector<std::uint64_t> window;        // their bitmap sort
-  std::vector<std::uint64_t> taken;         // a bit a pixel
-  std::vector<std::uint64_t> sort_buffer;   // the radix sort's second array
-  std::vector<std::uint32_t> sort_count;    // and its digit counts
-  std::vector<std::uint64_t> band_blocks;   // a band's nodes by column block
-  std::vector<std::uint32_t> pool;          // a band's candidates, group by group
-  std::vector<float> pool_at;               // and their (row, col, d)
-  std::vector<std::uint32_t> span;          // a node's range of the pool
-  std::size_t bytes() const;                // the capacity held
+  std::vector<std::vector<NodeRef>> nodes;      // a list a frame
+  std::vector<EdgeList> edges;                  // a list a frame
+  std::vector<std::uint64_t> first;             // a frame's first edge position
+  std::vector<float> points;                    // the k-d tree's (row, col, d) points
+  std::vector<std::uint32_t> found;             // one query's candidates
+  std::vector<std::uint64_t> window;            // their bitmap sort
+  std::vector<std::uint64_t> taken;             // a bit a pixel
+  std::vector<std::uint64_t> sort_buffer;       // the radix sort's second array
+  std::vector<std::uint32_t> sort_count;        // and its digit counts
+  std::vector<std::uint64_t> band_blocks;       // a band's nodes by column block
+  std::vector<std::uint32_t> pool;              // a band's candidates, group by group
+  std::vector<float> pool_at;                   // and their (row, col, d)
+  std::vector<std::uint32_t> span;              // a node's range of the pool
+  std::size_t pool_cap = std::size_t{1} << 20;  // the most candidates a band keeps
+  std::size_t bytes() const;                    // the capacity held
 };
 
 // Appends to `out` every edge among `nodes` that passes the spec's test, found

@@ -333,11 +333,20 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   std::vector<std::uint32_t>& pool = sc.pool;           // the band's candidates
   std::vector<float>& pool_at = sc.pool_at;             // and their (row, col, d)
   std::vector<std::uint32_t>& span = sc.span;           // a node's pool range
+  // A band whose candidates outgrow sc.pool_cap (huge radii on dense
+  // hints) is searched node by node instead, and so is the rest of the
+  // frame: the pool never holds more than the cap and one search's list.
+  bool grouping = true;
   for (std::size_t s = 0; s < n;) {
     // The band of block rows that holds node s: nodes [s, e).
     const int r0 = nodes[s].r - nodes[s].r % shape.rows;
     std::size_t e = s;
     while (e < n && nodes[e].r < r0 + shape.rows) ++e;
+    if (!grouping) {
+      singles(s, e);
+      s = e;
+      continue;
+    }
     blocks.resize(e - s);
     for (std::size_t k = 0; k < e - s; ++k) {
       const std::uint64_t block = static_cast<std::uint64_t>(nodes[s + k].c / shape.cols);
@@ -406,6 +415,15 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
         }
       }
       g = h;
+      if (pool.size() > sc.pool_cap) break;
+    }
+    if (pool.size() > sc.pool_cap) {
+      grouping = false;
+      pool.clear();
+      pool_at.clear();
+      singles(s, e);
+      s = e;
+      continue;
     }
     // The band's nodes in order, each against its group's candidates after
     // it: first a float32 pre-test of the squared distance, in the exact

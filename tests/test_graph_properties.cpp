@@ -80,6 +80,42 @@ TEST(GraphProperties, KdTreeFindsExactlyTheBruteForceEdges) {
 // The k-d tree works in float32: on disparities from 1e-30 to 3e38,
 // clustered where their squares and differences overflow float32, it still
 // finds exactly the brute-force edges.
+// Dense hints share searches a block of nodes at a time (find_edges_kdtree's
+// groups); a band whose candidates outgrow the pool's cap, and every band
+// after it, search node by node. Whatever the cap (none, mid-frame, the
+// first band), the edges are the brute force's.
+TEST(GraphProperties, KdTreeGroupsFallBackNodeByNodeAtThePoolCap) {
+  std::mt19937 rng(2468);
+  // (density, radius): blocks of 1 x 4, 3 x 12 and 6 x 24 pixels.
+  const std::pair<double, float> runs[] = {{0.5, 5.f},   {0.5, 9.f},   {0.05, 9.f},
+                                           {0.05, 16.f}, {0.02, 16.f}, {0.02, 20.f}};
+  for (int trial = 0; trial < 6; ++trial) {
+    HintMap h = vhx_test::random_hints(rng, 70, 110, runs[trial].first);
+    GraphOptions o;
+    o.radius = runs[trial].second;
+    const auto p = vhx::detail::edge_params(o, nullptr);
+    const auto nodes = vhx::detail::extract_nodes(h.view(), nullptr, 0);
+    vhx::detail::EdgeList brute;
+    vhx_test::brute_force_edges(nodes, p, &brute);
+    std::size_t most = 0;
+    for (std::size_t cap :
+         {std::size_t{1} << 30, std::size_t{4000}, std::size_t{300}, std::size_t{0}}) {
+      vhx::detail::CpuGraphScratch sc;
+      sc.pool_cap = cap;
+      vhx::detail::EdgeList tree;
+      const std::uint64_t n = vhx::detail::find_edges_kdtree(nodes, p, 0, ~0ull, &tree, &sc);
+      ASSERT_EQ(n, brute.key.size()) << "trial " << trial << " cap " << cap;
+      ASSERT_EQ(tree.i, brute.i) << "trial " << trial << " cap " << cap;
+      ASSERT_EQ(tree.j, brute.j);
+      ASSERT_EQ(tree.key, brute.key);
+      // The groups ran (their pool grew) unless the cap stopped them.
+      if (cap == (std::size_t{1} << 30)) most = sc.pool.capacity();
+      if (cap == 0) EXPECT_LT(sc.pool.capacity(), most) << "trial " << trial;
+    }
+    EXPECT_GT(most, 0u) << "no groups in trial " << trial;
+  }
+}
+
 TEST(GraphProperties, KdTreeFindsTheEdgesOfHugeDisparities) {
   std::mt19937 rng(4321);
   std::uniform_real_distribution<float> u(0.f, 1.f);
