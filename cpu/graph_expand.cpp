@@ -217,22 +217,20 @@ namespace {
 // columns) and at most 0.4 r rows high (the query's radius grows by the
 // group's spread, about 0.9 r at most for the block alone). No groups
 // (cols = 0) where a block would hold under 1.5 nodes: sparse keypoints
-// search node by node. A group whose farthest member lies over max_spread
-// (r) from the query, disparities included, searches node by node too.
-// On one core of the build VM, against a search a node: KITTI 1% LiDAR at
-// R = 20 (8 x 32 blocks) 9.7 -> 8.3 ms, 5% at R = 8 (3 x 12) 33 -> 26 ms,
-// 10% at R = 8 119 -> 100 ms; keypoint frames unchanged (no groups).
+// search node by node. (A group whose farthest member lies over r from the
+// query, disparities included, searches node by node too.) Measured against
+// a search a node in bench/README.md (nineteenth session): KITTI 1% LiDAR at
+// R = 20 (8 x 32 blocks) about 10% faster, 5% at R = 8 (3 x 12) 14-20%.
 struct GroupShape {
   int rows;
   int cols;  // 0: no groups
-  double max_spread;
 };
 
 GroupShape group_shape(float r2, const std::vector<NodeRef>& nodes) {
   constexpr double kMembers = 3.0;  // the nodes a block should hold
   constexpr double kRowsOfR = 0.4;  // the most rows a block has, over r
   const double r = std::sqrt(static_cast<double>(r2));
-  GroupShape g{1, 0, r};
+  GroupShape g{1, 0};
   if (nodes.size() < 2) return g;
   int cmax = 0;
   for (const NodeRef& nd : nodes) cmax = std::max(cmax, nd.c);
@@ -299,6 +297,7 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   // group's candidates, so that edges come in (i, j) order as they are found.
   const GroupShape shape = group_shape(params.r2, nodes);
   const double search_r = std::sqrt(static_cast<double>(search_r2));
+  const double max_spread = std::sqrt(static_cast<double>(params.r2));  // R
   auto search = [&](std::uint32_t after, const float query[3], float radius2) {
     CollectWithin result(radius2, after, &found);
     found.clear();
@@ -335,7 +334,7 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   std::vector<std::uint32_t>& span = sc.span;           // a node's pool range
   // A band whose candidates outgrow sc.pool_cap (huge radii on dense
   // hints) is searched node by node instead, and so is the rest of the
-  // frame: the pool never holds more than the cap and one search's list.
+  // frame: the pool never holds more than the cap and one group's lists.
   bool grouping = true;
   for (std::size_t s = 0; s < n;) {
     // The band of block rows that holds node s: nodes [s, e).
@@ -401,7 +400,7 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
         const double dd = static_cast<double>(points[3 * m + 2]) - query[2];
         spread = std::max(spread, std::sqrt(dr * dr + dc * dc + dd * dd));
       }
-      if (h - g > 1 && spread <= shape.max_spread) {
+      if (h - g > 1 && spread <= max_spread) {
         const double r = (search_r + spread) * (1.0 + 1e-6) + 1e-4;
         search(first, query, static_cast<float>(r * r));
         const std::size_t begin = add_found();

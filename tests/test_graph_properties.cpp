@@ -77,9 +77,6 @@ TEST(GraphProperties, KdTreeFindsExactlyTheBruteForceEdges) {
   }
 }
 
-// The k-d tree works in float32: on disparities from 1e-30 to 3e38,
-// clustered where their squares and differences overflow float32, it still
-// finds exactly the brute-force edges.
 // Dense hints share searches a block of nodes at a time (find_edges_kdtree's
 // groups); a band whose candidates outgrow the pool's cap, and every band
 // after it, search node by node. Whatever the cap (none, mid-frame, the
@@ -116,6 +113,9 @@ TEST(GraphProperties, KdTreeGroupsFallBackNodeByNodeAtThePoolCap) {
   }
 }
 
+// The k-d tree works in float32: on disparities from 1e-30 to 3e38,
+// clustered where their squares and differences overflow float32, it still
+// finds exactly the brute-force edges.
 TEST(GraphProperties, KdTreeFindsTheEdgesOfHugeDisparities) {
   std::mt19937 rng(4321);
   std::uniform_real_distribution<float> u(0.f, 1.f);
