@@ -30,6 +30,13 @@ struct EdgeList {
   }
 };
 
+// A pixel that an edge has won, to be written: row, column and the value the
+// edge draws there.
+struct StagedPixel {
+  int r, c;
+  float v;
+};
+
 // Every buffer of a CPU graph expansion; one kept from call to call (in a
 // vhx::CpuWorkspace) keeps its capacity, so a frame's work touches no fresh
 // pages once the buffers have grown to it.
@@ -41,6 +48,9 @@ struct CpuGraphScratch {
   std::vector<std::uint32_t> found;             // one query's candidates
   std::vector<std::uint64_t> window;            // their bitmap sort
   std::vector<std::uint64_t> taken;             // a bit a pixel
+  std::vector<std::uint8_t> tile_taken;         // taken pixels a 4 x 4 tile
+  std::vector<std::uint64_t> tile_full;         // a bit a tile all taken
+  std::vector<StagedPixel> staged;              // pixels won, not yet written
   std::vector<std::uint64_t> sort_buffer;       // the radix sort's second array
   std::vector<std::uint32_t> sort_count;        // and its digit counts
   std::vector<std::uint64_t> band_blocks;       // a band's nodes by column block

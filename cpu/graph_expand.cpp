@@ -491,26 +491,97 @@ void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buf
   }
 }
 
-std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges,
-                              std::uint64_t first_position, HintMapView out,
-                              CpuGraphScratch* scratch) {
-  CpuGraphScratch local;
-  CpuGraphScratch& sc = scratch != nullptr ? *scratch : local;
-  // Process edges in rank order (the keys sorted in place); the position in
-  // the low bits finds the edge.
-  const EdgeList& list = *edges;
-  sort_keys(&edges->key, &sc.sort_buffer, &sc.sort_count);
-  // Which pixels are taken (an input hint, or won by a shorter edge), a bit
-  // each: a frame's bits stay in the cache where its floats do not.
+namespace {
+
+// Which 4 x 4 tiles of a map have every pixel taken, a bit a tile in rows of
+// 64-tile words, from a count of taken pixels a tile (pixels past the map's
+// edge count as taken). The counts may lag the taken bits (staged pixels are
+// counted when written): a tile reads full only once all its pixels are.
+class FullTiles {
+ public:
+  FullTiles(std::vector<std::uint8_t>& counts, std::vector<std::uint64_t>& bits)
+      : counts_(counts), bits_(bits) {}
+
+  void reset(int rows, int cols) {
+    const std::size_t r = static_cast<std::size_t>(rows), c = static_cast<std::size_t>(cols);
+    tile_cols_ = (c + 3) / 4;
+    words_ = (tile_cols_ + 63) / 64;
+    const std::size_t tile_rows = (r + 3) / 4;
+    counts_.assign(tile_rows * tile_cols_, 0);
+    bits_.assign(tile_rows * words_, 0);
+    const std::size_t last_c = c % 4, last_r = r % 4;  // pixels in a last, partial tile
+    for (std::size_t t = 0; t < tile_rows && last_c != 0; ++t)
+      counts_[t * tile_cols_ + tile_cols_ - 1] = static_cast<std::uint8_t>(4 * (4 - last_c));
+    for (std::size_t u = 0; u < tile_cols_ && last_r != 0; ++u) {
+      const std::size_t w = u + 1 == tile_cols_ && last_c != 0 ? last_c : 4;
+      counts_[(tile_rows - 1) * tile_cols_ + u] = static_cast<std::uint8_t>(16 - last_r * w);
+    }
+  }
+  // Counts pixel (r, c) taken; once per pixel.
+  void mark(int r, int c) {
+    const std::size_t tr = static_cast<std::size_t>(r) >> 2, tc = static_cast<std::size_t>(c) >> 2;
+    if (++counts_[tr * tile_cols_ + tc] == 16) bits_[tr * words_ + (tc >> 6)] |= 1ull << (tc & 63);
+  }
+  // Whether every tile that holds a pixel of rows [r0, r1] x cols [c0, c1] is full.
+  bool all(int r0, int r1, int c0, int c1) const {
+    const std::size_t t0 = static_cast<std::size_t>(c0) >> 2,
+                      t1 = static_cast<std::size_t>(c1) >> 2;
+    for (std::size_t tr = static_cast<std::size_t>(r0) >> 2;
+         tr <= static_cast<std::size_t>(r1) >> 2; ++tr) {
+      const std::uint64_t* row = &bits_[tr * words_];
+      for (std::size_t w = t0 >> 6; w <= t1 >> 6; ++w) {
+        const std::size_t lo = w == t0 >> 6 ? t0 & 63 : 0, hi = w == t1 >> 6 ? t1 & 63 : 63;
+        const std::uint64_t mask = (~0ull >> (63 - hi)) & (~0ull << lo);
+        if ((row[w] & mask) != mask) return false;
+      }
+    }
+    return true;
+  }
+
+ private:
+  std::vector<std::uint8_t>& counts_;
+  std::vector<std::uint64_t>& bits_;
+  std::size_t tile_cols_ = 0, words_ = 0;
+};
+
+// Draws the edges of `list` in the order of its sorted keys into `out`, over
+// the taken bits of `taken`; returns the pixels filled. kDense: the frame
+// has an edge or more for every 16 pixels (dense hints). Then most edges
+// find every pixel of their line taken already (61% of KITTI 1% LiDAR's at
+// R = 20, 80% of 5% LiDAR's at R = 8), and FullTiles skips those without a
+// step; and the steps do not branch on the bit, which mispredicts at every
+// change between taken and free pixels: every step sets its pixel's bit and
+// stages the pixel and its value, and the next step's stage overwrites it
+// unless the bit was clear (KITTI 1% LiDAR at R = 20 and 5% at R = 20 are
+// 6-8% and 12-24% faster so; bench/README.md). Keypoint frames (an edge for
+// every 300 pixels) would only pay for the tiles' bookkeeping and a value
+// computed at every step, and keep the plain loop.
+template <bool kDense>
+std::uint64_t draw_edges(const std::vector<NodeRef>& nodes, const EdgeList& list,
+                         std::uint64_t first_position, HintMapView out,
+                         std::vector<std::uint64_t>& taken, CpuGraphScratch& sc) {
   const std::size_t cols = static_cast<std::size_t>(out.cols);
-  std::vector<std::uint64_t>& taken = sc.taken;
-  taken.assign((static_cast<std::size_t>(out.rows) * cols + 63) / 64, 0);
-  for (const NodeRef& nd : nodes) {
-    const std::size_t p = static_cast<std::size_t>(nd.r) * cols + static_cast<std::size_t>(nd.c);
-    taken[p >> 6] |= 1ull << (p & 63);
+  const std::size_t count = list.key.size();
+  FullTiles full(sc.tile_taken, sc.tile_full);
+  if (kDense) {
+    full.reset(out.rows, out.cols);
+    for (const NodeRef& nd : nodes) full.mark(nd.r, nd.c);
   }
   std::uint64_t filled = 0;
-  const std::size_t count = list.key.size();
+  // The staged pixels are written when the buffer cannot hold the next
+  // edge's steps, and at the end.
+  std::vector<StagedPixel>& stage = sc.staged;
+  if (kDense && stage.size() < 1024) stage.resize(1024);
+  std::size_t staged = 0;
+  auto flush = [&] {
+    for (std::size_t i = 0; i < staged; ++i) {
+      const StagedPixel& s = stage[i];
+      out.row(s.r)[s.c] = s.v;
+      full.mark(s.r, s.c);
+    }
+    filled += staged;
+    staged = 0;
+  };
   // The keys are in rank order, so the edges they name are scattered over
   // the lists: fetch an edge's ends a few edges ahead of its turn.
   constexpr std::size_t kAhead = 16;
@@ -528,6 +599,19 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
     const int dc = b.c - a.c;
     const int n = std::max(std::abs(dr), std::abs(dc));
     const float dd = fsub(b.d, a.d);
+    if (kDense) {
+      // The line's pixels lie in the box its ends span (each offset runs
+      // monotonically from 0 to the end's). The box has about n/4 tile
+      // rows: for a long line (n > 1024, a radius that large) the test
+      // could cost more than the steps.
+      if (n <= 1024 &&
+          full.all(std::min(a.r, b.r), std::max(a.r, b.r), std::min(a.c, b.c), std::max(a.c, b.c)))
+        continue;
+      if (staged + static_cast<std::size_t>(n) > stage.size()) {
+        flush();
+        if (static_cast<std::size_t>(n) > stage.size()) stage.resize(static_cast<std::size_t>(n));
+      }
+    }
     // The digital line of the spec, floor((2*m*d + n) / (2*n)), walked
     // without a division per step (MinorAxisWalker; tests/test_math.cpp
     // checks it against the formula for every line up to n = 300, and the
@@ -538,13 +622,46 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
       const int c = a.c + wc.next();
       const std::size_t p = static_cast<std::size_t>(r) * cols + static_cast<std::size_t>(c);
       const std::uint64_t bit = 1ull << (p & 63);
-      if (taken[p >> 6] & bit) continue;
-      taken[p >> 6] |= bit;
-      out.row(r)[c] = line_value(a.d, dd, m, n);
-      ++filled;
+      std::uint64_t& word = taken[p >> 6];
+      if (kDense) {
+        const std::uint64_t was = word;
+        word = was | bit;
+        stage[staged] = StagedPixel{r, c, line_value(a.d, dd, m, n)};
+        staged += (was & bit) == 0 ? 1 : 0;
+      } else {
+        if (word & bit) continue;
+        word |= bit;
+        out.row(r)[c] = line_value(a.d, dd, m, n);
+        ++filled;
+      }
     }
   }
+  if (kDense) flush();
   return filled;
+}
+
+}  // namespace
+
+std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges,
+                              std::uint64_t first_position, HintMapView out,
+                              CpuGraphScratch* scratch) {
+  CpuGraphScratch local;
+  CpuGraphScratch& sc = scratch != nullptr ? *scratch : local;
+  // Process edges in rank order (the keys sorted in place); the position in
+  // the low bits finds the edge.
+  sort_keys(&edges->key, &sc.sort_buffer, &sc.sort_count);
+  // Which pixels are taken (an input hint, or won by a shorter edge), a bit
+  // each: a frame's bits stay in the cache where its floats do not.
+  const std::size_t cols = static_cast<std::size_t>(out.cols);
+  std::vector<std::uint64_t>& taken = sc.taken;
+  taken.assign((static_cast<std::size_t>(out.rows) * cols + 63) / 64, 0);
+  for (const NodeRef& nd : nodes) {
+    const std::size_t p = static_cast<std::size_t>(nd.r) * cols + static_cast<std::size_t>(nd.c);
+    taken[p >> 6] |= 1ull << (p & 63);
+  }
+  if (edges->key.size() * 16 >= static_cast<std::size_t>(out.rows) * cols)
+    return draw_edges<true>(nodes, *edges, first_position, out, taken, sc);
+  return draw_edges<false>(nodes, *edges, first_position, out, taken, sc);
 }
 
 Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
@@ -562,7 +679,8 @@ std::size_t CpuGraphScratch::bytes() const {
   b += first.capacity() * sizeof(std::uint64_t) + points.capacity() * sizeof(float) +
        found.capacity() * sizeof(std::uint32_t) +
        (window.capacity() + taken.capacity() + sort_buffer.capacity()) * sizeof(std::uint64_t) +
-       sort_count.capacity() * sizeof(std::uint32_t) +
+       sort_count.capacity() * sizeof(std::uint32_t) + staged.capacity() * sizeof(StagedPixel) +
+       tile_taken.capacity() + tile_full.capacity() * sizeof(std::uint64_t) +
        band_blocks.capacity() * sizeof(std::uint64_t) +
        (pool.capacity() + span.capacity()) * sizeof(std::uint32_t) +
        pool_at.capacity() * sizeof(float);

@@ -274,6 +274,42 @@ TEST(Hints, KdTreeEdgesEqualTheBruteForceOnRealLidarHints) {
   }
 }
 
+// On dense real hints the CPU rasteriser skips the edges whose pixels all lie
+// in fully taken 4 x 4 tiles (rasterise_edges' FullTiles, taken where a
+// frame has at least one edge for every 16 pixels); KITTI (1242 x 375) and
+// Motorcycle (741 x 497) both end in partial tiles. The expansion still
+// equals the spec's per-pixel minimum-key oracle bit for bit.
+TEST(Hints, GraphExpansionEqualsTheOracleOnRealLidarHints) {
+  REQUIRE_DATA();
+  struct Run {
+    const char* scene;
+    double density;
+    float radius;
+    bool gate;
+  };
+  const Run runs[] = {{"kitti2015/000046_10", 0.01, 20.f, false},
+                      {"kitti2015/000046_10", 0.02, 8.f, true},
+                      {"middlebury2014/Motorcycle_Q", 0.02, 12.f, true}};
+  for (const Run& run : runs) {
+    ev::LoadedScene ls;
+    ASSERT_TRUE(ev::load_scene(scene_named(run.scene), &ls).ok()) << run.scene;
+    ev::LidarOptions lo;
+    lo.density = run.density;
+    HintMap h;
+    ASSERT_TRUE(ev::lidar_hints(lo)->make(ls, 7, &h).ok());
+    vhx::GraphOptions o;
+    o.radius = run.radius;
+    vhx::ExpandStats want, got;
+    const HintMap oracle = vhx_test::oracle_expand(h, run.gate ? &ls.left : nullptr, o, &want);
+    HintMap out(h.rows(), h.cols());
+    const vhx::ImageView iv = ls.left.view();
+    ASSERT_TRUE(vhx::graph_expand(h.view(), run.gate ? &iv : nullptr, out.view(), o, &got).ok());
+    ASSERT_GE(got.edges * 16, static_cast<std::uint64_t>(h.rows()) * h.cols()) << run.scene;
+    EXPECT_EQ(got, want) << run.scene << " R=" << run.radius;
+    EXPECT_TRUE(vhx_test::SameBits(out.view(), oracle.view())) << run.scene << " R=" << run.radius;
+  }
+}
+
 TEST(Hints, FilesByScene) {
   Tmp t;
   ev::LoadedScene ls;
