@@ -57,7 +57,7 @@ struct CpuGraphScratch {
   std::vector<std::uint32_t> pool;              // a band's candidates, group by group
   std::vector<float> pool_at;                   // and their (row, col, d)
   std::vector<std::uint32_t> span;              // a node's range of the pool
-  std::vector<std::uint32_t> near;              // its candidates the pre-test keeps
+  std::vector<std::uint32_t> kept;              // those the pre-test keeps
   std::size_t pool_cap = std::size_t{1} << 20;  // the most candidates a band keeps
   std::size_t bytes() const;                    // the capacity held
 };

@@ -332,9 +332,9 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   std::vector<std::uint32_t>& pool = sc.pool;           // the band's candidates
   std::vector<float>& pool_at = sc.pool_at;             // and their (row, col, d)
   std::vector<std::uint32_t>& span = sc.span;           // a node's pool range
-  std::vector<std::uint32_t>& near = sc.near;           // a node's pre-tested ones
-  constexpr std::size_t kNear = 256;
-  if (near.size() < kNear) near.resize(kNear);
+  std::vector<std::uint32_t>& kept = sc.kept;           // a node's pre-tested ones
+  constexpr std::size_t kKept = 256;
+  if (kept.size() < kKept) kept.resize(kKept);
   // A band whose candidates outgrow sc.pool_cap (huge radii on dense
   // hints) is searched node by node instead, and so is the rest of the
   // frame: the pool never holds more than the cap and one group's lists.
@@ -433,7 +433,7 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
     // every pair the test can accept; a group's search proposes several
     // times a member's partners), then the exact test. The pre-test keeps
     // about half the candidates on LiDAR-like hints: it compacts them,
-    // kNear at a time, without a branch (4% faster on KITTI 1% LiDAR at
+    // kKept at a time, without a branch (7% faster on KITTI 1% LiDAR at
     // R = 20 than branching on it; bench/README.md), and the exact test
     // runs on those kept.
     for (std::size_t a = s; a < e; ++a) {
@@ -443,17 +443,17 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
       while (k < end && pool[k] <= a32) ++k;
       const float ar = points[3 * a], ac = points[3 * a + 1], ad = points[3 * a + 2];
       while (k < end) {
-        const std::size_t stop = std::min(end, k + kNear);
+        const std::size_t stop = std::min(end, k + kKept);
         std::size_t nb = 0;
         for (; k < stop; ++k) {
           const float dr = pool_at[3 * k] - ar, dc = pool_at[3 * k + 1] - ac,
                       dd = pool_at[3 * k + 2] - ad;
-          near[nb] = pool[k];
+          kept[nb] = pool[k];
           nb += (dr * dr + dc * dc) + dd * dd > search_r2 ? 0 : 1;
         }
         for (std::size_t x = 0; x < nb; ++x) {
-          const EdgeTest t = test_edge(nodes[a], nodes[near[x]], params);
-          if (t.pass) emit(a32, near[x], t);
+          const EdgeTest t = test_edge(nodes[a], nodes[kept[x]], params);
+          if (t.pass) emit(a32, kept[x], t);
         }
       }
     }
@@ -696,7 +696,7 @@ std::size_t CpuGraphScratch::bytes() const {
        sort_count.capacity() * sizeof(std::uint32_t) + staged.capacity() * sizeof(StagedPixel) +
        tile_taken.capacity() + tile_full.capacity() * sizeof(std::uint64_t) +
        band_blocks.capacity() * sizeof(std::uint64_t) +
-       (pool.capacity() + span.capacity() + near.capacity()) * sizeof(std::uint32_t) +
+       (pool.capacity() + span.capacity() + kept.capacity()) * sizeof(std::uint32_t) +
        pool_at.capacity() * sizeof(float);
   return b;
 }
