@@ -78,6 +78,14 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
 void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buffer = nullptr,
                std::vector<std::uint32_t>* count = nullptr);
 
+// Whether rasterise_edges draws a frame of `edges` edges over rows x cols
+// pixels as a dense one (an edge or more for every 16 pixels): skipping the
+// edges that lie in fully taken 4 x 4 tiles, with steps that do not branch
+// on the taken bit.
+inline bool rasterises_dense(std::uint64_t edges, int rows, int cols) {
+  return edges * 16 >= static_cast<std::uint64_t>(rows) * static_cast<std::uint64_t>(cols);
+}
+
 // Draws the edges of `edges` (as find_edges_kdtree stores them) into `out`
 // (frame 0, holding the sanitised input: 0 but at the nodes), shortest rank
 // first, into pixels that are neither a node nor drawn by an earlier edge;

@@ -673,7 +673,7 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
     const std::size_t p = static_cast<std::size_t>(nd.r) * cols + static_cast<std::size_t>(nd.c);
     taken[p >> 6] |= 1ull << (p & 63);
   }
-  if (edges->key.size() * 16 >= static_cast<std::size_t>(out.rows) * cols)
+  if (rasterises_dense(edges->key.size(), out.rows, out.cols))
     return draw_edges<true>(nodes, *edges, first_position, out, taken, sc);
   return draw_edges<false>(nodes, *edges, first_position, out, taken, sc);
 }

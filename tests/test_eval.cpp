@@ -304,7 +304,7 @@ TEST(Hints, GraphExpansionEqualsTheOracleOnRealLidarHints) {
     HintMap out(h.rows(), h.cols());
     const vhx::ImageView iv = ls.left.view();
     ASSERT_TRUE(vhx::graph_expand(h.view(), run.gate ? &iv : nullptr, out.view(), o, &got).ok());
-    ASSERT_GE(got.edges * 16, static_cast<std::uint64_t>(h.rows()) * h.cols()) << run.scene;
+    ASSERT_TRUE(vhx::detail::rasterises_dense(got.edges, h.rows(), h.cols())) << run.scene;
     EXPECT_EQ(got, want) << run.scene << " R=" << run.radius;
     EXPECT_TRUE(vhx_test::SameBits(out.view(), oracle.view())) << run.scene << " R=" << run.radius;
   }
