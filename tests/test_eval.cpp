@@ -231,6 +231,19 @@ TEST(Hints, LidarSamplesTheValidGroundTruthAtTheDensity) {
   EXPECT_EQ(ev::lidar_hints(o)->make(ls, 3, &h2).code(), vhx::Code::kInvalidArgument);
 }
 
+// Loads the named scene into *ls and samples LiDAR-like hints of it at
+// `density` with `seed` into *h.
+::testing::AssertionResult lidar_hints_of(const char* scene, double density, std::uint64_t seed,
+                                          ev::LoadedScene* ls, HintMap* h) {
+  const vhx::Status loaded = ev::load_scene(scene_named(scene), ls);
+  if (!loaded.ok()) return ::testing::AssertionFailure() << scene << ": " << loaded.message();
+  ev::LidarOptions lo;
+  lo.density = density;
+  const vhx::Status made = ev::lidar_hints(lo)->make(*ls, seed, h);
+  if (!made.ok()) return ::testing::AssertionFailure() << scene << ": " << made.message();
+  return ::testing::AssertionSuccess();
+}
+
 // The k-d tree search shares one query among the nodes of a small block
 // where LiDAR-like hints are dense enough (find_edges_kdtree's groups): on
 // real KITTI and Middlebury ground truth at several densities and radii,
@@ -250,11 +263,8 @@ TEST(Hints, KdTreeEdgesEqualTheBruteForceOnRealLidarHints) {
                       {"middlebury2014/Motorcycle_Q", 0.02, 12.f}};
   for (const Run& run : runs) {
     ev::LoadedScene ls;
-    ASSERT_TRUE(ev::load_scene(scene_named(run.scene), &ls).ok()) << run.scene;
-    ev::LidarOptions lo;
-    lo.density = run.density;
     HintMap h;
-    ASSERT_TRUE(ev::lidar_hints(lo)->make(ls, 5, &h).ok());
+    ASSERT_TRUE(lidar_hints_of(run.scene, run.density, 5, &ls, &h));
     const vhx::ImageView iv = ls.left.view();
     for (int variant = 0; variant < 3; ++variant) {
       vhx::GraphOptions o;
@@ -292,11 +302,8 @@ TEST(Hints, GraphExpansionEqualsTheOracleOnRealLidarHints) {
                       {"middlebury2014/Motorcycle_Q", 0.02, 12.f, true}};
   for (const Run& run : runs) {
     ev::LoadedScene ls;
-    ASSERT_TRUE(ev::load_scene(scene_named(run.scene), &ls).ok()) << run.scene;
-    ev::LidarOptions lo;
-    lo.density = run.density;
     HintMap h;
-    ASSERT_TRUE(ev::lidar_hints(lo)->make(ls, 7, &h).ok());
+    ASSERT_TRUE(lidar_hints_of(run.scene, run.density, 7, &ls, &h));
     vhx::GraphOptions o;
     o.radius = run.radius;
     vhx::ExpandStats want, got;
