@@ -24,6 +24,26 @@ TEST(Math, IncrementalDigitalLineEqualsTheSpecFormula) {
   }
 }
 
+TEST(Math, ScaledDigitalLineEqualsTheSpecFormula) {
+  // The CPU rasteriser's lines of up to ScaledLineOffset::kMaxSteps steps:
+  // every line up to n = 300, and every line of the longest ones (their
+  // products are the largest and their scale's rounding error too).
+  std::vector<int> lengths;
+  for (int n = 1; n <= 300; ++n) lengths.push_back(n);
+  for (int n : {511, 512, 513, 767, 1000, 1021, 1023, ScaledLineOffset::kMaxSteps})
+    lengths.push_back(n);
+  for (int n : lengths) {
+    const std::uint64_t scale = ScaledLineOffset::scale(n);
+    for (int d = -n; d <= n; ++d) {
+      ScaledLineOffset w(d, n, scale);
+      for (int m = 1; m < n; ++m) {
+        const int got = w.next();
+        ASSERT_EQ(got, line_offset(d, n, m)) << "n=" << n << " d=" << d << " m=" << m;
+      }
+    }
+  }
+}
+
 TEST(Math, ThirtyTwoBitLineOffsetEqualsTheSpecFormula) {
   for (int n = 1; n <= 300; ++n) {
     for (int d = -n; d <= n; ++d) {

@@ -200,6 +200,40 @@ struct MinorAxisWalker {
   }
 };
 
+// The same offsets, line_offset(d, n, m) for m = 1, 2, ..., as one 64-bit
+// add and shift a step (the walker above takes a dozen instructions): with
+// M = ceil(2^40 / (2n)), y_m = (2*m*d + n + 2*n*n) * M, and the offset is
+// floor(y_m / 2^40) - n. The bias 2*n*n makes the numerator x positive
+// (x >= 3n for m >= 1, |d| <= n); it is below 4n^2 + 3n, so
+// (M * 2n - 2^40) * x < 2n * x <= 2^40 and the scaled floor is the exact
+// one (the Granlund-Montgomery bound); y stays below 2^53. For n up to
+// kMaxSteps; tests/test_math.cpp checks it against the formula for every
+// line up to n = 300 and every line of the largest n.
+struct ScaledLineOffset {
+  static constexpr int kShift = 40;
+  static constexpr int kMaxSteps = 1024;
+  std::uint64_t y;
+  std::uint64_t step;  // 2 * d * M, modulo 2^64
+  int bias;            // n
+
+  // The M of lines of n steps (one division; both axes of a line share it).
+  VHX_HD static std::uint64_t scale(int n) {
+    const std::uint64_t den = 2 * static_cast<std::uint64_t>(n);
+    return ((1ull << kShift) + den - 1) / den;
+  }
+  VHX_HD ScaledLineOffset(int d, int n, std::uint64_t m)
+      : y((static_cast<std::uint64_t>(n) +
+           2 * static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(n)) *
+          m),
+        step(static_cast<std::uint64_t>(2 * static_cast<std::int64_t>(d)) * m),
+        bias(n) {}
+  // Advances m by one and returns line_offset(d, n, m).
+  VHX_HD int next() {
+    y += step;
+    return static_cast<int>(y >> kShift) - bias;
+  }
+};
+
 // ---- linear expansion ------------------------------------------------------------
 
 // Between hints (xp, fp) and (xq, fq), xp < x < xq:
