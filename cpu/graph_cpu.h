@@ -30,11 +30,17 @@ struct EdgeList {
   }
 };
 
-// A pixel that an edge has won, to be written: row, column and the value the
-// edge draws there.
+// A pixel that an edge has won, to be written: row, column and the step of
+// the edge that drew it; and the edge, for the pixels staged since the last
+// edge's: its first end's disparity, the difference to the second's and its
+// steps. The value is computed only for the pixels kept.
 struct StagedPixel {
-  int r, c;
-  float v;
+  int r, c, m;
+};
+struct StagedEdge {
+  std::size_t end;  // the edge's pixels end here in the stage
+  float d, dd;
+  int n;
 };
 
 // Every buffer of a CPU graph expansion; one kept from call to call (in a
@@ -47,10 +53,9 @@ struct CpuGraphScratch {
   std::vector<float> points;                    // the k-d tree's (row, col, d) points
   std::vector<std::uint32_t> found;             // one query's candidates
   std::vector<std::uint64_t> window;            // their bitmap sort
-  std::vector<std::uint64_t> taken;             // a bit a pixel
-  std::vector<std::uint8_t> tile_taken;         // taken pixels a 4 x 4 tile
-  std::vector<std::uint64_t> tile_full;         // a bit a tile all taken
+  std::vector<std::uint16_t> taken;             // a bit a pixel, 4 x 4 to a word
   std::vector<StagedPixel> staged;              // pixels won, not yet written
+  std::vector<StagedEdge> staged_edges;         // and the edges that won them
   std::vector<std::uint64_t> sort_buffer;       // the radix sort's second array
   std::vector<std::uint32_t> sort_count;        // and its digit counts
   std::vector<std::uint64_t> band_blocks;       // a band's nodes by column block

@@ -507,97 +507,113 @@ void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buf
 
 namespace {
 
-// Which 4 x 4 tiles of a map have every pixel taken, a bit a tile in rows of
-// 64-tile words, from a count of taken pixels a tile (pixels past the map's
-// edge count as taken). The counts may lag the taken bits (staged pixels are
-// counted when written): a tile reads full only once all its pixels are.
-class FullTiles {
+// Which pixels of a map are taken (an input hint, or won by a shorter edge),
+// a bit each, 4 x 4 pixels to a 16-bit word (bit 4 * (r % 4) + c % 4), the
+// words of a row of tiles side by side. A line stays in a word for up to
+// four steps whichever way it runs, and in a cache line for up to 128
+// pixels along a row or 16 down a column (a bit a pixel in rows moves to
+// another cache line every step down a column). Pixels past the map's edge
+// (in its last, partial tiles) read taken and are never drawn, so a tile is
+// all taken exactly when its word is 0xffff, and whether a box of pixels is
+// all taken is a few words' test.
+class TakenTiles {
  public:
-  FullTiles(std::vector<std::uint8_t>& counts, std::vector<std::uint64_t>& bits)
-      : counts_(counts), bits_(bits) {}
+  explicit TakenTiles(std::vector<std::uint16_t>& words) : words_(words) {}
 
   void reset(int rows, int cols) {
     const std::size_t r = static_cast<std::size_t>(rows), c = static_cast<std::size_t>(cols);
     tile_cols_ = (c + 3) / 4;
-    words_ = (tile_cols_ + 63) / 64;
     const std::size_t tile_rows = (r + 3) / 4;
-    counts_.assign(tile_rows * tile_cols_, 0);
-    bits_.assign(tile_rows * words_, 0);
-    const std::size_t last_c = c % 4, last_r = r % 4;  // pixels in a last, partial tile
-    for (std::size_t t = 0; t < tile_rows && last_c != 0; ++t)
-      counts_[t * tile_cols_ + tile_cols_ - 1] = static_cast<std::uint8_t>(4 * (4 - last_c));
-    for (std::size_t u = 0; u < tile_cols_ && last_r != 0; ++u) {
-      const std::size_t w = u + 1 == tile_cols_ && last_c != 0 ? last_c : 4;
-      counts_[(tile_rows - 1) * tile_cols_ + u] = static_cast<std::uint8_t>(16 - last_r * w);
+    words_.assign(tile_rows * tile_cols_, 0);
+    const unsigned last_c = static_cast<unsigned>(c % 4), last_r = static_cast<unsigned>(r % 4);
+    if (last_c != 0) {  // columns last_c.. of the last tile column
+      const std::uint16_t past = static_cast<std::uint16_t>(((0xfu << last_c) & 0xfu) * 0x1111u);
+      for (std::size_t t = 0; t < tile_rows; ++t) words_[t * tile_cols_ + tile_cols_ - 1] |= past;
+    }
+    if (last_r != 0) {  // rows last_r.. of the last tile row
+      const std::uint16_t past = static_cast<std::uint16_t>(0xffffu << (4 * last_r));
+      for (std::size_t u = 0; u < tile_cols_; ++u) words_[(tile_rows - 1) * tile_cols_ + u] |= past;
     }
   }
-  // Counts pixel (r, c) taken; once per pixel.
-  void mark(int r, int c) {
-    const std::size_t tr = static_cast<std::size_t>(r) >> 2, tc = static_cast<std::size_t>(c) >> 2;
-    if (++counts_[tr * tile_cols_ + tc] == 16) bits_[tr * words_ + (tc >> 6)] |= 1ull << (tc & 63);
+  std::uint16_t& word(int r, int c) {
+    return words_[(static_cast<std::size_t>(r) >> 2) * tile_cols_ +
+                  (static_cast<std::size_t>(c) >> 2)];
   }
-  // Whether every tile that holds a pixel of rows [r0, r1] x cols [c0, c1] is full.
+  static std::uint16_t bit(int r, int c) {
+    return static_cast<std::uint16_t>(
+        1u << (((static_cast<unsigned>(r) & 3u) << 2) | (static_cast<unsigned>(c) & 3u)));
+  }
+  void set(int r, int c) { word(r, c) |= bit(r, c); }
+  // Whether every pixel of rows [r0, r1] x cols [c0, c1] is taken.
   bool all(int r0, int r1, int c0, int c1) const {
     const std::size_t t0 = static_cast<std::size_t>(c0) >> 2,
                       t1 = static_cast<std::size_t>(c1) >> 2;
-    for (std::size_t tr = static_cast<std::size_t>(r0) >> 2;
-         tr <= static_cast<std::size_t>(r1) >> 2; ++tr) {
-      const std::uint64_t* row = &bits_[tr * words_];
-      for (std::size_t w = t0 >> 6; w <= t1 >> 6; ++w) {
-        const std::size_t lo = w == t0 >> 6 ? t0 & 63 : 0, hi = w == t1 >> 6 ? t1 & 63 : 63;
-        const std::uint64_t mask = (~0ull >> (63 - hi)) & (~0ull << lo);
-        if ((row[w] & mask) != mask) return false;
-      }
+    // The columns of the box in its first and last tile column, a nibble
+    // repeated for the tile's four rows.
+    const unsigned first = (0xfu << (static_cast<unsigned>(c0) & 3u)) & 0xfu;
+    const unsigned last = 0xfu >> (3u - (static_cast<unsigned>(c1) & 3u));
+    const unsigned cm0 = (t0 == t1 ? first & last : first) * 0x1111u, cm1 = last * 0x1111u;
+    for (int tr = r0 >> 2; tr <= r1 >> 2; ++tr) {
+      // The box's rows in this tile row, a nibble each.
+      const unsigned lo = tr == r0 >> 2 ? static_cast<unsigned>(r0) & 3u : 0u;
+      const unsigned hi = tr == r1 >> 2 ? static_cast<unsigned>(r1) & 3u : 3u;
+      const unsigned rm = (0xffffu >> (4u * (3u - hi))) & (0xffffu << (4u * lo));
+      const std::uint16_t* row = &words_[static_cast<std::size_t>(tr) * tile_cols_];
+      unsigned need = rm & cm0;
+      if ((row[t0] & need) != need) return false;
+      for (std::size_t t = t0 + 1; t < t1; ++t)
+        if ((row[t] & rm) != rm) return false;
+      need = rm & cm1;
+      if (t1 != t0 && (row[t1] & need) != need) return false;
     }
     return true;
   }
 
  private:
-  std::vector<std::uint8_t>& counts_;
-  std::vector<std::uint64_t>& bits_;
-  std::size_t tile_cols_ = 0, words_ = 0;
+  std::vector<std::uint16_t>& words_;
+  std::size_t tile_cols_ = 0;
 };
 
 // Draws the edges of `list` in the order of its sorted keys into `out`, over
 // the taken bits of `taken`; returns the pixels filled. kDense: the frame
 // has an edge or more for every 16 pixels (dense hints). Then most edges
 // find every pixel of their line taken already (61% of KITTI 1% LiDAR's at
-// R = 20, 80% of 5% LiDAR's at R = 8), and FullTiles skips those without a
-// step; and the steps do not branch on the bit, which mispredicts at every
-// change between taken and free pixels: every step sets its pixel's bit and
-// stages the pixel and its value, and the next step's stage overwrites it
-// unless the bit was clear (KITTI 1% LiDAR at R = 20 and 5% at R = 20 are
-// 6-8% and 12-24% faster so; bench/README.md). Keypoint frames (an edge for
-// every 300 pixels) would only pay for the tiles' bookkeeping and a value
-// computed at every step, and keep the plain loop.
+// R = 20, 80% of 5% LiDAR's at R = 8), and the taken bits of the box the
+// line's ends span skip many of those without a step; and the steps do not
+// branch on the bit, which mispredicts at every change between taken and
+// free pixels: every step sets its pixel's bit and stages the pixel and its
+// step, and the next step's stage overwrites it unless the bit was clear.
+// The staged pixels' values are computed when they are written (a division
+// each), for the pixels kept only. Keypoint frames (an edge for every 300
+// pixels) would only pay for the box tests and the staging, and keep the
+// plain loop.
 template <bool kDense>
 std::uint64_t draw_edges(const std::vector<NodeRef>& nodes, const EdgeList& list,
-                         std::uint64_t first_position, HintMapView out,
-                         std::vector<std::uint64_t>& taken, CpuGraphScratch& sc) {
-  const std::size_t cols = static_cast<std::size_t>(out.cols);
+                         std::uint64_t first_position, HintMapView out, TakenTiles& taken,
+                         CpuGraphScratch& sc) {
   const std::size_t count = list.key.size();
-  FullTiles full(sc.tile_taken, sc.tile_full);
-  if (kDense) {
-    full.reset(out.rows, out.cols);
-    for (const NodeRef& nd : nodes) full.mark(nd.r, nd.c);
-  }
   std::uint64_t filled = 0;
   // The staged pixels are written when the buffer cannot hold the next
   // edge's steps, and at the end.
   std::vector<StagedPixel>& stage = sc.staged;
   if (kDense && stage.size() < 1024) stage.resize(1024);
+  std::vector<StagedEdge>& stage_edges = sc.staged_edges;
   std::size_t staged = 0;
   auto flush = [&] {
-    for (std::size_t i = 0; i < staged; ++i) {
-      const StagedPixel& s = stage[i];
-      out.row(s.r)[s.c] = s.v;
-      full.mark(s.r, s.c);
+    std::size_t i = 0;
+    for (const StagedEdge& h : stage_edges) {
+      for (; i < h.end; ++i) {
+        const StagedPixel& s = stage[i];
+        out.row(s.r)[s.c] = line_value(h.d, h.dd, s.m, h.n);
+      }
     }
+    stage_edges.clear();
     filled += staged;
     staged = 0;
   };
   // The keys are in rank order, so the edges they name are scattered over
-  // the lists: fetch an edge's ends a few edges ahead of its turn.
+  // the lists: fetch an edge's list entries a few edges ahead of its turn,
+  // and its ends half as far ahead.
   constexpr std::size_t kAhead = 16;
   for (std::size_t k = 0; k < count; ++k) {
     if (k + kAhead < count) {
@@ -605,6 +621,12 @@ std::uint64_t draw_edges(const std::vector<NodeRef>& nodes, const EdgeList& list
           static_cast<std::size_t>((list.key[k + kAhead] & 0xffffffffull) - first_position);
       VHX_PREFETCH(&list.i[f]);
       VHX_PREFETCH(&list.j[f]);
+    }
+    if (k + kAhead / 2 < count) {
+      const std::size_t f =
+          static_cast<std::size_t>((list.key[k + kAhead / 2] & 0xffffffffull) - first_position);
+      VHX_PREFETCH(&nodes[list.i[f]]);
+      VHX_PREFETCH(&nodes[list.j[f]]);
     }
     const std::size_t e = static_cast<std::size_t>((list.key[k] & 0xffffffffull) - first_position);
     const NodeRef& a = nodes[list.i[e]];
@@ -619,7 +641,7 @@ std::uint64_t draw_edges(const std::vector<NodeRef>& nodes, const EdgeList& list
       // rows: for a long line (n > 1024, a radius that large) the test
       // could cost more than the steps.
       if (n <= 1024 &&
-          full.all(std::min(a.r, b.r), std::max(a.r, b.r), std::min(a.c, b.c), std::max(a.c, b.c)))
+          taken.all(std::min(a.r, b.r), std::max(a.r, b.r), std::min(a.c, b.c), std::max(a.c, b.c)))
         continue;
       if (staged + static_cast<std::size_t>(n) > stage.size()) {
         flush();
@@ -627,28 +649,37 @@ std::uint64_t draw_edges(const std::vector<NodeRef>& nodes, const EdgeList& list
       }
     }
     // The digital line of the spec, floor((2*m*d + n) / (2*n)), walked
-    // without a division per step (MinorAxisWalker; tests/test_math.cpp
-    // checks it against the formula for every line up to n = 300, and the
-    // oracle tests evaluate the formula itself).
-    MinorAxisWalker wr(dr, n), wc(dc, n);
-    for (int m = 1; m < n; ++m) {
-      const int r = a.r + wr.next();
-      const int c = a.c + wc.next();
-      const std::size_t p = static_cast<std::size_t>(r) * cols + static_cast<std::size_t>(c);
-      const std::uint64_t bit = 1ull << (p & 63);
-      std::uint64_t& word = taken[p >> 6];
-      if (kDense) {
-        const std::uint64_t was = word;
-        word = was | bit;
-        stage[staged] = StagedPixel{r, c, line_value(a.d, dd, m, n)};
-        staged += (was & bit) == 0 ? 1 : 0;
-      } else {
-        if (word & bit) continue;
-        word |= bit;
-        out.row(r)[c] = line_value(a.d, dd, m, n);
-        ++filled;
+    // without a division per step: an add and a shift a step an axis
+    // (ScaledLineOffset) for lines of up to 1024 steps, MinorAxisWalker for
+    // longer ones (tests/test_math.cpp checks both against the formula, and
+    // the oracle tests evaluate the formula itself).
+    auto walk = [&](auto wr, auto wc) {
+      for (int m = 1; m < n; ++m) {
+        const int r = a.r + wr.next();
+        const int c = a.c + wc.next();
+        std::uint16_t& word = taken.word(r, c);
+        const std::uint16_t bit = TakenTiles::bit(r, c);
+        if (kDense) {
+          const std::uint16_t was = word;
+          word = static_cast<std::uint16_t>(was | bit);
+          stage[staged] = StagedPixel{r, c, m};
+          staged += (was & bit) == 0 ? 1 : 0;
+        } else {
+          if (word & bit) continue;
+          word = static_cast<std::uint16_t>(word | bit);
+          out.row(r)[c] = line_value(a.d, dd, m, n);
+          ++filled;
+        }
       }
+    };
+    if (n <= ScaledLineOffset::kMaxSteps) {
+      const std::uint64_t scale = ScaledLineOffset::scale(n);
+      walk(ScaledLineOffset(dr, n, scale), ScaledLineOffset(dc, n, scale));
+    } else {
+      walk(MinorAxisWalker(dr, n), MinorAxisWalker(dc, n));
     }
+    if (kDense && staged != (stage_edges.empty() ? 0 : stage_edges.back().end))
+      stage_edges.push_back(StagedEdge{staged, a.d, dd, n});
   }
   if (kDense) flush();
   return filled;
@@ -664,15 +695,9 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
   // Process edges in rank order (the keys sorted in place); the position in
   // the low bits finds the edge.
   sort_keys(&edges->key, &sc.sort_buffer, &sc.sort_count);
-  // Which pixels are taken (an input hint, or won by a shorter edge), a bit
-  // each: a frame's bits stay in the cache where its floats do not.
-  const std::size_t cols = static_cast<std::size_t>(out.cols);
-  std::vector<std::uint64_t>& taken = sc.taken;
-  taken.assign((static_cast<std::size_t>(out.rows) * cols + 63) / 64, 0);
-  for (const NodeRef& nd : nodes) {
-    const std::size_t p = static_cast<std::size_t>(nd.r) * cols + static_cast<std::size_t>(nd.c);
-    taken[p >> 6] |= 1ull << (p & 63);
-  }
+  TakenTiles taken(sc.taken);
+  taken.reset(out.rows, out.cols);
+  for (const NodeRef& nd : nodes) taken.set(nd.r, nd.c);
   if (rasterises_dense(edges->key.size(), out.rows, out.cols))
     return draw_edges<true>(nodes, *edges, first_position, out, taken, sc);
   return draw_edges<false>(nodes, *edges, first_position, out, taken, sc);
@@ -692,9 +717,9 @@ std::size_t CpuGraphScratch::bytes() const {
          e.key.capacity() * sizeof(std::uint64_t);
   b += first.capacity() * sizeof(std::uint64_t) + points.capacity() * sizeof(float) +
        found.capacity() * sizeof(std::uint32_t) +
-       (window.capacity() + taken.capacity() + sort_buffer.capacity()) * sizeof(std::uint64_t) +
-       sort_count.capacity() * sizeof(std::uint32_t) + staged.capacity() * sizeof(StagedPixel) +
-       tile_taken.capacity() + tile_full.capacity() * sizeof(std::uint64_t) +
+       (window.capacity() + sort_buffer.capacity()) * sizeof(std::uint64_t) +
+       taken.capacity() * sizeof(std::uint16_t) + sort_count.capacity() * sizeof(std::uint32_t) +
+       staged.capacity() * sizeof(StagedPixel) + staged_edges.capacity() * sizeof(StagedEdge) +
        band_blocks.capacity() * sizeof(std::uint64_t) +
        (pool.capacity() + span.capacity() + kept.capacity()) * sizeof(std::uint32_t) +
        pool_at.capacity() * sizeof(float);
