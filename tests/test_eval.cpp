@@ -284,11 +284,12 @@ TEST(Hints, KdTreeEdgesEqualTheBruteForceOnRealLidarHints) {
   }
 }
 
-// On dense real hints the CPU rasteriser skips the edges whose pixels all lie
-// in fully taken 4 x 4 tiles (rasterise_edges' FullTiles, taken where a
+// On dense real hints the CPU rasteriser skips the edges whose box of pixels
+// is all taken (rasterise_edges' TakenTiles, 4 x 4 pixels to a word, where a
 // frame has at least one edge for every 16 pixels); KITTI (1242 x 375) and
-// Motorcycle (741 x 497) both end in partial tiles. The expansion still
-// equals the spec's per-pixel minimum-key oracle bit for bit.
+// Motorcycle (741 x 497) both end in partial tiles, whose pixels past the
+// map's edge read taken. The expansion still equals the spec's per-pixel
+// minimum-key oracle bit for bit.
 TEST(Hints, GraphExpansionEqualsTheOracleOnRealLidarHints) {
   REQUIRE_DATA();
   struct Run {
