@@ -23,24 +23,13 @@ struct EdgeList {
   std::vector<std::uint32_t> i;
   std::vector<std::uint32_t> j;
   std::vector<std::uint64_t> key;
+  int row_span = 0;  // the most rows any edge spans (r_j - r_i), 0 with none
   void clear() {
     i.clear();
     j.clear();
     key.clear();
+    row_span = 0;
   }
-};
-
-// A pixel that an edge has won, to be written: row, column and the step of
-// the edge that drew it; and the edge, for the pixels staged since the last
-// edge's: its first end's disparity, the difference to the second's and its
-// steps. The value is computed only for the pixels kept.
-struct StagedPixel {
-  int r, c, m;
-};
-struct StagedEdge {
-  std::size_t end;  // the edge's pixels end here in the stage
-  float d, dd;
-  int n;
 };
 
 // Every buffer of a CPU graph expansion; one kept from call to call (in a
@@ -53,9 +42,10 @@ struct CpuGraphScratch {
   std::vector<float> points;                    // the k-d tree's (row, col, d) points
   std::vector<std::uint32_t> found;             // one query's candidates
   std::vector<std::uint64_t> window;            // their bitmap sort
-  std::vector<std::uint16_t> taken;             // a bit a pixel, 4 x 4 to a word
-  std::vector<StagedPixel> staged;              // pixels won, not yet written
-  std::vector<StagedEdge> staged_edges;         // and the edges that won them
+  std::vector<std::uint64_t> taken;             // keypoint frames: a bit a pixel
+  std::vector<std::uint64_t> ring;              // dense frames: rows of least keys
+  std::vector<std::uint64_t*> ring_rows;        // and where each ring row starts
+  std::vector<std::uint32_t> won_columns;       // a ring row's pixels won by an edge
   std::vector<std::uint64_t> sort_buffer;       // the radix sort's second array
   std::vector<std::uint32_t> sort_count;        // and its digit counts
   std::vector<std::uint64_t> band_blocks;       // a band's nodes by column block
@@ -84,9 +74,9 @@ void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buf
                std::vector<std::uint32_t>* count = nullptr);
 
 // Whether rasterise_edges draws a frame of `edges` edges over rows x cols
-// pixels as a dense one (an edge or more for every 16 pixels): skipping the
-// edges that lie in fully taken 4 x 4 tiles, with steps that do not branch
-// on the taken bit.
+// pixels as a dense one (an edge or more for every 16 pixels): in (i, j)
+// order, each pixel keeping the least rank key that covers it, over a ring of
+// rows. Sparser frames are drawn in rank order, first writer wins.
 inline bool rasterises_dense(std::uint64_t edges, int rows, int cols) {
   return edges * 16 >= static_cast<std::uint64_t>(rows) * static_cast<std::uint64_t>(cols);
 }
@@ -94,8 +84,9 @@ inline bool rasterises_dense(std::uint64_t edges, int rows, int cols) {
 // Draws the edges of `edges` (as find_edges_kdtree stores them) into `out`
 // (frame 0, holding the sanitised input: 0 but at the nodes), shortest rank
 // first, into pixels that are neither a node nor drawn by an earlier edge;
-// returns the pixels written. Sorts edges->key in place (rank order after
-// the call).
+// returns the pixels written. A frame drawn in rank order has edges->key
+// sorted in place (rank order after the call); a dense one leaves it as it
+// was.
 std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges,
                               std::uint64_t first_position, HintMapView out,
                               CpuGraphScratch* scratch = nullptr);

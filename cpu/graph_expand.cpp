@@ -306,6 +306,7 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   };
   auto emit = [&](std::uint32_t a, std::uint32_t b, const EdgeTest& t) {
     if (count < budget) {
+      out->row_span = std::max(out->row_span, nodes[b].r - nodes[a].r);
       out->i.push_back(a);
       out->j.push_back(b);
       out->key.push_back(
@@ -507,181 +508,153 @@ void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buf
 
 namespace {
 
-// Which pixels of a map are taken (an input hint, or won by a shorter edge),
-// a bit each, 4 x 4 pixels to a 16-bit word (bit 4 * (r % 4) + c % 4), the
-// words of a row of tiles side by side. A line stays in a word for up to
-// four steps whichever way it runs, and in a cache line for up to 128
-// pixels along a row or 16 down a column (a bit a pixel in rows moves to
-// another cache line every step down a column). Pixels past the map's edge
-// (in its last, partial tiles) read taken and are never drawn, so a tile is
-// all taken exactly when its word is 0xffff, and whether a box of pixels is
-// all taken is a few words' test.
-class TakenTiles {
- public:
-  explicit TakenTiles(std::vector<std::uint16_t>& words) : words_(words) {}
+// Walks the digital line of the spec from the first end, floor((2*m*d + n) /
+// (2*n)) for m = 1 ... n-1 on each axis, without a division per step: an
+// add and a shift a step an axis (ScaledLineOffset) for lines of up to 1024
+// steps, MinorAxisWalker for longer ones (tests/test_math.cpp checks both
+// against the formula, and the oracle tests evaluate the formula itself).
+// `walk(wr, wc)` runs the steps, wr.next() and wc.next() giving the offsets.
+template <class Walk>
+void walk_line(int dr, int dc, int n, Walk&& walk) {
+  if (n <= ScaledLineOffset::kMaxSteps) {
+    const std::uint64_t scale = ScaledLineOffset::scale(n);
+    walk(ScaledLineOffset(dr, n, scale), ScaledLineOffset(dc, n, scale));
+  } else {
+    walk(MinorAxisWalker(dr, n), MinorAxisWalker(dc, n));
+  }
+}
 
-  void reset(int rows, int cols) {
-    const std::size_t r = static_cast<std::size_t>(rows), c = static_cast<std::size_t>(cols);
-    tile_cols_ = (c + 3) / 4;
-    const std::size_t tile_rows = (r + 3) / 4;
-    words_.assign(tile_rows * tile_cols_, 0);
-    const unsigned last_c = static_cast<unsigned>(c % 4), last_r = static_cast<unsigned>(r % 4);
-    if (last_c != 0) {  // columns last_c.. of the last tile column
-      const std::uint16_t past = static_cast<std::uint16_t>(((0xfu << last_c) & 0xfu) * 0x1111u);
-      for (std::size_t t = 0; t < tile_rows; ++t) words_[t * tile_cols_ + tile_cols_ - 1] |= past;
-    }
-    if (last_r != 0) {  // rows last_r.. of the last tile row
-      const std::uint16_t past = static_cast<std::uint16_t>(0xffffu << (4 * last_r));
-      for (std::size_t u = 0; u < tile_cols_; ++u) words_[(tile_rows - 1) * tile_cols_ + u] |= past;
-    }
-  }
-  std::uint16_t& word(int r, int c) {
-    return words_[(static_cast<std::size_t>(r) >> 2) * tile_cols_ +
-                  (static_cast<std::size_t>(c) >> 2)];
-  }
-  static std::uint16_t bit(int r, int c) {
-    return static_cast<std::uint16_t>(
-        1u << (((static_cast<unsigned>(r) & 3u) << 2) | (static_cast<unsigned>(c) & 3u)));
-  }
-  void set(int r, int c) { word(r, c) |= bit(r, c); }
-  // Whether every pixel of rows [r0, r1] x cols [c0, c1] is taken.
-  bool all(int r0, int r1, int c0, int c1) const {
-    const std::size_t t0 = static_cast<std::size_t>(c0) >> 2,
-                      t1 = static_cast<std::size_t>(c1) >> 2;
-    // The columns of the box in its first and last tile column, a nibble
-    // repeated for the tile's four rows.
-    const unsigned first = (0xfu << (static_cast<unsigned>(c0) & 3u)) & 0xfu;
-    const unsigned last = 0xfu >> (3u - (static_cast<unsigned>(c1) & 3u));
-    const unsigned cm0 = (t0 == t1 ? first & last : first) * 0x1111u, cm1 = last * 0x1111u;
-    for (int tr = r0 >> 2; tr <= r1 >> 2; ++tr) {
-      // The box's rows in this tile row, a nibble each.
-      const unsigned lo = tr == r0 >> 2 ? static_cast<unsigned>(r0) & 3u : 0u;
-      const unsigned hi = tr == r1 >> 2 ? static_cast<unsigned>(r1) & 3u : 3u;
-      const unsigned rm = (0xffffu >> (4u * (3u - hi))) & (0xffffu << (4u * lo));
-      const std::uint16_t* row = &words_[static_cast<std::size_t>(tr) * tile_cols_];
-      unsigned need = rm & cm0;
-      if ((row[t0] & need) != need) return false;
-      for (std::size_t t = t0 + 1; t < t1; ++t)
-        if ((row[t] & rm) != rm) return false;
-      need = rm & cm1;
-      if (t1 != t0 && (row[t1] & need) != need) return false;
-    }
-    return true;
-  }
-
- private:
-  std::vector<std::uint16_t>& words_;
-  std::size_t tile_cols_ = 0;
-};
-
-// Draws the edges of `list` in the order of its sorted keys into `out`, over
-// the taken bits of `taken`; returns the pixels filled. kDense: the frame
-// has an edge or more for every 16 pixels (dense hints). Then most edges
-// find every pixel of their line taken already (61% of KITTI 1% LiDAR's at
-// R = 20, 80% of 5% LiDAR's at R = 8), and the taken bits of the box the
-// line's ends span skip many of those without a step; and the steps do not
-// branch on the bit, which mispredicts at every change between taken and
-// free pixels: every step sets its pixel's bit and stages the pixel and its
-// step, and the next step's stage overwrites it unless the bit was clear.
-// The staged pixels' values are computed when they are written (a division
-// each), for the pixels kept only. Keypoint frames (an edge for every 300
-// pixels) would only pay for the box tests and the staging, and keep the
-// plain loop.
-template <bool kDense>
-std::uint64_t draw_edges(const std::vector<NodeRef>& nodes, const EdgeList& list,
-                         std::uint64_t first_position, HintMapView out, TakenTiles& taken,
-                         CpuGraphScratch& sc) {
+// Keypoint frames (an edge for every 300 pixels or so): the edges in rank
+// order, each writing only into pixels still free, over a bit a pixel of
+// what is taken (an input hint, or won by a shorter edge).
+std::uint64_t draw_edges_ranked(const std::vector<NodeRef>& nodes, const EdgeList& list,
+                                std::uint64_t first_position, HintMapView out,
+                                CpuGraphScratch& sc) {
+  const std::size_t words_a_row = (static_cast<std::size_t>(out.cols) + 63) / 64;
+  std::vector<std::uint64_t>& taken = sc.taken;
+  taken.assign(words_a_row * static_cast<std::size_t>(out.rows), 0);
+  auto bit = [&](int r, int c) -> std::uint64_t& {
+    return taken[static_cast<std::size_t>(r) * words_a_row + (static_cast<std::size_t>(c) >> 6)];
+  };
+  for (const NodeRef& nd : nodes) bit(nd.r, nd.c) |= std::uint64_t{1} << (nd.c & 63);
   const std::size_t count = list.key.size();
   std::uint64_t filled = 0;
-  // The staged pixels are written when the buffer cannot hold the next
-  // edge's steps, and at the end.
-  std::vector<StagedPixel>& stage = sc.staged;
-  if (kDense && stage.size() < 1024) stage.resize(1024);
-  std::vector<StagedEdge>& stage_edges = sc.staged_edges;
-  std::size_t staged = 0;
-  auto flush = [&] {
-    std::size_t i = 0;
-    for (const StagedEdge& h : stage_edges) {
-      for (; i < h.end; ++i) {
-        const StagedPixel& s = stage[i];
-        out.row(s.r)[s.c] = line_value(h.d, h.dd, s.m, h.n);
-      }
-    }
-    stage_edges.clear();
-    filled += staged;
-    staged = 0;
-  };
-  // The keys are in rank order, so the edges they name are scattered over
-  // the lists: fetch an edge's list entries a few edges ahead of its turn,
-  // and its ends half as far ahead.
-  constexpr std::size_t kAhead = 16;
   for (std::size_t k = 0; k < count; ++k) {
-    if (k + kAhead < count) {
-      const std::size_t f =
-          static_cast<std::size_t>((list.key[k + kAhead] & 0xffffffffull) - first_position);
-      VHX_PREFETCH(&list.i[f]);
-      VHX_PREFETCH(&list.j[f]);
-    }
-    if (k + kAhead / 2 < count) {
-      const std::size_t f =
-          static_cast<std::size_t>((list.key[k + kAhead / 2] & 0xffffffffull) - first_position);
-      VHX_PREFETCH(&nodes[list.i[f]]);
-      VHX_PREFETCH(&nodes[list.j[f]]);
-    }
     const std::size_t e = static_cast<std::size_t>((list.key[k] & 0xffffffffull) - first_position);
     const NodeRef& a = nodes[list.i[e]];
     const NodeRef& b = nodes[list.j[e]];
     const int dr = b.r - a.r;
     const int dc = b.c - a.c;
-    const int n = std::max(std::abs(dr), std::abs(dc));
+    const int n = std::max(dr, std::abs(dc));
     const float dd = fsub(b.d, a.d);
-    if (kDense) {
-      // The line's pixels lie in the box its ends span (each offset runs
-      // monotonically from 0 to the end's). The box has about n/4 tile
-      // rows: for a long line (n > 1024, a radius that large) the test
-      // could cost more than the steps.
-      if (n <= 1024 &&
-          taken.all(std::min(a.r, b.r), std::max(a.r, b.r), std::min(a.c, b.c), std::max(a.c, b.c)))
-        continue;
-      if (staged + static_cast<std::size_t>(n) > stage.size()) {
-        flush();
-        if (static_cast<std::size_t>(n) > stage.size()) stage.resize(static_cast<std::size_t>(n));
-      }
-    }
-    // The digital line of the spec, floor((2*m*d + n) / (2*n)), walked
-    // without a division per step: an add and a shift a step an axis
-    // (ScaledLineOffset) for lines of up to 1024 steps, MinorAxisWalker for
-    // longer ones (tests/test_math.cpp checks both against the formula, and
-    // the oracle tests evaluate the formula itself).
     auto walk = [&](auto wr, auto wc) {
       for (int m = 1; m < n; ++m) {
         const int r = a.r + wr.next();
         const int c = a.c + wc.next();
-        std::uint16_t& word = taken.word(r, c);
-        const std::uint16_t bit = TakenTiles::bit(r, c);
-        if (kDense) {
-          const std::uint16_t was = word;
-          word = static_cast<std::uint16_t>(was | bit);
-          stage[staged] = StagedPixel{r, c, m};
-          staged += (was & bit) == 0 ? 1 : 0;
-        } else {
-          if (word & bit) continue;
-          word = static_cast<std::uint16_t>(word | bit);
-          out.row(r)[c] = line_value(a.d, dd, m, n);
-          ++filled;
-        }
+        std::uint64_t& word = bit(r, c);
+        const std::uint64_t mask = std::uint64_t{1} << (c & 63);
+        if (word & mask) continue;
+        word |= mask;
+        out.row(r)[c] = line_value(a.d, dd, m, n);
+        ++filled;
       }
     };
-    if (n <= ScaledLineOffset::kMaxSteps) {
-      const std::uint64_t scale = ScaledLineOffset::scale(n);
-      walk(ScaledLineOffset(dr, n, scale), ScaledLineOffset(dc, n, scale));
-    } else {
-      walk(MinorAxisWalker(dr, n), MinorAxisWalker(dc, n));
-    }
-    if (kDense && staged != (stage_edges.empty() ? 0 : stage_edges.back().end))
-      stage_edges.push_back(StagedEdge{staged, a.d, dd, n});
+    walk_line(dr, dc, n, walk);
   }
-  if (kDense) flush();
+  return filled;
+}
+
+// Dense frames (rasterises_dense): the edges in the order find_edges_kdtree
+// stores them, (i, j), not in rank order. Every pixel of every line keeps
+// the least rank key that covers it (the spec's per-pixel minimum, which is
+// what "first writer by shortest edge" means), and a pixel is written once,
+// when no later edge can reach its row. In (i, j) order a node's edges all
+// start on its row and end at most list.row_span rows below it, so only a
+// ring of row_span + 1 rows holds keys (208 KB for KITTI at R = 20), in
+// cache, where rank order sends each edge anywhere in the frame; and the
+// keys need no sort. Every step of every line runs (no taken test to skip
+// an edge on), a branch-free minimum each: KITTI 1% LiDAR at R = 20 has
+// 855k steps where rank order with skipping walked 380k, and is faster
+// (bench/README.md, twenty-second session).
+std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const EdgeList& list,
+                                    std::uint64_t first_position, HintMapView out,
+                                    CpuGraphScratch& sc) {
+  const int rows = out.rows, cols = out.cols;
+  constexpr std::uint64_t kEmpty = ~std::uint64_t{0};                 // no edge yet; 0 marks a node
+  const int height = std::max(1, std::min(list.row_span + 1, rows));  // ring rows
+  std::vector<std::uint64_t>& ring = sc.ring;
+  ring.resize(static_cast<std::size_t>(height) * static_cast<std::size_t>(cols));
+  auto slot = [&](int r) {
+    return ring.data() + static_cast<std::size_t>(r % height) * static_cast<std::size_t>(cols);
+  };
+  // below[k]: the ring row of row a.r + k, for the current edge's first end a.
+  std::vector<std::uint64_t*>& below = sc.ring_rows;
+  below.resize(static_cast<std::size_t>(height));
+  std::vector<std::uint32_t>& columns = sc.won_columns;
+  columns.resize(static_cast<std::size_t>(cols));
+  std::uint64_t filled = 0;
+  int ready = 0;  // rows [done, ready) are in the ring (cleared, nodes marked)
+  int done = 0;   // rows [0, done) are written
+  std::size_t node = 0;
+  auto write_rows = [&](int to) {  // rows [done, to) take their least keys
+    for (int r = done; r < std::min(to, ready); ++r) {
+      const std::uint64_t* keys = slot(r);
+      float* row = out.row(r);
+      // The columns won by an edge first, without a branch (about a third
+      // of a LiDAR frame's pixels are, in no pattern a branch predicts).
+      std::size_t won = 0;
+      for (int c = 0; c < cols; ++c) {
+        columns[won] = static_cast<std::uint32_t>(c);
+        won += keys[c] + 1 > 1 ? 1 : 0;  // neither kEmpty nor a node
+      }
+      for (std::size_t w = 0; w < won; ++w) {
+        const int c = static_cast<int>(columns[w]);
+        const std::size_t e = static_cast<std::size_t>((keys[c] & 0xffffffffull) - first_position);
+        const NodeRef& a = nodes[list.i[e]];
+        const NodeRef& b = nodes[list.j[e]];
+        const int dr = b.r - a.r, dc = std::abs(b.c - a.c);
+        // The step: the major axis moves a pixel a step (the spec's offset
+        // floor((2 m n + n) / 2n) is m).
+        const int m = dr >= dc ? r - a.r : std::abs(c - a.c);
+        row[c] = line_value(a.d, fsub(b.d, a.d), m, std::max(dr, dc));
+      }
+      filled += won;
+    }
+    done = std::max(done, to);
+  };
+  auto take_rows = [&](int to) {  // rows [ready, to] into the ring
+    ready = std::max(ready, done);
+    while (node < nodes.size() && nodes[node].r < ready) ++node;
+    for (; ready <= to; ++ready) {
+      std::uint64_t* keys = slot(ready);
+      std::fill(keys, keys + cols, kEmpty);
+      for (; node < nodes.size() && nodes[node].r == ready; ++node) keys[nodes[node].c] = 0;
+    }
+  };
+  int row = -1;  // a's row, which below[] is for
+  const std::size_t count = list.key.size();
+  for (std::size_t e = 0; e < count; ++e) {
+    const NodeRef& a = nodes[list.i[e]];
+    const NodeRef& b = nodes[list.j[e]];
+    if (a.r != row) {
+      row = a.r;
+      write_rows(row);  // no later edge reaches above a's row
+      take_rows(std::min(rows - 1, row + height - 1));
+      for (int k = 0; k < height; ++k) below[k] = slot(row + k);
+    }
+    const std::uint64_t key = list.key[e];
+    const int dr = b.r - a.r;  // <= list.row_span < height
+    const int dc = b.c - a.c;
+    const int n = std::max(dr, std::abs(dc));
+    auto walk = [&](auto wr, auto wc) {
+      for (int m = 1; m < n; ++m) {
+        std::uint64_t& k = below[wr.next()][a.c + wc.next()];
+        k = key < k ? key : k;
+      }
+    };
+    walk_line(dr, dc, n, walk);
+  }
+  write_rows(rows);
   return filled;
 }
 
@@ -692,15 +665,12 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
                               CpuGraphScratch* scratch) {
   CpuGraphScratch local;
   CpuGraphScratch& sc = scratch != nullptr ? *scratch : local;
-  // Process edges in rank order (the keys sorted in place); the position in
-  // the low bits finds the edge.
-  sort_keys(&edges->key, &sc.sort_buffer, &sc.sort_count);
-  TakenTiles taken(sc.taken);
-  taken.reset(out.rows, out.cols);
-  for (const NodeRef& nd : nodes) taken.set(nd.r, nd.c);
   if (rasterises_dense(edges->key.size(), out.rows, out.cols))
-    return draw_edges<true>(nodes, *edges, first_position, out, taken, sc);
-  return draw_edges<false>(nodes, *edges, first_position, out, taken, sc);
+    return draw_edges_by_minimum(nodes, *edges, first_position, out, sc);
+  // Rank order: the keys sorted in place; the position in the low bits
+  // finds the edge.
+  sort_keys(&edges->key, &sc.sort_buffer, &sc.sort_count);
+  return draw_edges_ranked(nodes, *edges, first_position, out, sc);
 }
 
 Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
@@ -718,10 +688,12 @@ std::size_t CpuGraphScratch::bytes() const {
   b += first.capacity() * sizeof(std::uint64_t) + points.capacity() * sizeof(float) +
        found.capacity() * sizeof(std::uint32_t) +
        (window.capacity() + sort_buffer.capacity()) * sizeof(std::uint64_t) +
-       taken.capacity() * sizeof(std::uint16_t) + sort_count.capacity() * sizeof(std::uint32_t) +
-       staged.capacity() * sizeof(StagedPixel) + staged_edges.capacity() * sizeof(StagedEdge) +
+       (taken.capacity() + ring.capacity()) * sizeof(std::uint64_t) +
+       ring_rows.capacity() * sizeof(std::uint64_t*) +
+       sort_count.capacity() * sizeof(std::uint32_t) +
        band_blocks.capacity() * sizeof(std::uint64_t) +
-       (pool.capacity() + span.capacity() + kept.capacity()) * sizeof(std::uint32_t) +
+       (pool.capacity() + span.capacity() + kept.capacity() + won_columns.capacity()) *
+           sizeof(std::uint32_t) +
        pool_at.capacity() * sizeof(float);
   return b;
 }

@@ -284,12 +284,11 @@ TEST(Hints, KdTreeEdgesEqualTheBruteForceOnRealLidarHints) {
   }
 }
 
-// On dense real hints the CPU rasteriser skips the edges whose box of pixels
-// is all taken (rasterise_edges' TakenTiles, 4 x 4 pixels to a word, where a
-// frame has at least one edge for every 16 pixels); KITTI (1242 x 375) and
-// Motorcycle (741 x 497) both end in partial tiles, whose pixels past the
-// map's edge read taken. The expansion still equals the spec's per-pixel
-// minimum-key oracle bit for bit.
+// Dense real hints (at least one edge for every 16 pixels) are drawn by the
+// CPU rasteriser in (i, j) order, each pixel keeping its least key, over a
+// ring of rows that wraps (KITTI at R = 20: 21 rows of 375; Motorcycle ends
+// in a partial ring). The expansion still equals the spec's per-pixel
+// minimum-key oracle, over the whole frame, bit for bit.
 TEST(Hints, GraphExpansionEqualsTheOracleOnRealLidarHints) {
   REQUIRE_DATA();
   struct Run {
