@@ -7,6 +7,7 @@
 #include <arm_neon.h>
 #endif
 #include <algorithm>
+#include <array>
 #include <cfloat>
 #include <cmath>
 #include <cstdlib>
@@ -514,10 +515,21 @@ namespace {
 // steps, MinorAxisWalker for longer ones (tests/test_math.cpp checks both
 // against the formula, and the oracle tests evaluate the formula itself).
 // `walk(wr, wc)` runs the steps, wr.next() and wc.next() giving the offsets.
+// ScaledLineOffset::scale(n) for every n it serves, computed once: its 64-bit
+// division took 7% of the dense rasteriser's samples, once an edge.
+const std::uint64_t* line_scales() {
+  static const std::array<std::uint64_t, ScaledLineOffset::kMaxSteps + 1> scales = [] {
+    std::array<std::uint64_t, ScaledLineOffset::kMaxSteps + 1> v{};
+    for (int n = 1; n <= ScaledLineOffset::kMaxSteps; ++n) v[n] = ScaledLineOffset::scale(n);
+    return v;
+  }();
+  return scales.data();
+}
+
 template <class Walk>
-void walk_line(int dr, int dc, int n, Walk&& walk) {
+void walk_line(int dr, int dc, int n, const std::uint64_t* scales, Walk&& walk) {
   if (n <= ScaledLineOffset::kMaxSteps) {
-    const std::uint64_t scale = ScaledLineOffset::scale(n);
+    const std::uint64_t scale = scales[n];
     walk(ScaledLineOffset(dr, n, scale), ScaledLineOffset(dc, n, scale));
   } else {
     walk(MinorAxisWalker(dr, n), MinorAxisWalker(dc, n));
@@ -538,6 +550,7 @@ std::uint64_t draw_edges_ranked(const std::vector<NodeRef>& nodes, const EdgeLis
   };
   for (const NodeRef& nd : nodes) bit(nd.r, nd.c) |= std::uint64_t{1} << (nd.c & 63);
   const std::size_t count = list.key.size();
+  const std::uint64_t* scales = line_scales();
   std::uint64_t filled = 0;
   for (std::size_t k = 0; k < count; ++k) {
     const std::size_t e = static_cast<std::size_t>((list.key[k] & 0xffffffffull) - first_position);
@@ -559,7 +572,7 @@ std::uint64_t draw_edges_ranked(const std::vector<NodeRef>& nodes, const EdgeLis
         ++filled;
       }
     };
-    walk_line(dr, dc, n, walk);
+    walk_line(dr, dc, n, scales, walk);
   }
   return filled;
 }
@@ -633,6 +646,7 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
   };
   int row = -1;  // a's row, which below[] is for
   const std::size_t count = list.key.size();
+  const std::uint64_t* scales = line_scales();
   for (std::size_t e = 0; e < count; ++e) {
     const NodeRef& a = nodes[list.i[e]];
     const NodeRef& b = nodes[list.j[e]];
@@ -652,7 +666,7 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
         k = key < k ? key : k;
       }
     };
-    walk_line(dr, dc, n, walk);
+    walk_line(dr, dc, n, scales, walk);
   }
   write_rows(rows);
   return filled;
