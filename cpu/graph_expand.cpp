@@ -552,8 +552,25 @@ std::uint64_t draw_edges_ranked(const std::vector<NodeRef>& nodes, const EdgeLis
   const std::size_t count = list.key.size();
   const std::uint64_t* scales = line_scales();
   std::uint64_t filled = 0;
+  // The keys are in rank order, so the edges they name are scattered over
+  // the lists: fetch an edge's list entries a few edges ahead of its turn,
+  // and its ends half as far ahead.
+  constexpr std::size_t kAhead = 16;
+  auto position = [&](std::size_t k) {
+    return static_cast<std::size_t>((list.key[k] & 0xffffffffull) - first_position);
+  };
   for (std::size_t k = 0; k < count; ++k) {
-    const std::size_t e = static_cast<std::size_t>((list.key[k] & 0xffffffffull) - first_position);
+    if (k + kAhead < count) {
+      const std::size_t f = position(k + kAhead);
+      VHX_PREFETCH(&list.i[f]);
+      VHX_PREFETCH(&list.j[f]);
+    }
+    if (k + kAhead / 2 < count) {
+      const std::size_t f = position(k + kAhead / 2);
+      VHX_PREFETCH(&nodes[list.i[f]]);
+      VHX_PREFETCH(&nodes[list.j[f]]);
+    }
+    const std::size_t e = position(k);
     const NodeRef& a = nodes[list.i[e]];
     const NodeRef& b = nodes[list.j[e]];
     const int dr = b.r - a.r;
