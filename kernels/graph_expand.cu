@@ -154,6 +154,27 @@ __global__ void segment_counts(Geometry g, PlaneDev in, Segments sg, unsigned* c
   if (blockIdx.x == 0 && threadIdx.x == 0) cnt[sg.count] = 0;
 }
 
+// Segment (f, r, c0), values v, by its warp: every pixel's owner idle and
+// its sanitised value in out_row (row r of the output). Neither needs the
+// node numbers, so the fused kernel's stage A writes them while its loads
+// are in flight, and stage B only numbers the nodes. In place (out is the
+// input) a pixel is written after its warp read it, and its sanitised value
+// is a hint exactly where the input's was.
+__device__ __forceinline__ void clear_segment(const Geometry& g, unsigned f, unsigned r,
+                                              unsigned c0, const float (&v)[kPerLane],
+                                              unsigned lane, unsigned long long* owner,
+                                              float* out_row) {
+  const unsigned rowpix = f * g.rc + r * static_cast<unsigned>(g.cols);
+#pragma unroll
+  for (unsigned k = 0; k < kPerLane; ++k) {
+    const unsigned c = c0 + k * 32 + lane;
+    if (c < static_cast<unsigned>(g.cols)) {
+      owner[rowpix + c] = kIdle;
+      out_row[c] = is_hint(v[k]) ? v[k] : 0.f;
+    }
+  }
+}
+
 // Numbers the hints of segment (f, r, c0), values v, from `base` on, by its
 // warp: pos and owner (idle) for its pixels, its nodes into the compact
 // arrays and, with out_row (row r of the output), every pixel's sanitised
@@ -175,7 +196,7 @@ __device__ __forceinline__ unsigned place_segment(const Geometry& g, const Image
     const unsigned n = base + __popc(mask & lt);
     if (inside) {
       pos[rowpix + c] = n;
-      owner[rowpix + c] = kIdle;
+      if (owner != nullptr) owner[rowpix + c] = kIdle;
       if (out_row != nullptr) out_row[c] = hint ? v[k] : 0.f;
     }
     if (hint) {
@@ -698,6 +719,25 @@ __device__ __forceinline__ unsigned long long edge_rank(const EdgeGeom& eg, unsi
 // minimum: the same for any grouping.
 constexpr unsigned kGroup = 8;
 
+// One edge's share of the rasterisation for lane `lane` of its G: every
+// G-th step of its digital line takes the atomic minimum of `rank` there.
+template <unsigned G>
+__device__ __forceinline__ void raster_steps(const Geometry& g, const EdgeGeom& eg,
+                                             unsigned long long rank, unsigned lane,
+                                             const unsigned* pos, unsigned long long* owner) {
+  for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
+    const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
+    const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
+    const unsigned p = eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c);
+    if (pos[p + 1] != pos[p]) continue;  // an input hint is never written
+    // Owner values only decrease, so a read (even a stale one) at or below
+    // our rank means the atomic cannot win: skip it. Exact, and it spares
+    // most of the contended atomics when many edges cross a pixel.
+    if (__ldcg(owner + p) <= rank) continue;
+    atomicMin(owner + p, rank);
+  }
+}
+
 // Pass 1 of the rasterisation: per pixel, the minimum rank (key or sorted
 // position) of the edges covering it. G lanes an edge, a compile-time
 // constant (a runtime stride measured 18-37% slower on the H200's LiDAR
@@ -722,17 +762,7 @@ __device__ __forceinline__ void raster_edges(const Geometry& g, bool length2d,
     }
     const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
     if (sorted == nullptr) rank = edge_rank(eg, e, length2d);
-    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
-      const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
-      const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
-      const unsigned p = eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c);
-      if (pos[p + 1] != pos[p]) continue;  // an input hint is never written
-      // Owner values only decrease, so a read (even a stale one) at or below
-      // our rank means the atomic cannot win: skip it. Exact, and it spares
-      // most of the contended atomics when many edges cross a pixel.
-      if (__ldcg(owner + p) <= rank) continue;
-      atomicMin(owner + p, rank);
-    }
+    raster_steps<G>(g, eg, rank, lane, pos, owner);
   }
 }
 
@@ -844,10 +874,11 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
 // call with RankMode::kKey runs the same stages in one cooperative launch
 // (every block resident at once), with grid-wide barriers between them:
 //  A. every warp counts the hints of its run of consecutive segments (its
-//     first segment's values stay in registers over the barrier), and each
-//     block totals its warps;
-//  B. node numbers from the blocks' totals: pos, owner, the nodes and the
-//     sanitised output, as scatter_nodes (place_segment);
+//     first segment's values stay in registers over the barrier), sets
+//     their pixels' owners idle and writes their sanitised output
+//     (clear_segment), and each block totals its warps;
+//  B. node numbers from the blocks' totals: pos and the nodes, as
+//     scatter_nodes (place_segment);
 //  C. block b counts the edges of the b-th run of nodes, a warp a node, as
 //     count_edges, and totals them;
 //  D. edge offsets (the blocks before, then the block's own scan of its
@@ -931,6 +962,27 @@ __device__ __forceinline__ void blocks_before(const T* per_block, unsigned long 
   *all = block_sum(t, red);
 }
 
+// One edge's share of stage F for lane `lane` of its G: each pixel of every
+// G-th step whose owner is `rank` gets the edge's value there; returns the
+// pixels written.
+template <unsigned G>
+__device__ __forceinline__ unsigned resolve_steps(const FusedArgs& a, const EdgeGeom& eg,
+                                                  unsigned long long rank, unsigned lane) {
+  unsigned won = 0;
+  for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
+    const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
+    const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
+    const unsigned p = eg.fbase + static_cast<unsigned>(r) * a.g.cols + static_cast<unsigned>(c);
+    // (An input hint's owner stays idle, which is no edge's key.)
+    if (__ldcg(a.owner + p) != rank) continue;
+    *reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch +
+                              static_cast<std::size_t>(c) * sizeof(float)) =
+        line_value(eg.da, eg.dd, m, eg.n);
+    ++won;
+  }
+  return won;
+}
+
 // Stage F for G lanes an edge: each pixel whose owner is this edge's key
 // gets the edge's value; returns the pixels this thread wrote.
 template <unsigned G>
@@ -942,18 +994,7 @@ __device__ __forceinline__ unsigned resolve_edges(const FusedArgs& a, unsigned l
   unsigned won = 0;
   for (unsigned long long e = gid / G; e < total; e += groups) {
     const EdgeGeom eg = edge_geometry(a.g, a.edges[e], a.node_pix, a.node_d);
-    const unsigned long long rank = edge_rank(eg, e, a.prm.length2d);
-    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
-      const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
-      const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
-      const unsigned p = eg.fbase + static_cast<unsigned>(r) * a.g.cols + static_cast<unsigned>(c);
-      // (An input hint's owner stays idle, which is no edge's key.)
-      if (__ldcg(a.owner + p) != rank) continue;
-      *reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch +
-                                static_cast<std::size_t>(c) * sizeof(float)) =
-          line_value(eg.da, eg.dd, m, eg.n);
-      ++won;
-    }
+    won += resolve_steps<G>(a, eg, edge_rank(eg, e, a.prm.length2d), lane);
   }
   return won;
 }
@@ -1037,6 +1078,131 @@ __device__ __forceinline__ void write_node_rows(const FusedArgs& a, unsigned t, 
   }
 }
 
+// ---- VIO frames: each block draws its own edges ---------------------------
+// Where every block has a node a warp at most and the windows at most 32
+// rows (grid-uniform: kmax <= 31 and nodes <= 16 a block; a VIO frame's few
+// hundred nodes over the grid's thousands of warps), a block finds its
+// nodes' edges (a warp a node, a lane a window row), keeps them in shared
+// memory and rasterises them itself, with no barrier between. Its rank
+// keys' low word is t * nodes + j, not the edge's position in the list:
+// both order the edges as (t, j) does, so every pixel's winner is the same,
+// and a block needs no other block's edge count to rank its own (nodes <=
+// 16 * kMaxFusedBlocks, so t * nodes + j fits 32 bits). Stages C, D and E
+// are one, the edge list is not written, and stage F reads the block's own
+// edges and their geometry from shared memory. A block with more edges than
+// it holds writes them to the scratch's edge list instead, at a place
+// claimed by an atomic add (claims add up to at most the frame's edges, so
+// when the frame fits every claim does).
+constexpr unsigned kOwnEdges = 512;
+
+__device__ __forceinline__ bool own_edges(const Window& w, unsigned nodes) {
+  static_assert(16ull * kMaxFusedBlocks * 16ull * kMaxFusedBlocks < (1ull << 32),
+                "t * nodes + j must fit the key's low word");
+  return w.kmax <= 31 && nodes <= kFusedWarps * gridDim.x;
+}
+
+struct OwnEdges {
+  uint2 ij[kOwnEdges];
+  EdgeGeom geo[kOwnEdges];  // stage E's geometry for stage F
+  unsigned count;
+  unsigned long long at;
+};
+
+struct OwnList {
+  const uint2* ij;  // the block's edges (t, j); null where the frame cannot fit
+  EdgeGeom* geo;    // their geometry, or null (kept only in shared memory)
+  unsigned count;   // the block's edges
+};
+
+// The block's edges, in any order (the keys do not depend on it).
+__device__ __forceinline__ OwnList own_find(const FusedArgs& a, OwnEdges& oe, unsigned n0,
+                                            unsigned n1, unsigned lane, unsigned warp) {
+  if (threadIdx.x == 0) oe.count = 0;
+  __syncthreads();
+  const unsigned t = n0 + warp;
+  bool walks = false;
+  Query q{};
+  RowSpan sp{};
+  if (t < n1) {  // warp-uniform
+    q = load_query(a.g, a.prm, t, a.node_pix, a.node_d, a.node_rgb);
+    if (static_cast<int>(lane) <= last_row(a.g, a.w, q)) {
+      sp = row_span(a.g, a.w, a.pos, q, static_cast<int>(lane));
+      walks = true;
+    }
+  }
+  if (walks) {
+    row_walk(a.prm, a.node_pix, a.node_d, a.node_rgb, q, sp, [&](unsigned j, const EdgeTest&) {
+      const unsigned i = atomicAdd(&oe.count, 1u);
+      if (i < kOwnEdges) oe.ij[i] = make_uint2(t, j);
+    });
+  }
+  __syncthreads();
+  OwnList list{oe.ij, oe.geo, oe.count};
+  if (list.count <= kOwnEdges) return list;  // block-uniform
+  __syncthreads();                           // every thread has read the count
+  if (threadIdx.x == 0) {
+    oe.at = atomicAdd(a.f.claim, static_cast<unsigned long long>(list.count));
+    oe.count = 0;
+  }
+  __syncthreads();
+  list.geo = nullptr;
+  if (oe.at + list.count > a.limit) {
+    list.ij = nullptr;  // the frame does not fit: nothing to draw
+    return list;
+  }
+  uint2* const at = a.edges + oe.at;
+  if (walks) {
+    row_walk(a.prm, a.node_pix, a.node_d, a.node_rgb, q, sp,
+             [&](unsigned j, const EdgeTest&) { at[atomicAdd(&oe.count, 1u)] = make_uint2(t, j); });
+  }
+  __syncthreads();  // the list, for the block's threads
+  list.ij = at;
+  return list;
+}
+
+// The lanes an edge gets among the block's threads (as raster_group).
+__device__ __forceinline__ unsigned own_group(int kmax, unsigned count) {
+  const int steps = kmax - 1;
+  const unsigned long long k = count;
+  if (steps > 16 && (k << 5) <= kFusedThreads) return 32;
+  if (steps > 8 && (k << 4) <= kFusedThreads) return 16;
+  return kGroup;
+}
+
+__device__ __forceinline__ unsigned long long own_rank(const EdgeGeom& eg, uint2 ij, unsigned nodes,
+                                                       bool length2d) {
+  return edge_rank(eg, static_cast<unsigned long long>(ij.x) * nodes + ij.y, length2d);
+}
+
+// Stage E on the block's own edges, G lanes an edge.
+template <unsigned G>
+__device__ __forceinline__ void own_raster(const FusedArgs& a, const OwnList& list,
+                                           unsigned nodes) {
+  const unsigned lane = threadIdx.x % G;
+  for (unsigned k = threadIdx.x / G; k < list.count; k += kFusedThreads / G) {
+    const uint2 ij = list.ij[k];
+    const EdgeGeom eg = edge_geometry(a.g, ij, a.node_pix, a.node_d);
+    if (list.geo != nullptr && lane == 0) list.geo[k] = eg;
+    raster_steps<G>(a.g, eg, own_rank(eg, ij, nodes, a.prm.length2d), lane, a.pos, a.owner);
+  }
+}
+
+// Stage F on the block's own edges (the same lanes as own_raster); returns
+// the pixels this thread wrote.
+template <unsigned G>
+__device__ __forceinline__ unsigned own_resolve(const FusedArgs& a, const OwnList& list,
+                                                unsigned nodes) {
+  const unsigned lane = threadIdx.x % G;
+  unsigned won = 0;
+  for (unsigned k = threadIdx.x / G; k < list.count; k += kFusedThreads / G) {
+    const uint2 ij = list.ij[k];
+    const EdgeGeom eg =
+        list.geo != nullptr ? list.geo[k] : edge_geometry(a.g, ij, a.node_pix, a.node_d);
+    won += resolve_steps<G>(a, eg, own_rank(eg, ij, nodes, a.prm.length2d), lane);
+  }
+  return won;
+}
+
 __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
   cg::grid_group grid = cg::this_grid();
   __shared__ unsigned long long red[kFusedWarps];
@@ -1053,13 +1219,20 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
   unsigned f0 = 0, r0 = 0, c00 = 0;
   float v0[kPerLane] = {};
   unsigned k = 0;
-  if (s0 < s1) load_segment(a.g, a.in, a.sg, s0, lane, &f0, &r0, &c00, v0);
+  auto out_row = [&](unsigned r) {
+    return reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch);
+  };
+  if (s0 < s1) {
+    load_segment(a.g, a.in, a.sg, s0, lane, &f0, &r0, &c00, v0);
+    clear_segment(a.g, f0, r0, c00, v0, lane, a.owner, out_row(r0));
+  }
 #pragma unroll
   for (unsigned i = 0; i < kPerLane; ++i) k += is_hint(v0[i]) ? 1u : 0u;
   for (unsigned long long s = s0 + 1; s < s1; ++s) {
     unsigned f, r, c0;
     float v[kPerLane];
     load_segment(a.g, a.in, a.sg, s, lane, &f, &r, &c0, v);
+    clear_segment(a.g, f, r, c0, v, lane, a.owner, out_row(r));
 #pragma unroll
     for (unsigned i = 0; i < kPerLane; ++i) k += is_hint(v[i]) ? 1u : 0u;
   }
@@ -1068,6 +1241,7 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
   if (blockIdx.x == 0 && threadIdx.x == 0) {
     *a.f.filled = 0;
     *a.f.ticket = 0;
+    *a.f.claim = 0;
   }
   __syncthreads();
   if (threadIdx.x == 0) {
@@ -1077,25 +1251,23 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
   }
   grid.sync();
 
-  // B. node numbers, nodes, pos, owner, the sanitised output
+  // B. node numbers, nodes, pos
   unsigned long long before = 0, all = 0;
   blocks_before(a.f.blk_nodes, red, &before, &all);
   const unsigned nodes = static_cast<unsigned>(all);
   unsigned base = static_cast<unsigned>(before);
   for (unsigned w = 0; w < warp; ++w) base += warp_nodes[w];
-  auto out_row = [&](unsigned r) {
-    return reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch);
-  };
   if (s0 < s1) {
     base = place_segment(a.g, a.img, f0, r0, c00, v0, lane, base, a.pos, a.node_pix, a.node_d,
-                         a.node_rgb, a.owner, out_row(r0));
+                         a.node_rgb, nullptr, nullptr);
   }
   for (unsigned long long s = s0 + 1; s < s1; ++s) {
     unsigned f, r, c0;
     float v[kPerLane];
+    // (Sanitised in place, where out is the input: the same hints.)
     load_segment(a.g, a.in, a.sg, s, lane, &f, &r, &c0, v);
     base = place_segment(a.g, a.img, f, r, c0, v, lane, base, a.pos, a.node_pix, a.node_d,
-                         a.node_rgb, a.owner, out_row(r));
+                         a.node_rgb, nullptr, nullptr);
   }
   if (blockIdx.x == 0 && threadIdx.x == 0) a.pos[a.g.P] = nodes;
   grid.sync();
@@ -1105,63 +1277,49 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
       static_cast<unsigned>(static_cast<unsigned long long>(nodes) * blockIdx.x / gridDim.x);
   const unsigned n1 =
       static_cast<unsigned>(static_cast<unsigned long long>(nodes) * (blockIdx.x + 1) / gridDim.x);
-  // Where the window rows' edges start, kept for stage D (32 words a round
-  // of 32 rows a node) in eoff past its nodes + 1 words, where they fit
-  // (grid-uniform): then stage D walks each window once, not twice.
-  const unsigned long long row_words = 32ull * static_cast<unsigned>((a.w.kmax + 32) / 32);
-  const bool keep_rows = static_cast<unsigned long long>(nodes) * row_words <=
-                         2ull * (static_cast<unsigned long long>(a.g.P) - nodes);
-  unsigned* const rows_base = reinterpret_cast<unsigned*>(a.eoff + nodes + 1);
-  // A block with a node a warp at most and windows of at most 32 rows (VIO
-  // frames: a few hundred nodes over the grid's thousands of warps; R <= 31)
-  // keeps stage C's state on chip over the barrier instead (block-uniform):
-  // each lane's row of the window (its span of nodes), where its edges start
-  // among the node's, and the warps' counts. Stage D then needs no scan, no
-  // reload of the node or of pos, only the candidates'. H100, 2026-12-17:
-  // VIO frames 2-7% faster (teddy kp560 31.6 -> 30.2 us, 29.3 -> 27.4 in a
-  // CUDA graph; KITTI kp600 34.3 -> 33.5, 32.3 -> 30.1); LiDAR frames, which
-  // do not take this path, 0.4-2% slower (ptxas: 44 bytes of spill stores
-  // with it, none without).
-  __shared__ unsigned warp_edges[kFusedWarps];
-  const bool on_chip = a.w.kmax <= 31 && n1 - n0 <= kFusedWarps;
-  // Lane l's row, dr = l, as the edge test sees it: the node at (0, 0) and
-  // the candidate j at (l, node_pix[j] - base), the same offsets as at
-  // their pixels; in shared memory, which the barrier keeps too (in
-  // registers the kernel spilled more).
-  __shared__ float keep_d[kFusedThreads];
-  __shared__ unsigned keep_rgb[kFusedThreads], keep_base[kFusedThreads], keep_jb[kFusedThreads],
-      keep_je[kFusedThreads], keep_first[kFusedThreads];
-  unsigned long long mine = 0;
-  if (on_chip) {
-    unsigned kc = 0;
-    unsigned jb = 0, je = 0, base = 0;  // nothing to write in stage D
-    if (n0 + warp < n1) {               // warp-uniform
-      const Query q = load_query(a.g, a.prm, n0 + warp, a.node_pix, a.node_d, a.node_rgb);
-      unsigned k = 0;
-      if (static_cast<int>(lane) <= last_row(a.g, a.w, q)) {
-        const RowSpan sp = row_span(a.g, a.w, a.pos, q, static_cast<int>(lane));
-        k = row_walk(a.prm, a.node_pix, a.node_d, a.node_rgb, q, sp,
-                     [](unsigned, const EdgeTest&) {});
-        if (k != 0) {
-          jb = sp.jb;
-          je = sp.je;
-        }
-        base = sp.rowbase + static_cast<unsigned>(q.a.c);
+  unsigned long long edges = 0;
+  bool fits = false;
+  unsigned won = 0;
+  if (own_edges(a.w, nodes)) {  // grid-uniform
+    // C, D and E at once: each block draws its own edges.
+    __shared__ OwnEdges oe;
+    const OwnList list = own_find(a, oe, n0, n1, lane, warp);
+    if (list.ij != nullptr) {
+      const unsigned lanes = own_group(a.w.kmax, list.count);
+      if (lanes == 32) {
+        own_raster<32>(a, list, nodes);
+      } else if (lanes == 16) {
+        own_raster<16>(a, list, nodes);
+      } else {
+        own_raster<kGroup>(a, list, nodes);
       }
-      keep_d[threadIdx.x] = q.a.d;
-      keep_rgb[threadIdx.x] = q.a.rgb;
-      const unsigned incl = warp_inclusive_scan(k, lane);
-      keep_first[threadIdx.x] = incl - k;
-      kc = __shfl_sync(0xffffffffu, incl, 31);
     }
-    keep_jb[threadIdx.x] = jb;
-    keep_je[threadIdx.x] = je;
-    keep_base[threadIdx.x] = base;
-    if (lane == 0) {
-      warp_edges[warp] = kc;
-      mine = kc;
+    if (threadIdx.x == 0) a.f.blk_edges[blockIdx.x] = list.count;
+    grid.sync();
+
+    // F. the winners' values, from each block's own edges
+    unsigned long long before = 0;
+    blocks_before(a.f.blk_edges, red, &before, &edges);
+    fits = edges <= a.limit;  // grid-uniform; then every block's list is there
+    if (fits) {
+      const unsigned lanes = own_group(a.w.kmax, list.count);
+      if (lanes == 32) {
+        won = own_resolve<32>(a, list, nodes);
+      } else if (lanes == 16) {
+        won = own_resolve<16>(a, list, nodes);
+      } else {
+        won = own_resolve<kGroup>(a, list, nodes);
+      }
     }
   } else {
+    // Where the window rows' edges start, kept for stage D (32 words a round
+    // of 32 rows a node) in eoff past its nodes + 1 words, where they fit
+    // (grid-uniform): then stage D walks each window once, not twice.
+    const unsigned long long row_words = 32ull * static_cast<unsigned>((a.w.kmax + 32) / 32);
+    const bool keep_rows = static_cast<unsigned long long>(nodes) * row_words <=
+                           2ull * (static_cast<unsigned long long>(a.g.P) - nodes);
+    unsigned* const rows_base = reinterpret_cast<unsigned*>(a.eoff + nodes + 1);
+    unsigned long long mine = 0;
     for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
       const unsigned kc = keep_rows ? count_node_rows(a, t, lane, rows_base + t * row_words)
                                     : node_edge_count(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
@@ -1171,74 +1329,62 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
         mine += kc;
       }
     }
-  }
-  mine = block_sum(mine, red);
-  if (threadIdx.x == 0) a.f.blk_edges[blockIdx.x] = mine;
-  grid.sync();
+    mine = block_sum(mine, red);
+    if (threadIdx.x == 0) a.f.blk_edges[blockIdx.x] = mine;
+    grid.sync();
 
-  // D. edge offsets and, when the frame fits, the edges
-  unsigned long long ebefore = 0, edges = 0;
-  blocks_before(a.f.blk_edges, red, &ebefore, &edges);
-  const bool fits = edges <= a.limit;  // grid-uniform
-  unsigned won = 0;
-  if (fits && on_chip) {
-    unsigned long long e = ebefore + keep_first[threadIdx.x];
-    for (unsigned w = 0; w < warp; ++w) e += warp_edges[w];  // (written before block_sum)
-    const RowSpan sp{keep_jb[threadIdx.x], keep_je[threadIdx.x], keep_base[threadIdx.x],
-                     static_cast<int>(lane)};
-    const Query q{NodeRef{0, 0, keep_d[threadIdx.x], keep_rgb[threadIdx.x]}, 0u};
-    const unsigned t = n0 + warp;
-    row_walk(a.prm, a.node_pix, a.node_d, a.node_rgb, q, sp,
-             [&](unsigned j, const EdgeTest&) { a.edges[e++] = make_uint2(t, j); });
-  } else if (fits) {
-    unsigned long long carry = ebefore;
-    for (unsigned c = n0; c < n1; c += kFusedThreads) {
-      const unsigned t = c + threadIdx.x;
-      const unsigned long long x = t < n1 ? a.cnt[t] : 0ull;
-      unsigned long long chunk = 0;
-      const unsigned long long incl = block_inclusive_scan(x, red, &chunk);
-      if (t < n1) a.eoff[t] = carry + incl - x;
-      carry += chunk;
-    }
-    __syncthreads();  // the block's offsets, for its warps
-    for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
-      if (keep_rows) {
-        write_node_rows(a, t, lane, a.eoff[t], rows_base + t * row_words);
-      } else {
-        write_node_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane,
-                         a.eoff[t], a.edges, nullptr);
+    // D. edge offsets and, when the frame fits, the edges
+    unsigned long long ebefore = 0;
+    blocks_before(a.f.blk_edges, red, &ebefore, &edges);
+    fits = edges <= a.limit;  // grid-uniform
+    if (fits) {
+      unsigned long long carry = ebefore;
+      for (unsigned c = n0; c < n1; c += kFusedThreads) {
+        const unsigned t = c + threadIdx.x;
+        const unsigned long long x = t < n1 ? a.cnt[t] : 0ull;
+        unsigned long long chunk = 0;
+        const unsigned long long incl = block_inclusive_scan(x, red, &chunk);
+        if (t < n1) a.eoff[t] = carry + incl - x;
+        carry += chunk;
       }
-    }
-  }
-  if (fits) {
-    grid.sync();
+      __syncthreads();  // the block's offsets, for its warps
+      for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
+        if (keep_rows) {
+          write_node_rows(a, t, lane, a.eoff[t], rows_base + t * row_words);
+        } else {
+          write_node_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane,
+                           a.eoff[t], a.edges, nullptr);
+        }
+      }
+      grid.sync();
 
-    // E. every pixel's minimum key
-    const unsigned lanes = raster_group(a.w.kmax, edges);
-    if (lanes == 32) {
-      raster_edges<32>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
-                       a.owner);
-    } else if (lanes == 16) {
-      raster_edges<16>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
-                       a.owner);
-    } else {
-      raster_edges<kGroup>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos,
-                           nullptr, a.owner);
-    }
-    grid.sync();
+      // E. every pixel's minimum key
+      const unsigned lanes = raster_group(a.w.kmax, edges);
+      if (lanes == 32) {
+        raster_edges<32>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
+                         a.owner);
+      } else if (lanes == 16) {
+        raster_edges<16>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
+                         a.owner);
+      } else {
+        raster_edges<kGroup>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos,
+                             nullptr, a.owner);
+      }
+      grid.sync();
 
-    // F. the winners' values: by edges, or by pixels when the edges' steps
-    // (at most kmax - 1 each) outnumber a quarter of the pixels (grid-uniform)
-    const unsigned long long steps =
-        edges * static_cast<unsigned long long>(a.w.kmax > 1 ? a.w.kmax - 1 : 1);
-    if (steps > a.g.P / 4) {
-      won = resolve_pixels(a);
-    } else if (lanes == 32) {
-      won = resolve_edges<32>(a, edges);
-    } else if (lanes == 16) {
-      won = resolve_edges<16>(a, edges);
-    } else {
-      won = resolve_edges<kGroup>(a, edges);
+      // F. the winners' values: by edges, or by pixels when the edges' steps
+      // (at most kmax - 1 each) outnumber a quarter of the pixels (grid-uniform)
+      const unsigned long long steps =
+          edges * static_cast<unsigned long long>(a.w.kmax > 1 ? a.w.kmax - 1 : 1);
+      if (steps > a.g.P / 4) {
+        won = resolve_pixels(a);
+      } else if (lanes == 32) {
+        won = resolve_edges<32>(a, edges);
+      } else if (lanes == 16) {
+        won = resolve_edges<16>(a, edges);
+      } else {
+        won = resolve_edges<kGroup>(a, edges);
+      }
     }
   }
   const unsigned long long block_won = block_sum(won, red);

@@ -203,6 +203,7 @@ struct FusedPasses {
   Maps m;
   int passes;
   int tile[kMaxFused];
+  unsigned recip[kMaxFused];  // small_recip(tile[k]), for fused_small
   unsigned tiles_x[kMaxFused], tiles_y[kMaxFused];
   unsigned long long slot0[kMaxFused];  // the pass's first slot in `slots`
   unsigned long long tiles;             // outer tiles * frames
@@ -241,10 +242,20 @@ __global__ void fused_passes(FusedPasses t) {
   const int S = t.tile[K - 1];
   const unsigned otx = t.tiles_x[K - 1], oty = t.tiles_y[K - 1];
   for (unsigned long long b = blockIdx.x; b < t.tiles; b += gridDim.x) {
-    const unsigned bx = static_cast<unsigned>(b % otx);
-    const unsigned long long fy = b / otx;
-    const unsigned by = static_cast<unsigned>(fy % oty);
-    const unsigned f = static_cast<unsigned>(fy / oty);
+    // The tile's place, in 32 bits where it fits (a 64-bit division is a
+    // long software routine, and every thread runs it).
+    unsigned bx, by, f;
+    if (t.tiles <= 0xffffffffull) {
+      const unsigned bb = static_cast<unsigned>(b), fy = bb / otx;
+      bx = bb - fy * otx;
+      f = fy / oty;
+      by = fy - f * oty;
+    } else {
+      const unsigned long long fy = b / otx;
+      bx = static_cast<unsigned>(b % otx);
+      by = static_cast<unsigned>(fy % oty);
+      f = static_cast<unsigned>(fy / oty);
+    }
     const int y0 = static_cast<int>(by) * S, x0 = static_cast<int>(bx) * S;
     const int H = min(S, t.m.rows - y0), W = min(S, t.m.cols - x0);
     const long long tp = W + 1;  // odd pitch: rows and columns spread over the banks
@@ -344,6 +355,7 @@ __device__ __forceinline__ float interp_at(unsigned seg, int p, const float* lin
 // cnt[ti] += 1 for every thread of the block with hint set (ti: its inner
 // tile), one shared atomic per tile a warp touches.
 __device__ __forceinline__ void count_hints(bool hint, int ti, unsigned* cnt) {
+  if (__ballot_sync(0xffffffffu, hint) == 0u) return;  // most warps of sparse hints
   const unsigned peers = __match_any_sync(0xffffffffu, hint ? ti : -1);
   const unsigned lane = threadIdx.x & 31u;
   if (hint && (__ffs(peers) - 1) == static_cast<int>(lane)) atomicAdd(&cnt[ti], __popc(peers));
@@ -395,10 +407,20 @@ __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
   const unsigned otx = t.tiles_x[K - 1], oty = t.tiles_y[K - 1];
   const int u = static_cast<int>(threadIdx.x) / S, v = static_cast<int>(threadIdx.x) % S;
   for (unsigned long long b = blockIdx.x; b < t.tiles; b += gridDim.x) {
-    const unsigned bx = static_cast<unsigned>(b % otx);
-    const unsigned long long fy = b / otx;
-    const unsigned by = static_cast<unsigned>(fy % oty);
-    const unsigned f = static_cast<unsigned>(fy / oty);
+    // The tile's place, in 32 bits where it fits (a 64-bit division is a
+    // long software routine, and every thread runs it).
+    unsigned bx, by, f;
+    if (t.tiles <= 0xffffffffull) {
+      const unsigned bb = static_cast<unsigned>(b), fy = bb / otx;
+      bx = bb - fy * otx;
+      f = fy / oty;
+      by = fy - f * oty;
+    } else {
+      const unsigned long long fy = b / otx;
+      bx = static_cast<unsigned>(b % otx);
+      by = static_cast<unsigned>(fy % oty);
+      f = static_cast<unsigned>(fy / oty);
+    }
     const int y0 = static_cast<int>(by) * S, x0 = static_cast<int>(bx) * S;
     const int H = min(S, t.m.rows - y0), W = min(S, t.m.cols - x0);
     const bool active = u < H && v < W;  // threads past the tile only join the barriers
@@ -409,9 +431,12 @@ __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
     }
     for (int k = 0; k < K; ++k) {
       const int s = t.tile[k];
-      const int nx = (W - 1) / s + 1, ntiles = nx * ((H - 1) / s + 1);
-      const int ty0 = (u / s) * s, tx0 = (v / s) * s;
-      const int ti = active ? (u / s) * nx + v / s : 0;
+      // Offsets in the outer tile (below 64) over s <= 32: multiplications.
+      const unsigned rc = t.recip[k];
+      const int nx = small_quotient(W - 1, rc) + 1, ntiles = nx * (small_quotient(H - 1, rc) + 1);
+      const int tu = small_quotient(u, rc), tv = small_quotient(v, rc);
+      const int ty0 = tu * s, tx0 = tv * s;
+      const int ti = active ? tu * nx + tv : 0;
       const int h = min(s, H - ty0), w = min(s, W - tx0);
       const bool processed = t.border_tiles || (h == s && w == s);
       for (int i = static_cast<int>(threadIdx.x); i < ntiles; i += static_cast<int>(blockDim.x))
@@ -421,7 +446,10 @@ __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
       __syncthreads();
       const unsigned before = active ? cnt[ti] : 0u;
       const bool run = active && processed && before >= 3;
-      if (__syncthreads_or(run)) {
+      // A pass that interpolates no inner tile of this block changes
+      // nothing: its counts after are those before (no recount).
+      const bool any_run = __syncthreads_or(run) != 0;
+      if (any_run) {
         for (int step = 0; step < 4; ++step) {  // rows, columns, rows, columns
           const bool rows = (step & 1) == 0;
           if (threadIdx.x < static_cast<unsigned>(kSmallOuter)) mask[threadIdx.x] = 0u;
@@ -445,24 +473,25 @@ __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
             tile[u * kSmallPitch + v] = val;
           }
         }
+        for (int i = static_cast<int>(threadIdx.x); i < ntiles; i += static_cast<int>(blockDim.x))
+          cnt[i] = 0;
+        __syncthreads();
+        count_hints(active && val > 0.f, ti, cnt);
+        __syncthreads();
       }
-      for (int i = static_cast<int>(threadIdx.x); i < ntiles; i += static_cast<int>(blockDim.x))
-        cnt[i] = 0;
-      __syncthreads();
-      count_hints(active && val > 0.f, ti, cnt);
-      __syncthreads();
       if (active && u == ty0 && v == tx0) {  // the inner tile's first pixel writes its slot
-        const unsigned gy = static_cast<unsigned>((y0 + ty0) / s);
-        const unsigned gx = static_cast<unsigned>((x0 + tx0) / s);
-        uint2* slot = t.slots + t.slot0[k] +
-                      (static_cast<unsigned long long>(f) * t.tiles_y[k] + gy) * t.tiles_x[k] + gx;
         // As fused_passes writes them.
         const uint2 sv =
             (k == 0 || processed) ? make_uint2(before, cnt[ti] - before) : make_uint2(0u, 0u);
-        *slot = sv;
-        if (t.tally != nullptr) {
-          if (k == 0) atomicAdd(&sums[0], static_cast<unsigned long long>(sv.x));
-          atomicAdd(&sums[1], static_cast<unsigned long long>(sv.y));
+        if (t.tally != nullptr) {  // one frame: the block's sums, no slots
+          if (k == 0 && sv.x != 0u) atomicAdd(&sums[0], static_cast<unsigned long long>(sv.x));
+          if (sv.y != 0u) atomicAdd(&sums[1], static_cast<unsigned long long>(sv.y));
+        } else {
+          const unsigned gy = static_cast<unsigned>((y0 + ty0) / s);
+          const unsigned gx = static_cast<unsigned>((x0 + tx0) / s);
+          t.slots[t.slot0[k] +
+                  (static_cast<unsigned long long>(f) * t.tiles_y[k] + gy) * t.tiles_x[k] + gx] =
+              sv;
         }
       }
       __syncthreads();  // cnt is reused by the next pass
@@ -608,6 +637,7 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
     t.publish = nullptr;
     for (std::size_t k = 0; k < tiles.size(); ++k) {
       t.tile[k] = tiles[k];
+      t.recip[k] = small_recip(tiles[k]);
       t.tiles_x[k] = tiles_along(hints.cols, tiles[k]);
       t.tiles_y[k] = tiles_along(hints.rows, tiles[k]);
       t.slot0[k] = slot;

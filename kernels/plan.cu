@@ -69,6 +69,7 @@ std::size_t layout_scratch(const cuda::Plan& plan, std::uintptr_t base, ScratchC
     c.fused.blk_edges = cut.take<unsigned long long>(8 * kMaxFusedBlocks);
     c.fused.filled = cut.take<unsigned long long>(8);
     c.fused.ticket = cut.take<unsigned>(4);
+    c.fused.claim = cut.take<unsigned long long>(8);
     if (s.rank_mode == cuda::RankMode::kSort) {
       c.keys = cut.take<unsigned long long>(8 * E);
       c.sort_bytes = plan.sizes().sort_temp;

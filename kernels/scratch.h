@@ -20,6 +20,7 @@ struct FusedCarve {
   unsigned long long* blk_edges = nullptr;  // [kMaxFusedBlocks] edges a block
   unsigned long long* filled = nullptr;     // pixels written
   unsigned* ticket = nullptr;               // blocks finished
+  unsigned long long* claim = nullptr;      // edge-list words claimed (own_find)
 };
 
 struct ScratchCarve {

@@ -44,6 +44,15 @@ TEST(Math, ScaledDigitalLineEqualsTheSpecFormula) {
   }
 }
 
+TEST(Math, SmallQuotientEqualsIntegerDivision) {
+  // The Lin 3D tile kernel divides pixel offsets inside a tile of at most 32
+  // pixels by the tile sizes with a multiplication.
+  for (int s = 1; s <= 32; ++s) {
+    for (int u = 0; u < 64; ++u)
+      ASSERT_EQ(small_quotient(u, small_recip(s)), u / s) << u << "/" << s;
+  }
+}
+
 TEST(Math, ThirtyTwoBitLineOffsetEqualsTheSpecFormula) {
   for (int n = 1; n <= 300; ++n) {
     for (int d = -n; d <= n; ++d) {

@@ -236,6 +236,17 @@ struct ScaledLineOffset {
 
 // ---- linear expansion ------------------------------------------------------------
 
+// floor(u / s) for 0 <= u < 64 and 1 <= s <= 32 without a division, as
+// (u * recip) >> 16 with recip = small_recip(s) = ceil(2^16 / s): the
+// product overshoots u / s by less than u / 2^16 < 1/1024 < 1/s, which never
+// carries it past the next integer (tests/test_math.cpp checks every case).
+VHX_HD unsigned small_recip(int s) {
+  return (65536u + static_cast<unsigned>(s) - 1u) / static_cast<unsigned>(s);
+}
+VHX_HD int small_quotient(int u, unsigned recip) {
+  return static_cast<int>((static_cast<unsigned>(u) * recip) >> 16);
+}
+
 // Between hints (xp, fp) and (xq, fq), xp < x < xq:
 // t = float(x - xp) / float(xq - xp); fp + (t * (fq - fp)).
 VHX_HD float lerp_hint(float fp, float fq, int num, int den) {
