@@ -16,6 +16,7 @@
 #include <memory>
 #include <mutex>
 #include <new>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -128,6 +129,60 @@ class Progress {
   double t0_, last_ = -1;
 };
 
+// Where a data-set run's time goes, summed over the threads that spend it:
+// reading and decoding, expanding, encoding and writing (thread seconds);
+// and, in the batched (GPU) path, the one thread that batches: copying the
+// frames into the batch buffers, the expansion call (for the GPU: the copies
+// to and from it and the kernels), waiting for decoded frames and waiting
+// for room among the writers. Which of these fills that thread's time says
+// what bounds the run.
+class TimeAccount {
+ public:
+  enum Part { kRead, kExpand, kWrite, kStage, kWaitRead, kWaitWrite, kParts };
+  template <class F>
+  auto time(Part p, F&& f) -> decltype(f()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    struct Add {
+      std::atomic<long long>& to;
+      std::chrono::steady_clock::time_point t0;
+      ~Add() {
+        to += std::chrono::duration_cast<std::chrono::nanoseconds>(
+                  std::chrono::steady_clock::now() - t0)
+                  .count();
+      }
+    } add{ns_[p], t0};
+    return f();
+  }
+  double seconds(Part p) const { return static_cast<double>(ns_[p].load()) * 1e-9; }
+  // "reading 4.10 ms a frame, expanding 0.31, writing 1.52 (thread time)" and,
+  // for the batched path, what its batching thread did.
+  std::string summary(std::size_t frames, bool batched) const {
+    if (frames == 0) return "";
+    const double n = static_cast<double>(frames);
+    char buf[320];
+    std::snprintf(buf, sizeof buf,
+                  "reading %.2f ms a frame, expanding %.2f, writing %.2f (thread time)",
+                  1e3 * seconds(kRead) / n, 1e3 * seconds(kExpand) / n, 1e3 * seconds(kWrite) / n);
+    std::string out = buf;
+    if (batched) {
+      const double busy =
+          seconds(kExpand) + seconds(kStage) + seconds(kWaitRead) + seconds(kWaitWrite);
+      if (busy > 0) {
+        std::snprintf(buf, sizeof buf,
+                      "; the batching thread: %.0f%% expanding, %.0f%% copying into batches, "
+                      "%.0f%% waiting for reads, %.0f%% waiting for the writers",
+                      100 * seconds(kExpand) / busy, 100 * seconds(kStage) / busy,
+                      100 * seconds(kWaitRead) / busy, 100 * seconds(kWaitWrite) / busy);
+        out += buf;
+      }
+    }
+    return out;
+  }
+
+ private:
+  std::atomic<long long> ns_[kParts] = {};
+};
+
 }  // namespace
 
 int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions& gopt,
@@ -190,6 +245,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
   const bool show = ::isatty(2) != 0 || a.has("progress");
   Progress progress(jobs.size(), show);
   std::atomic<std::size_t> done{0}, failed{0};
+  TimeAccount spent;
   std::mutex log_mu;
   auto report = [&](const Job& j, const Status& st) {
     ++failed;
@@ -219,22 +275,24 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     Loaded l;
     l.job = k;
     const Job& j = jobs[k];
-    l.status = guarded([&]() -> Status {
-      if (!j.image.empty()) {
-        Status st = vhx::read_image(j.image.string(), &l.image);
-        if (!st.ok()) return st;
-      }
-      vhx::HintReadOptions ro;
-      if (!l.image.empty()) {
-        ro.rows = l.image.rows();
-        ro.cols = l.image.cols();
-      }
-      Status st = vhx::read_hints(j.in.string(), &l.hints, ro);
-      if (st.ok() && !l.image.empty() &&
-          (l.image.rows() != l.hints.rows() || l.image.cols() != l.hints.cols())) {
-        st = Status(vhx::Code::kFormatError, "size mismatch with the image " + j.image.string());
-      }
-      return st;
+    l.status = spent.time(TimeAccount::kRead, [&] {
+      return guarded([&]() -> Status {
+        if (!j.image.empty()) {
+          Status st = vhx::read_image(j.image.string(), &l.image);
+          if (!st.ok()) return st;
+        }
+        vhx::HintReadOptions ro;
+        if (!l.image.empty()) {
+          ro.rows = l.image.rows();
+          ro.cols = l.image.cols();
+        }
+        Status st = vhx::read_hints(j.in.string(), &l.hints, ro);
+        if (st.ok() && !l.image.empty() &&
+            (l.image.rows() != l.hints.rows() || l.image.cols() != l.hints.cols())) {
+          st = Status(vhx::Code::kFormatError, "size mismatch with the image " + j.image.string());
+        }
+        return st;
+      });
     });
     if (!l.status.ok()) {
       l.hints = vhx::HintMap();
@@ -243,12 +301,14 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     return l;
   };
   auto write = [&](const Job& j, vhx::ConstHintMapView m) {
-    const Status st = guarded([&]() -> Status {
-      std::error_code e2;
-      fs::create_directories(j.out.parent_path(), e2);
-      if (e2)
-        return Status(vhx::Code::kIoError, j.out.parent_path().string() + ": " + e2.message());
-      return vhx::write_hints(j.out.string(), m, out_format, wopt);
+    const Status st = spent.time(TimeAccount::kWrite, [&] {
+      return guarded([&]() -> Status {
+        std::error_code e2;
+        fs::create_directories(j.out.parent_path(), e2);
+        if (e2)
+          return Status(vhx::Code::kIoError, j.out.parent_path().string() + ": " + e2.message());
+        return vhx::write_hints(j.out.string(), m, out_format, wopt);
+      });
     });
     if (!st.ok()) report(j, st);
     ++done;
@@ -256,18 +316,21 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
   // The per-file path runs on the CPU only; `ws` is its worker's graph
   // buffers, kept from file to file.
   auto expand_one = [&](Loaded& l, vhx::HintMap* out, vhx::CpuWorkspace& ws) {
-    return guarded([&]() -> Status {
-      *out = vhx::HintMap(l.hints.rows(), l.hints.cols());
-      const vhx::ImageView iv = l.image.view();
-      return method == "graph"
-                 ? vhx::graph_expand(ws, l.hints.view(), l.image.empty() ? nullptr : &iv,
-                                     out->view(), gopt, nullptr)
-                 : vhx::linear_expand(l.hints.view(), out->view(), lopt, nullptr,
-                                      vhx::Backend::kCpu);
+    return spent.time(TimeAccount::kExpand, [&] {
+      return guarded([&]() -> Status {
+        *out = vhx::HintMap(l.hints.rows(), l.hints.cols());
+        const vhx::ImageView iv = l.image.view();
+        return method == "graph"
+                   ? vhx::graph_expand(ws, l.hints.view(), l.image.empty() ? nullptr : &iv,
+                                       out->view(), gopt, nullptr)
+                   : vhx::linear_expand(l.hints.view(), out->view(), lopt, nullptr,
+                                        vhx::Backend::kCpu);
+      });
     });
   };
 
-  if (backend == vhx::Backend::kCpu && !a.has("batch")) {
+  const bool batched = !(backend == vhx::Backend::kCpu && !a.has("batch"));
+  if (!batched) {
     // All cores: each worker reads, expands and writes its files.
     std::atomic<std::size_t> next{0};
     std::vector<std::thread> pool;
@@ -378,7 +441,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       std::vector<Loaded> run;
       {
         std::unique_lock<std::mutex> lk(mu);
-        cv.wait(lk, [&] { return !queue.empty(); });
+        spent.time(TimeAccount::kWaitRead, [&] { cv.wait(lk, [&] { return !queue.empty(); }); });
         run.push_back(std::move(queue.front()));
         queue.pop_front();
         // Take more of the same shape while they are there.
@@ -421,13 +484,15 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
         out = take_out(cap_plane * sizeof(float));
         float* const in_data = in_buf.as<float>();
         std::uint8_t* const img_data = img_buf.as<std::uint8_t>();
-        for (int f = 0; f < n; ++f) {
-          std::copy(run[f].hints.values().begin(), run[f].hints.values().end(),
-                    in_data + plane * f);
-          if (ch)
-            std::copy(run[f].image.data(), run[f].image.data() + plane * ch,
-                      img_data + plane * ch * f);
-        }
+        spent.time(TimeAccount::kStage, [&] {
+          for (int f = 0; f < n; ++f) {
+            std::copy(run[f].hints.values().begin(), run[f].hints.values().end(),
+                      in_data + plane * f);
+            if (ch)
+              std::copy(run[f].image.data(), run[f].image.data() + plane * ch,
+                        img_data + plane * ch * f);
+          }
+        });
         const vhx::HintMapView iv{in_data, rows, cols, static_cast<std::size_t>(cols) * 4, n};
         const vhx::HintMapView ov{out->as<float>(), rows, cols, static_cast<std::size_t>(cols) * 4,
                                   n};
@@ -437,9 +502,11 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
                                 ch ? ch : 1,
                                 static_cast<std::size_t>(cols) * (ch ? ch : 1),
                                 n};
-        return method == "graph"
-                   ? vhx::graph_expand(iv, ch ? &im : nullptr, ov, gopt, nullptr, backend)
-                   : vhx::linear_expand(iv, ov, lopt, nullptr, backend);
+        return spent.time(TimeAccount::kExpand, [&] {
+          return method == "graph"
+                     ? vhx::graph_expand(iv, ch ? &im : nullptr, ov, gopt, nullptr, backend)
+                     : vhx::linear_expand(iv, ov, lopt, nullptr, backend);
+        });
       });
       if (!st.ok()) {
         for (int f = 0; f < n; ++f) {
@@ -452,7 +519,8 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
         const vhx::ConstHintMapView ov{out->as<float>(), rows, cols,
                                        static_cast<std::size_t>(cols) * 4, n};
         std::unique_lock<std::mutex> lk(wmu);
-        wcv.wait(lk, [&] { return writes.size() < cap; });
+        spent.time(TimeAccount::kWaitWrite,
+                   [&] { wcv.wait(lk, [&] { return writes.size() < cap; }); });
         for (int f = 0; f < n; ++f) writes.push_back(Write{run[f].job, out, ov.frame(f)});
         wcv.notify_all();
       }
@@ -469,6 +537,9 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
   progress.tick(done, failed);
   progress.finish();
   const double sec = progress.seconds();
+  // Where the time went, before the summary (which stays the last line).
+  const std::string where = spent.summary(jobs.size(), batched);
+  if (!where.empty()) std::printf("vhx expand: %s\n", where.c_str());
   std::printf(
       "vhx expand: %zu file(s) expanded (%s, %s), %zu already done and skipped, %zu "
       "failed; %.1f frames/s over %.1f s -> %s\n",
