@@ -33,7 +33,8 @@ for run in 1 2; do
       [ "$flush" = no-fsync ] && extra=(--no-fsync)
       rm -rf "$work/out"
       line=$(timeout 60 "$vhx" expand --hints-dir "$work/in" --out-dir "$work/out" \
-        --images-dir "$work/img" --radius 20 --backend cuda "${extra[@]}" 2>&1 | tail -1)
+        --images-dir "$work/img" --radius 20 --backend cuda "${extra[@]}" 2>&1 | tail -2 |
+        sed 's/ -> .*//' | paste -sd ' ')  # the time line (a tool that has it) and the summary
       echo "$tag $flush run$run: $line"
       if [ "$run" = 1 ] && [ "$flush" = fsync ]; then
         sum "$tag"
@@ -45,7 +46,7 @@ done
 last=${*: -1}
 rm -rf "$work/out"
 echo "cpu reference: $(timeout 60 "${last#*:}" expand --hints-dir "$work/in" --out-dir "$work/out" \
-  --images-dir "$work/img" --radius 20 --no-fsync 2>&1 | tail -1)"
+  --images-dir "$work/img" --radius 20 --no-fsync 2>&1 | tail -2 | sed 's/ -> .*//' | paste -sd ' ')"
 sum cpu
 sums=$(cat "$work"/sum-* | sort -u | wc -l)
 [ "$sums" = 1 ] && echo "dataset-ab: outputs identical across builds and the CPU (3 frames compared)" ||
