@@ -23,12 +23,10 @@ struct EdgeList {
   std::vector<std::uint32_t> i;
   std::vector<std::uint32_t> j;
   std::vector<std::uint64_t> key;
-  int row_span = 0;  // the most rows any edge spans (r_j - r_i), 0 with none
   void clear() {
     i.clear();
     j.clear();
     key.clear();
-    row_span = 0;
   }
 };
 

@@ -307,7 +307,6 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
   };
   auto emit = [&](std::uint32_t a, std::uint32_t b, const EdgeTest& t) {
     if (count < budget) {
-      out->row_span = std::max(out->row_span, nodes[b].r - nodes[a].r);
       out->i.push_back(a);
       out->j.push_back(b);
       out->key.push_back(
@@ -509,12 +508,6 @@ void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buf
 
 namespace {
 
-// Walks the digital line of the spec from the first end, floor((2*m*d + n) /
-// (2*n)) for m = 1 ... n-1 on each axis, without a division per step: an
-// add and a shift a step an axis (ScaledLineOffset) for lines of up to 1024
-// steps, MinorAxisWalker for longer ones (tests/test_math.cpp checks both
-// against the formula, and the oracle tests evaluate the formula itself).
-// `walk(wr, wc)` runs the steps, wr.next() and wc.next() giving the offsets.
 // ScaledLineOffset::scale(n) for every n it serves, computed once: its 64-bit
 // division took 7% of the dense rasteriser's samples, once an edge.
 const std::uint64_t* line_scales() {
@@ -526,6 +519,12 @@ const std::uint64_t* line_scales() {
   return scales.data();
 }
 
+// Walks the digital line of the spec from the first end, floor((2*m*d + n) /
+// (2*n)) for m = 1 ... n-1 on each axis, without a division per step: an
+// add and a shift a step an axis (ScaledLineOffset) for lines of up to 1024
+// steps, MinorAxisWalker for longer ones (tests/test_math.cpp checks both
+// against the formula, and the oracle tests evaluate the formula itself).
+// `walk(wr, wc)` runs the steps, wr.next() and wc.next() giving the offsets.
 template <class Walk>
 void walk_line(int dr, int dc, int n, const std::uint64_t* scales, Walk&& walk) {
   if (n <= ScaledLineOffset::kMaxSteps) {
@@ -599,8 +598,9 @@ std::uint64_t draw_edges_ranked(const std::vector<NodeRef>& nodes, const EdgeLis
 // the least rank key that covers it (the spec's per-pixel minimum, which is
 // what "first writer by shortest edge" means), and a pixel is written once,
 // when no later edge can reach its row. In (i, j) order a node's edges all
-// start on its row and end at most list.row_span rows below it, so only a
-// ring of row_span + 1 rows holds keys (208 KB for KITTI at R = 20), in
+// start on its row and end at most `span` rows below it (the most any edge
+// of the list spans, found in a pass over it first), so only a ring of
+// span + 1 rows holds keys (208 KB for KITTI at R = 20), in
 // cache, where rank order sends each edge anywhere in the frame; and the
 // keys need no sort. Every step of every line runs (no taken test to skip
 // an edge on), a branch-free minimum each: KITTI 1% LiDAR at R = 20 has
@@ -610,8 +610,13 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
                                     std::uint64_t first_position, HintMapView out,
                                     CpuGraphScratch& sc) {
   const int rows = out.rows, cols = out.cols;
-  constexpr std::uint64_t kEmpty = ~std::uint64_t{0};                 // no edge yet; 0 marks a node
-  const int height = std::max(1, std::min(list.row_span + 1, rows));  // ring rows
+  constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // no edge yet; 0 marks a node
+  // The ring's height: the edges' largest row span, plus one (every edge
+  // ends at or below its first end's row: i < j in row-major order).
+  int span = 0;
+  for (std::size_t e = 0; e < list.i.size(); ++e)
+    span = std::max(span, nodes[list.j[e]].r - nodes[list.i[e]].r);
+  const int height = std::max(1, std::min(span + 1, rows));  // ring rows
   std::vector<std::uint64_t>& ring = sc.ring;
   ring.resize(static_cast<std::size_t>(height) * static_cast<std::size_t>(cols));
   auto slot = [&](int r) {
@@ -674,7 +679,7 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
       for (int k = 0; k < height; ++k) below[k] = slot(row + k);
     }
     const std::uint64_t key = list.key[e];
-    const int dr = b.r - a.r;  // <= list.row_span < height
+    const int dr = b.r - a.r;  // <= span < height
     const int dc = b.c - a.c;
     const int n = std::max(dr, std::abs(dc));
     auto walk = [&](auto wr, auto wc) {
