@@ -235,6 +235,25 @@ __device__ void count_tiles(const float* region, long long tp, int H, int W, int
   __syncthreads();
 }
 
+// Outer tile b of `tiles` (otx x oty a frame, frame-major): its column bx,
+// row by and frame f. In 32 bits where the call's tiles fit (a 64-bit
+// division is a long software routine, and every thread runs it).
+__device__ __forceinline__ void outer_tile_place(unsigned long long b, unsigned long long tiles,
+                                                 unsigned otx, unsigned oty, unsigned* bx,
+                                                 unsigned* by, unsigned* f) {
+  if (tiles <= 0xffffffffull) {
+    const unsigned bb = static_cast<unsigned>(b), fy = bb / otx;
+    *bx = bb - fy * otx;
+    *f = fy / oty;
+    *by = fy - *f * oty;
+  } else {
+    const unsigned long long fy = b / otx;
+    *bx = static_cast<unsigned>(b % otx);
+    *by = static_cast<unsigned>(fy % oty);
+    *f = static_cast<unsigned>(fy / oty);
+  }
+}
+
 __global__ void fused_passes(FusedPasses t) {
   extern __shared__ float smem[];
   __shared__ unsigned cnt[kMaxInner], before[kMaxInner];
@@ -242,20 +261,8 @@ __global__ void fused_passes(FusedPasses t) {
   const int S = t.tile[K - 1];
   const unsigned otx = t.tiles_x[K - 1], oty = t.tiles_y[K - 1];
   for (unsigned long long b = blockIdx.x; b < t.tiles; b += gridDim.x) {
-    // The tile's place, in 32 bits where it fits (a 64-bit division is a
-    // long software routine, and every thread runs it).
     unsigned bx, by, f;
-    if (t.tiles <= 0xffffffffull) {
-      const unsigned bb = static_cast<unsigned>(b), fy = bb / otx;
-      bx = bb - fy * otx;
-      f = fy / oty;
-      by = fy - f * oty;
-    } else {
-      const unsigned long long fy = b / otx;
-      bx = static_cast<unsigned>(b % otx);
-      by = static_cast<unsigned>(fy % oty);
-      f = static_cast<unsigned>(fy / oty);
-    }
+    outer_tile_place(b, t.tiles, otx, oty, &bx, &by, &f);
     const int y0 = static_cast<int>(by) * S, x0 = static_cast<int>(bx) * S;
     const int H = min(S, t.m.rows - y0), W = min(S, t.m.cols - x0);
     const long long tp = W + 1;  // odd pitch: rows and columns spread over the banks
@@ -407,20 +414,8 @@ __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
   const unsigned otx = t.tiles_x[K - 1], oty = t.tiles_y[K - 1];
   const int u = static_cast<int>(threadIdx.x) / S, v = static_cast<int>(threadIdx.x) % S;
   for (unsigned long long b = blockIdx.x; b < t.tiles; b += gridDim.x) {
-    // The tile's place, in 32 bits where it fits (a 64-bit division is a
-    // long software routine, and every thread runs it).
     unsigned bx, by, f;
-    if (t.tiles <= 0xffffffffull) {
-      const unsigned bb = static_cast<unsigned>(b), fy = bb / otx;
-      bx = bb - fy * otx;
-      f = fy / oty;
-      by = fy - f * oty;
-    } else {
-      const unsigned long long fy = b / otx;
-      bx = static_cast<unsigned>(b % otx);
-      by = static_cast<unsigned>(fy % oty);
-      f = static_cast<unsigned>(fy / oty);
-    }
+    outer_tile_place(b, t.tiles, otx, oty, &bx, &by, &f);
     const int y0 = static_cast<int>(by) * S, x0 = static_cast<int>(bx) * S;
     const int H = min(S, t.m.rows - y0), W = min(S, t.m.cols - x0);
     const bool active = u < H && v < W;  // threads past the tile only join the barriers
