@@ -107,7 +107,9 @@ TEST(GraphProperties, KdTreeGroupsFallBackNodeByNodeAtThePoolCap) {
       ASSERT_EQ(tree.key, brute.key);
       // The groups ran (their pool grew) unless the cap stopped them.
       if (cap == (std::size_t{1} << 30)) most = sc.pool.capacity();
-      if (cap == 0) EXPECT_LT(sc.pool.capacity(), most) << "trial " << trial;
+      if (cap == 0) {
+        EXPECT_LT(sc.pool.capacity(), most) << "trial " << trial;
+      }
     }
     EXPECT_GT(most, 0u) << "no groups in trial " << trial;
   }
