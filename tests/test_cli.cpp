@@ -340,26 +340,35 @@ TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
   EXPECT_EQ(lines(b.err), 1) << b.err;
   EXPECT_NE(b.out.find("17 file(s) expanded"), std::string::npos) << b.out;
   // Where the time went, the line before the summary: per frame for both
-  // paths, and the batching thread's shares (which sum to 100%) for the
-  // batched one only.
+  // paths (the batched one's copies into its batches too), and the expanding
+  // threads' shares (which sum to 100%) for the batched one only.
   auto where = [](const std::string& out) {
     const std::size_t at = out.find("vhx expand: reading ");
     return at == std::string::npos ? std::string() : out.substr(at, out.find('\n', at) - at);
   };
   const std::string wa = where(a.out), wb = where(b.out);
   EXPECT_NE(wa.find("ms a frame, expanding "), std::string::npos) << a.out;
-  EXPECT_EQ(wa.find("batching thread"), std::string::npos) << a.out;
-  double ex = 0, cp = 0, wr = 0, ww = 0;
-  const std::size_t at = wb.find("the batching thread: ");
-  ASSERT_NE(at, std::string::npos) << b.out;
-  ASSERT_EQ(std::sscanf(wb.c_str() + at,
-                        "the batching thread: %lf%% expanding, %lf%% copying into batches, "
-                        "%lf%% waiting for reads, %lf%% waiting for the writers",
-                        &ex, &cp, &wr, &ww),
+  EXPECT_EQ(wa.find("expanding threads"), std::string::npos) << a.out;
+  EXPECT_EQ(wa.find("copying"), std::string::npos) << a.out;
+  double rd = 0, cp = 0, xp = 0, wt = 0;
+  ASSERT_EQ(std::sscanf(wb.c_str(),
+                        "vhx expand: reading %lf ms a frame, copying into batches %lf, expanding "
+                        "%lf, writing %lf (thread time)",
+                        &rd, &cp, &xp, &wt),
             4)
       << wb;
-  EXPECT_NEAR(ex + cp + wr + ww, 100.0, 2.0) << wb;
-  EXPECT_LT(b.out.find("the batching thread"), b.out.find("17 file(s) expanded")) << b.out;
+  EXPECT_GT(rd + cp + xp + wt, 0.0) << wb;
+  double ex = 0, wr = 0, ww = 0;
+  const std::size_t at = wb.find("the expanding threads: ");
+  ASSERT_NE(at, std::string::npos) << b.out;
+  ASSERT_EQ(std::sscanf(wb.c_str() + at,
+                        "the expanding threads: %lf%% expanding, %lf%% waiting for filled "
+                        "batches, %lf%% waiting for the writers",
+                        &ex, &wr, &ww),
+            3)
+      << wb;
+  EXPECT_NEAR(ex + wr + ww, 100.0, 2.0) << wb;
+  EXPECT_LT(b.out.find("the expanding threads"), b.out.find("17 file(s) expanded")) << b.out;
   for (int k = 0; k < 17; ++k) {
     const std::string name =
         k == 16 ? "h0.pfm" : (k < 9 ? "f" : "g") + std::to_string(k < 9 ? k : k - 9) + ".pfm";

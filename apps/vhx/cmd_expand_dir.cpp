@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <deque>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <new>
@@ -48,12 +49,13 @@ class BatchBuffer {
  public:
   // Throws std::bad_alloc (the caller's guard turns it into a Status).
   void reserve(std::size_t bytes, bool pin) {
-    if (bytes <= bytes_) return;
+    if (mem_ && bytes <= bytes_) return;
     pin_.reset();  // unpinned before it is freed
     mem_.reset();
     bytes_ = 0;
     const std::size_t page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
-    const std::size_t size = (bytes + page - 1) / page * page;
+    // At least a page: a batch of maps of no pixel still has an address.
+    const std::size_t size = std::max(page, (bytes + page - 1) / page * page);
     void* p = std::aligned_alloc(page, size);
     if (p == nullptr) throw std::bad_alloc();
     mem_.reset(p);
@@ -130,12 +132,12 @@ class Progress {
 };
 
 // Where a data-set run's time goes, summed over the threads that spend it:
-// reading and decoding, expanding, encoding and writing (thread seconds);
-// and, in the batched (GPU) path, the one thread that batches: copying the
-// frames into the batch buffers, the expansion call (for the GPU: the copies
-// to and from it and the kernels), waiting for decoded frames and waiting
-// for room among the writers. Which of these fills that thread's time says
-// what bounds the run.
+// reading and decoding, copying into the batch buffers (the batched path's
+// readers), expanding, encoding and writing (thread seconds); and, in the
+// batched (GPU) path, what its expanding threads did: the expansion calls
+// (for the GPU: the copies to and from it and the kernels), waiting for
+// filled batches and waiting for room among the writers. Which of these
+// fills the expanding threads' time says what bounds the run.
 class TimeAccount {
  public:
   enum Part { kRead, kExpand, kWrite, kStage, kWaitRead, kWaitWrite, kParts };
@@ -155,24 +157,31 @@ class TimeAccount {
   }
   double seconds(Part p) const { return static_cast<double>(ns_[p].load()) * 1e-9; }
   // "reading 4.10 ms a frame, expanding 0.31, writing 1.52 (thread time)" and,
-  // for the batched path, what its batching thread did.
+  // for the batched path, its copies and what its expanding threads did.
   std::string summary(std::size_t frames, bool batched) const {
     if (frames == 0) return "";
     const double n = static_cast<double>(frames);
     char buf[320];
-    std::snprintf(buf, sizeof buf,
-                  "reading %.2f ms a frame, expanding %.2f, writing %.2f (thread time)",
-                  1e3 * seconds(kRead) / n, 1e3 * seconds(kExpand) / n, 1e3 * seconds(kWrite) / n);
+    if (batched) {
+      std::snprintf(buf, sizeof buf,
+                    "reading %.2f ms a frame, copying into batches %.2f, expanding %.2f, "
+                    "writing %.2f (thread time)",
+                    1e3 * seconds(kRead) / n, 1e3 * seconds(kStage) / n, 1e3 * seconds(kExpand) / n,
+                    1e3 * seconds(kWrite) / n);
+    } else {
+      std::snprintf(
+          buf, sizeof buf, "reading %.2f ms a frame, expanding %.2f, writing %.2f (thread time)",
+          1e3 * seconds(kRead) / n, 1e3 * seconds(kExpand) / n, 1e3 * seconds(kWrite) / n);
+    }
     std::string out = buf;
     if (batched) {
-      const double busy =
-          seconds(kExpand) + seconds(kStage) + seconds(kWaitRead) + seconds(kWaitWrite);
+      const double busy = seconds(kExpand) + seconds(kWaitRead) + seconds(kWaitWrite);
       if (busy > 0) {
         std::snprintf(buf, sizeof buf,
-                      "; the batching thread: %.0f%% expanding, %.0f%% copying into batches, "
-                      "%.0f%% waiting for reads, %.0f%% waiting for the writers",
-                      100 * seconds(kExpand) / busy, 100 * seconds(kStage) / busy,
-                      100 * seconds(kWaitRead) / busy, 100 * seconds(kWaitWrite) / busy);
+                      "; the expanding threads: %.0f%% expanding, %.0f%% waiting for filled "
+                      "batches, %.0f%% waiting for the writers",
+                      100 * seconds(kExpand) / busy, 100 * seconds(kWaitRead) / busy,
+                      100 * seconds(kWaitWrite) / busy);
         out += buf;
       }
     }
@@ -356,29 +365,123 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     }
     for (std::thread& t : pool) t.join();
   } else {
-    // GPU (or --batch): workers decode into a bounded queue; the main thread expands runs
-    // of frames of one size (and one kind of image) in one batched call.
+    // GPU (or --batch). The readers decode each file and copy it into a slot
+    // of the open batch of its shape (one size, one kind of image), on their
+    // own threads; `kExpanders` threads each take a batch whose slots are
+    // filled and expand it in one call, so while one batch is expanded (on
+    // the GPU: copied in, expanded and copied out, on that thread's stream)
+    // the next is filled and another may be in flight. Writers, on threads of
+    // their own, encode and write the frames. No thread copies every frame:
+    // the one batching thread that did bounded the CUDA backend at about
+    // 1,000 KITTI frames/s (twenty-second session, H200).
+    constexpr int kExpanders = 2;
+    // Batch buffers live across batches: a fresh 100 MB allocation per batch
+    // costs its page faults and zero-fill, which would bound the GPU. On the
+    // GPU every batch buffer is pinned for as long as it lives, so the CUDA
+    // backend copies it straight to and from the GPU, without its own
+    // staging copy (where pinning fails, the buffers work as before, staged).
+    const bool pin = backend == vhx::Backend::kCuda;
+    struct Batch {
+      int rows = 0, cols = 0, ch = 0;  // the shape; ch 0: no image
+      int cap = 0, claimed = 0, filled = 0;
+      std::vector<std::size_t> jobs;  // by slot
+      BatchBuffer in, img;
+    };
+    // One batch filling, one filled and waiting, one a expanding thread.
+    std::vector<std::unique_ptr<Batch>> batches;
+    for (int b = 0; b < kExpanders + 2; ++b) batches.push_back(std::make_unique<Batch>());
     std::mutex mu;
-    std::condition_variable cv;
-    std::deque<Loaded> queue;
+    std::condition_variable cv;  // a batch freed, filled or closed; the readers done
+    std::vector<Batch*> free_batches;
+    for (auto& b : batches) free_batches.push_back(b.get());
+    std::deque<Batch*> ready;  // closed: no more slots given out
+    Batch* open = nullptr;     // slots given out to readers of its shape
+    int readers_left = static_cast<int>(jobs_n);
+    auto close_open = [&] {  // with mu held
+      if (open == nullptr) return;
+      if (open->claimed > 0) {
+        ready.push_back(open);
+      } else {
+        free_batches.push_back(open);
+      }
+      open = nullptr;
+      cv.notify_all();
+    };
     std::atomic<std::size_t> next{0};
-    std::size_t produced = 0;
-    const std::size_t cap = static_cast<std::size_t>(4 * batch);
     std::vector<std::thread> pool;
     for (long long t = 0; t < jobs_n; ++t) {
       pool.emplace_back([&] {
         for (std::size_t k; (k = next++) < jobs.size();) {
           Loaded l = load(k);
-          std::unique_lock<std::mutex> lk(mu);
-          cv.wait(lk, [&] { return queue.size() < cap; });
-          queue.push_back(std::move(l));
-          ++produced;
+          if (!l.status.ok()) {
+            report(jobs[k], l.status);
+            ++done;
+            continue;
+          }
+          const int rows = l.hints.rows(), cols = l.hints.cols();
+          const int ch = l.image.empty() ? 0 : l.image.channels();
+          const std::size_t plane = static_cast<std::size_t>(rows) * cols;
+          Batch* b = nullptr;
+          int slot = 0;
+          Status st = guarded([&]() -> Status {
+            std::unique_lock<std::mutex> lk(mu);
+            while (open == nullptr || open->rows != rows || open->cols != cols || open->ch != ch ||
+                   open->claimed == open->cap) {
+              close_open();
+              cv.wait(lk, [&] { return !free_batches.empty(); });
+              if (open != nullptr) continue;  // another reader opened one meanwhile
+              Batch* f = free_batches.back();
+              free_batches.pop_back();
+              // At most kMaxMapPixels pixels a batch (what one file may hold,
+              // so rows * frames fits an int). Maps of no pixel, which the
+              // readers accept, hold no byte: any count fits.
+              const std::size_t per_call = static_cast<std::size_t>(
+                  plane == 0 ? static_cast<std::uint64_t>(batch) : vhx::kMaxMapPixels / plane);
+              f->rows = rows;
+              f->cols = cols;
+              f->ch = ch;
+              f->cap = static_cast<int>(std::max<std::size_t>(
+                  1, std::min<std::size_t>(static_cast<std::size_t>(batch), per_call)));
+              f->claimed = f->filled = 0;
+              try {
+                f->jobs.resize(static_cast<std::size_t>(f->cap));
+                f->in.reserve(plane * f->cap * sizeof(float), pin);
+                if (ch) f->img.reserve(plane * f->cap * ch, pin);
+              } catch (...) {
+                free_batches.push_back(f);
+                cv.notify_all();
+                throw;
+              }
+              open = f;
+            }
+            b = open;
+            slot = b->claimed++;
+            b->jobs[static_cast<std::size_t>(slot)] = k;
+            return Status::Ok();
+          });
+          if (!st.ok()) {
+            report(jobs[k], st);
+            ++done;
+            continue;
+          }
+          spent.time(TimeAccount::kStage, [&] {
+            std::copy(l.hints.values().begin(), l.hints.values().end(),
+                      b->in.as<float>() + plane * slot);
+            if (ch)
+              std::copy(l.image.data(), l.image.data() + plane * ch,
+                        b->img.as<std::uint8_t>() + plane * ch * slot);
+          });
+          std::lock_guard<std::mutex> lk(mu);
+          ++b->filled;
           cv.notify_all();
         }
+        std::lock_guard<std::mutex> lk(mu);
+        if (--readers_left == 0) close_open();
+        cv.notify_all();
       });
     }
     // Writers: encoding and writing a frame takes longer than its share of a
-    // GPU batch, so they run on threads of their own, not on this one.
+    // GPU batch, so they run on threads of their own.
     struct Write {
       std::size_t job;
       std::shared_ptr<const void> batch;  // keeps the batch's output alive
@@ -387,6 +490,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     std::mutex wmu;
     std::condition_variable wcv;
     std::deque<Write> writes;
+    const std::size_t write_cap = static_cast<std::size_t>(4 * batch);
     bool closed = false;
     std::vector<std::thread> writers;
     for (long long t = 0; t < jobs_n; ++t) {
@@ -405,16 +509,8 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
         }
       });
     }
-    // Batch buffers live across batches: a fresh 100 MB allocation per batch
-    // costs its page faults and zero-fill on this one thread, which then bounds
-    // the GPU. The inputs are reused as they are (sized for `batch` frames of
-    // the shape); outputs, which writers hold, return to a pool when the last
-    // frame of their batch is written. On the GPU every batch buffer is
-    // pinned for as long as it lives, so the CUDA backend copies it straight
-    // to and from the GPU, without its own staging copy (where pinning
-    // fails, the buffers work as before, staged).
-    const bool pin = backend == vhx::Backend::kCuda;
-    BatchBuffer in_buf, img_buf;
+    // Outputs, which writers hold, return to a pool when the last frame of
+    // their batch is written.
     std::mutex pool_mu;
     std::vector<std::unique_ptr<BatchBuffer>> out_pool;
     constexpr std::size_t kPoolMax = 64;  // batches in flight stay far fewer
@@ -436,103 +532,101 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
         if (out_pool.size() < kPoolMax) out_pool.push_back(std::move(back));
       });
     };
-    std::size_t consumed = 0;
-    while (consumed < jobs.size()) {
-      std::vector<Loaded> run;
-      {
-        std::unique_lock<std::mutex> lk(mu);
-        spent.time(TimeAccount::kWaitRead, [&] { cv.wait(lk, [&] { return !queue.empty(); }); });
-        run.push_back(std::move(queue.front()));
-        queue.pop_front();
-        // Take more of the same shape while they are there.
-        // A batch holds at most kMaxMapPixels pixels (what one file may hold).
-        const std::size_t px0 = static_cast<std::size_t>(run[0].hints.rows()) * run[0].hints.cols();
-        while (!queue.empty() && run.size() < static_cast<std::size_t>(batch) &&
-               (run.size() + 1) * px0 <= vhx::kMaxMapPixels && queue.front().status.ok() &&
-               run[0].status.ok() && queue.front().hints.rows() == run[0].hints.rows() &&
-               queue.front().hints.cols() == run[0].hints.cols() &&
-               queue.front().image.empty() == run[0].image.empty() &&
-               queue.front().image.channels() == run[0].image.channels()) {
-          run.push_back(std::move(queue.front()));
-          queue.pop_front();
-        }
-        cv.notify_all();
-      }
-      consumed += run.size();
-      if (!run[0].status.ok()) {
-        report(jobs[run[0].job], run[0].status);
-        ++done;
-        progress.tick(done, failed);
-        continue;
-      }
-      const int rows = run[0].hints.rows(), cols = run[0].hints.cols();
-      const int n = static_cast<int>(run.size());
-      const std::size_t plane = static_cast<std::size_t>(rows) * cols;
-      std::shared_ptr<BatchBuffer> out;
-      const Status st = guarded([&]() -> Status {
-        const int ch = run[0].image.empty() ? 0 : run[0].image.channels();
-        // Room for the largest batch of this shape (at most kMaxMapPixels, so
-        // rows * frames fits an int). Maps of no pixel, which the readers
-        // accept, hold no byte: one frame's buffer (of none) serves any count.
-        const std::size_t per_call = plane == 0 ? 1 : vhx::kMaxMapPixels / plane;
-        const std::size_t cap_frames = std::max<std::size_t>(
-            1, std::min<std::size_t>(static_cast<std::size_t>(batch), per_call));
-        const int cap_rows = rows * static_cast<int>(cap_frames);
-        const std::size_t cap_plane = static_cast<std::size_t>(cap_rows) * cols;
-        in_buf.reserve(cap_plane * sizeof(float), pin);
-        if (ch) img_buf.reserve(cap_plane * ch, pin);
-        out = take_out(cap_plane * sizeof(float));
-        float* const in_data = in_buf.as<float>();
-        std::uint8_t* const img_data = img_buf.as<std::uint8_t>();
-        spent.time(TimeAccount::kStage, [&] {
-          for (int f = 0; f < n; ++f) {
-            std::copy(run[f].hints.values().begin(), run[f].hints.values().end(),
-                      in_data + plane * f);
-            if (ch)
-              std::copy(run[f].image.data(), run[f].image.data() + plane * ch,
-                        img_data + plane * ch * f);
+    // An expanding thread's one allocation, made before the threads start.
+    std::vector<std::vector<std::size_t>> ran_by(kExpanders);
+    for (auto& r : ran_by) r.reserve(static_cast<std::size_t>(batch));
+    auto expander = [&](std::vector<std::size_t>& ran) {
+      for (;;) {
+        Batch* b = nullptr;
+        {
+          std::unique_lock<std::mutex> lk(mu);
+          // The first closed batch once its copies are in; or, while idle, the
+          // open batch's filled frames (the batch size adapts to the readers'
+          // pace); none left once the readers are done.
+          auto pick = [&]() -> bool {
+            if (!ready.empty()) {
+              if (ready.front()->filled < ready.front()->claimed) return false;
+              b = ready.front();
+              ready.pop_front();
+              return true;
+            }
+            if (open != nullptr && open->filled > 0 && open->filled == open->claimed) {
+              b = open;
+              open = nullptr;
+              return true;
+            }
+            return readers_left == 0 && open == nullptr;
+          };
+          spent.time(TimeAccount::kWaitRead, [&] { cv.wait(lk, pick); });
+          if (b == nullptr) {
+            cv.notify_all();
+            return;
           }
+          cv.notify_all();
+        }
+        const int rows = b->rows, cols = b->cols, ch = b->ch, n = b->filled;
+        const std::size_t plane = static_cast<std::size_t>(rows) * cols;
+        std::shared_ptr<BatchBuffer> out;
+        Status st = guarded([&]() -> Status {
+          out = take_out(plane * b->cap * sizeof(float));
+          const std::size_t pitch = static_cast<std::size_t>(cols) * sizeof(float);
+          const vhx::HintMapView iv{b->in.as<float>(), rows, cols, pitch, n};
+          const vhx::HintMapView ov{out->as<float>(), rows, cols, pitch, n};
+          const vhx::ImageView im{
+              ch ? b->img.as<std::uint8_t>() : nullptr,       rows, cols, ch ? ch : 1,
+              static_cast<std::size_t>(cols) * (ch ? ch : 1), n};
+          return spent.time(TimeAccount::kExpand, [&] {
+            return method == "graph"
+                       ? vhx::graph_expand(iv, ch ? &im : nullptr, ov, gopt, nullptr, backend)
+                       : vhx::linear_expand(iv, ov, lopt, nullptr, backend);
+          });
         });
-        const vhx::HintMapView iv{in_data, rows, cols, static_cast<std::size_t>(cols) * 4, n};
-        const vhx::HintMapView ov{out->as<float>(), rows, cols, static_cast<std::size_t>(cols) * 4,
-                                  n};
-        const vhx::ImageView im{ch ? img_data : nullptr,
-                                rows,
-                                cols,
-                                ch ? ch : 1,
-                                static_cast<std::size_t>(cols) * (ch ? ch : 1),
-                                n};
-        return spent.time(TimeAccount::kExpand, [&] {
-          return method == "graph"
-                     ? vhx::graph_expand(iv, ch ? &im : nullptr, ov, gopt, nullptr, backend)
-                     : vhx::linear_expand(iv, ov, lopt, nullptr, backend);
-        });
-      });
-      if (!st.ok()) {
-        for (int f = 0; f < n; ++f) {
-          report(jobs[run[f].job], st);
+        // Its jobs leave with it (room for `batch` reserved up front: no
+        // allocation here); its inputs are free again.
+        ran.assign(b->jobs.begin(), b->jobs.begin() + n);
+        {
+          std::lock_guard<std::mutex> lk(mu);
+          free_batches.push_back(b);
+          cv.notify_all();
+        }
+        // The writers take the frames; the batch's output lives until its
+        // last frame is written. A frame the queue had no memory for fails
+        // with the rest of its batch's, as a failed expansion's frames do.
+        int queued = 0;
+        if (st.ok()) {
+          st = guarded([&]() -> Status {
+            const vhx::ConstHintMapView ov{out->as<float>(), rows, cols,
+                                           static_cast<std::size_t>(cols) * sizeof(float), n};
+            std::unique_lock<std::mutex> lk(wmu);
+            spent.time(TimeAccount::kWaitWrite,
+                       [&] { wcv.wait(lk, [&] { return writes.size() < write_cap; }); });
+            for (; queued < n; ++queued) {
+              writes.push_back(Write{ran[static_cast<std::size_t>(queued)], out, ov.frame(queued)});
+            }
+            wcv.notify_all();
+            return Status::Ok();
+          });
+        }
+        for (int f = queued; f < n; ++f) {
+          report(jobs[ran[static_cast<std::size_t>(f)]], st);
           ++done;
         }
-      } else {
-        // The writers take the frames; the batch's memory lives until its last
-        // frame is written.
-        const vhx::ConstHintMapView ov{out->as<float>(), rows, cols,
-                                       static_cast<std::size_t>(cols) * 4, n};
-        std::unique_lock<std::mutex> lk(wmu);
-        spent.time(TimeAccount::kWaitWrite,
-                   [&] { wcv.wait(lk, [&] { return writes.size() < cap; }); });
-        for (int f = 0; f < n; ++f) writes.push_back(Write{run[f].job, out, ov.frame(f)});
-        wcv.notify_all();
       }
+    };
+    std::vector<std::thread> expanders;
+    for (int e = 0; e < kExpanders; ++e) expanders.emplace_back(expander, std::ref(ran_by[e]));
+    while (done < jobs.size()) {
       progress.tick(done, failed);
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
+    for (std::thread& t : pool) t.join();
+    for (std::thread& t : expanders) t.join();
     {
       std::lock_guard<std::mutex> lk(wmu);
       closed = true;
     }
     wcv.notify_all();
     for (std::thread& t : writers) t.join();
-    for (std::thread& t : pool) t.join();
   }
   progress.tick(done, failed);
   progress.finish();
