@@ -1,17 +1,19 @@
 #!/usr/bin/env bash
 # Builds, on this machine, what scripts/device-next.sh carries: main (the
-# checkout) and div32 (main + docs/pending/gpu-div32.patch) through
-# scripts/device-variants.sh, and two builds of the vhx tool for the data-set
-# A/B: .devcarry/cli/new (the checkout) and .devcarry/cli/old (CLI_OLD,
-# default 1ed3f99: before the pinned batch buffers), built in a worktree
-# under /tmp. About 7 minutes on the 2 cores from a fresh checkout.
+# checkout) and the benchmarks of div32, oneblock and stamps (main + each
+# docs/pending/gpu-*.patch) through scripts/device-variants.sh, and two
+# builds of the vhx tool for the data-set A/B: .devcarry/cli/new (the
+# checkout) and .devcarry/cli/old (CLI_OLD, default 06bf3c9: one batching
+# thread that copies every frame), built in a worktree under /tmp. About 9
+# minutes on the 2 cores from a fresh checkout.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PATH=/usr/local/cuda/bin:$PATH
-CLI_OLD=${CLI_OLD:-1ed3f99}
-bash scripts/device-variants.sh div32:docs/pending/gpu-div32.patch
+CLI_OLD=${CLI_OLD:-06bf3c9}
+bash scripts/device-variants.sh div32:docs/pending/gpu-div32.patch oneblock:docs/pending/gpu-oneblock.patch \
+  stamps:docs/pending/gpu-stamps.patch
 B=.devcarry/build
-rm -rf .devcarry/cli .devcarry/div32/tests  # div32: its benchmarks only
+rm -rf .devcarry/cli .devcarry/{div32,oneblock,stamps}/tests  # the variants: their benchmarks only
 mkdir -p .devcarry/cli/new .devcarry/cli/old
 cp "$B/vhx" .devcarry/cli/new/
 old=/tmp/vhx-cli-old
@@ -26,6 +28,6 @@ if [ ! -x "$old/build/vhx" ] || [ "$(git -C "$old" rev-parse HEAD 2>/dev/null)" 
 fi
 cp "$old/build/vhx" .devcarry/cli/old/
 strip .devcarry/cli/*/vhx
-du -sch .devcarry/{main,div32,lib,bench-inputs,py,cli} | tail -1
-echo 'carry: [".devcarry/main", ".devcarry/div32", ".devcarry/lib", ".devcarry/bench-inputs", ".devcarry/py", ".devcarry/cli"]'
+du -sch .devcarry/{main,div32,oneblock,stamps,lib,bench-inputs,py,cli} | tail -1
+echo 'carry: [".devcarry/main", ".devcarry/div32", ".devcarry/oneblock", ".devcarry/stamps", ".devcarry/lib", ".devcarry/bench-inputs", ".devcarry/py", ".devcarry/cli"]'
 echo 'call: CALL_S=500 bash scripts/device-next.sh'

@@ -3,8 +3,9 @@
 # seconds (default 500), on what scripts/device-next-build.sh builds: main's
 # whole CUDA suite (the 2 GB case included) and the CUDA cases of vhx_tests;
 # memcheck over vhx_cuda_tests and racecheck of the graph and Lin 3D
-# kernels; the benchmarks of main against div32 (twice, interleaved); ncu of
-# main's graph and Lin 3D kernels; the data-set A/B of the two tools (and
+# kernels; the benchmarks of main against div32 and oneblock (twice,
+# interleaved) and stamps' stage times (once); ncu of main's graph and Lin 3D
+# kernels; the data-set A/B of the two tools (and
 # the CPU backend); the Python tests. Each step runs only while time is left.
 set -u
 CALL_S=${CALL_S:-500}
@@ -33,12 +34,15 @@ fi
 pack_logs
 GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual|graph/cuda/kitti1242x375/kp600/R20/batch256|linear/cuda/kitti1242x375/(kp600|lidar5)/tiles8,16/manual'
 for run in 1 2; do
-  for t in main div32; do
+  for t in main div32 oneblock; do
     [ "$(left)" -gt 90 ] || continue
     timeout 20 .devcarry/$t/bench/vhx_bench --benchmark_filter="$GF" --benchmark_min_time=0.05 2>/dev/null |
       grep -E "^(graph|linear)" | awk -v t=$t$run '{print t, $1, $2, $3}' | tee -a "$LOG/bench.txt"
   done
 done
+SF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar1/R8))/fused/manual'
+[ "$(left)" -gt 90 ] && timeout 20 .devcarry/stamps/bench/vhx_bench --benchmark_filter="$SF" --benchmark_min_time=0.05 \
+  2>/dev/null | grep -E "^graph" | tee -a "$LOG/stamps.txt"
 for f in graph/cuda/teddy450x375/kp560/R8/fused/manual graph/cuda/kitti1242x375/kp600/R20/fused/manual \
   graph/cuda/kitti1242x375/lidar5/R8/fused/manual 'linear/cuda/kitti1242x375/kp600/tiles8,16/manual'; do
   [ "$(left)" -gt 80 ] && PROFILE_TIMEOUT=25 ncu_kernels main $M/bench/vhx_bench "$f"
