@@ -189,13 +189,23 @@ void encode_pfm(ConstHintMapView map, std::string* bytes) {
   std::ostringstream head;
   head << "Pf\n" << map.cols << " " << map.rows << "\n-1\n";
   std::string s = head.str();
-  const std::size_t at = s.size();
-  s.resize(at + static_cast<std::size_t>(map.rows) * map.cols * 4);
-  auto* p = reinterpret_cast<unsigned char*>(&s[at]);
+  const std::size_t row_bytes = static_cast<std::size_t>(map.cols) * 4;
+  // Appended row by row, bottom row first: no zero-fill of the 2 MB a KITTI
+  // map takes before it is overwritten (a data set's writers spent 3% of
+  // their time there).
+  s.reserve(s.size() + row_bytes * static_cast<std::size_t>(map.rows));
+  unsigned char le[4096];
   for (int r = 0; r < map.rows; ++r) {
     const float* row = map.row(map.rows - 1 - r);
-    for (int c = 0; c < map.cols; ++c)
-      store_float_le(row[c], p + (static_cast<std::size_t>(r) * map.cols + c) * 4);
+    if (host_little_endian()) {
+      s.append(reinterpret_cast<const char*>(row), row_bytes);
+      continue;
+    }
+    for (int c0 = 0; c0 < map.cols; c0 += 1024) {
+      const int n = std::min(1024, map.cols - c0);
+      for (int c = 0; c < n; ++c) store_float_le(row[c0 + c], le + 4 * c);
+      s.append(reinterpret_cast<const char*>(le), static_cast<std::size_t>(n) * 4);
+    }
   }
   *bytes = std::move(s);
 }

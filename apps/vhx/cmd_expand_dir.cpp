@@ -327,7 +327,10 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
   auto expand_one = [&](Loaded& l, vhx::HintMap* out, vhx::CpuWorkspace& ws) {
     return spent.time(TimeAccount::kExpand, [&] {
       return guarded([&]() -> Status {
-        *out = vhx::HintMap(l.hints.rows(), l.hints.cols());
+        // The worker's output map serves every file of its shape: the
+        // expansions write every pixel, whatever the map held.
+        if (out->rows() != l.hints.rows() || out->cols() != l.hints.cols())
+          *out = vhx::HintMap(l.hints.rows(), l.hints.cols());
         const vhx::ImageView iv = l.image.view();
         return method == "graph"
                    ? vhx::graph_expand(ws, l.hints.view(), l.image.empty() ? nullptr : &iv,
@@ -346,9 +349,9 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     for (long long t = 0; t < jobs_n; ++t) {
       pool.emplace_back([&] {
         vhx::CpuWorkspace ws;
+        vhx::HintMap out;
         for (std::size_t k; (k = next++) < jobs.size();) {
           Loaded l = load(k);
-          vhx::HintMap out;
           if (l.status.ok()) l.status = expand_one(l, &out, ws);
           if (!l.status.ok()) {
             report(jobs[k], l.status);
