@@ -13,7 +13,7 @@ CLI_OLD=${CLI_OLD:-06bf3c9}
 bash scripts/device-variants.sh div32:docs/pending/gpu-div32.patch oneblock:docs/pending/gpu-oneblock.patch \
   stamps:docs/pending/gpu-stamps.patch
 B=.devcarry/build
-rm -rf .devcarry/cli .devcarry/{div32,oneblock,stamps}/tests  # the variants: their benchmarks only
+rm -rf .devcarry/cli .devcarry/{div32,stamps}/tests  # these variants: their benchmarks only
 mkdir -p .devcarry/cli/new .devcarry/cli/old
 cp "$B/vhx" .devcarry/cli/new/
 old=/tmp/vhx-cli-old

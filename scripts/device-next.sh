@@ -19,6 +19,15 @@ echo "main vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OU
 grep -E "Failure" -A6 "$OUT/main-cuda.log" | head -30
 timeout 40 $M/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:*Cuda*:Math.*' > "$OUT/main-tests.log" 2>&1
 echo "main vhx_tests (CUDA and Math cases) rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-tests.log"
+# oneblock's graph cases (its tests are carried where device-next-build.sh
+# kept them): what landing it would need.
+if [ -x .devcarry/oneblock/tests/vhx_cuda_tests ]; then
+  VHX_TEST_QUICK=1 timeout 60 .devcarry/oneblock/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter='-*TwoGigabytes*' \
+    > "$OUT/oneblock-cuda.log" 2>&1
+  echo "oneblock vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/oneblock-cuda.log"
+  timeout 40 .devcarry/oneblock/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:*Cuda*' > "$OUT/oneblock-tests.log" 2>&1
+  echo "oneblock vhx_tests (CUDA cases) rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/oneblock-tests.log"
+fi
 # The pinned-memory test pins memory twice on purpose, and another test
 # plants an API error: memcheck's API-error reports are off.
 if [ "$(left)" -gt 120 ]; then
