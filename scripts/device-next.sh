@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # The next device call (bench/README.md, "The next call"), within CALL_S
-# seconds (default 500), on what scripts/device-next-build.sh builds: main's
-# whole CUDA suite (the 2 GB case included) and the CUDA cases of vhx_tests;
+# seconds (default 500), on what scripts/device-next-build.sh builds, in
+# this order: main's whole CUDA suite (the 2 GB case included) and the CUDA
+# cases of vhx_tests; the data-set A/B of the two tools (and the CPU
+# backend); the benchmarks of main against div32 and oneblock (twice,
+# interleaved) and stamps' stage times (once); oneblock's CUDA suites;
 # memcheck over vhx_cuda_tests and racecheck of the graph and Lin 3D
-# kernels; the benchmarks of main against div32 and oneblock (twice,
-# interleaved) and stamps' stage times (once); ncu of main's graph and Lin 3D
-# kernels; the data-set A/B of the two tools (and
-# the CPU backend); the Python tests. Each step runs only while time is left.
+# kernels; ncu of main's graph and Lin 3D kernels; the Python tests. Each
+# step runs only while time is left.
 set -u
 CALL_S=${CALL_S:-500}
 export OUT=${OUT:-/tmp/vhx-out}
@@ -19,9 +20,24 @@ echo "main vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OU
 grep -E "Failure" -A6 "$OUT/main-cuda.log" | head -30
 timeout 40 $M/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:*Cuda*:Math.*' > "$OUT/main-tests.log" 2>&1
 echo "main vhx_tests (CUDA and Math cases) rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-tests.log"
+# The data-set A/B first: what this session changed.
+[ "$(left)" -gt 60 ] && timeout 45 bash scripts/device-dataset-ab.sh .devcarry/bench-inputs 1500 \
+  old:.devcarry/cli/old/vhx new:.devcarry/cli/new/vhx 2>&1 | tee "$OUT/dataset-ab.txt"
+pack_logs
+GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual|graph/cuda/kitti1242x375/kp600/R20/batch256|linear/cuda/kitti1242x375/(kp600|lidar5)/tiles8,16/manual'
+for run in 1 2; do
+  for t in main div32 oneblock; do
+    [ "$(left)" -gt 90 ] || continue
+    timeout 20 .devcarry/$t/bench/vhx_bench --benchmark_filter="$GF" --benchmark_min_time=0.05 2>/dev/null |
+      grep -E "^(graph|linear)" | awk -v t=$t$run '{print t, $1, $2, $3}' | tee -a "$LOG/bench.txt"
+  done
+done
+SF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar1/R8))/fused/manual'
+[ "$(left)" -gt 90 ] && timeout 20 .devcarry/stamps/bench/vhx_bench --benchmark_filter="$SF" --benchmark_min_time=0.05 \
+  2>/dev/null | grep -E "^graph" | tee -a "$LOG/stamps.txt"
 # oneblock's graph cases (its tests are carried where device-next-build.sh
 # kept them): what landing it would need.
-if [ -x .devcarry/oneblock/tests/vhx_cuda_tests ]; then
+if [ -x .devcarry/oneblock/tests/vhx_cuda_tests ] && [ "$(left)" -gt 130 ]; then
   VHX_TEST_QUICK=1 timeout 60 .devcarry/oneblock/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter='-*TwoGigabytes*' \
     > "$OUT/oneblock-cuda.log" 2>&1
   echo "oneblock vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/oneblock-cuda.log"
@@ -41,24 +57,11 @@ if [ "$(left)" -gt 100 ]; then
   echo "racecheck rc=$?"; grep -E "RACECHECK SUMMARY" "$LOG/racecheck.log"
 fi
 pack_logs
-GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual|graph/cuda/kitti1242x375/kp600/R20/batch256|linear/cuda/kitti1242x375/(kp600|lidar5)/tiles8,16/manual'
-for run in 1 2; do
-  for t in main div32 oneblock; do
-    [ "$(left)" -gt 90 ] || continue
-    timeout 20 .devcarry/$t/bench/vhx_bench --benchmark_filter="$GF" --benchmark_min_time=0.05 2>/dev/null |
-      grep -E "^(graph|linear)" | awk -v t=$t$run '{print t, $1, $2, $3}' | tee -a "$LOG/bench.txt"
-  done
-done
-SF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar1/R8))/fused/manual'
-[ "$(left)" -gt 90 ] && timeout 20 .devcarry/stamps/bench/vhx_bench --benchmark_filter="$SF" --benchmark_min_time=0.05 \
-  2>/dev/null | grep -E "^graph" | tee -a "$LOG/stamps.txt"
 for f in graph/cuda/teddy450x375/kp560/R8/fused/manual graph/cuda/kitti1242x375/kp600/R20/fused/manual \
   graph/cuda/kitti1242x375/lidar5/R8/fused/manual 'linear/cuda/kitti1242x375/kp600/tiles8,16/manual'; do
   [ "$(left)" -gt 80 ] && PROFILE_TIMEOUT=25 ncu_kernels main $M/bench/vhx_bench "$f"
 done
 pack_logs
-[ "$(left)" -gt 60 ] && timeout 45 bash scripts/device-dataset-ab.sh .devcarry/bench-inputs 1500 \
-  old:.devcarry/cli/old/vhx new:.devcarry/cli/new/vhx 2>&1 | tee "$OUT/dataset-ab.txt"
 l=$(( $(left) - 3 )); [ "$l" -gt 20 ] && B=.devcarry/py timeout "$l" bash scripts/device-python.sh
 pack_logs
 exit 0
