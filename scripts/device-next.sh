@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The next device call (bench/README.md, "The next call"), within CALL_S
 # seconds (default 500), on what scripts/device-next-build.sh builds, in
-# this order: main's whole CUDA suite (the 2 GB case included) and the CUDA
-# cases of vhx_tests; the data-set A/B of the two tools (and the CPU
-# backend); the benchmarks of main against div32 and oneblock (twice,
-# interleaved) and stamps' stage times (once); oneblock's CUDA suites;
+# this order: the data-set A/B of the two tools (and the CPU backend); the
+# benchmarks of main against div32 and oneblock (twice, interleaved) and
+# stamps' stage times (once); main's whole CUDA suite (the 2 GB case
+# included) and the CUDA cases of vhx_tests; oneblock's CUDA suites;
 # memcheck over vhx_cuda_tests and racecheck of the graph and Lin 3D
 # kernels; ncu of main's graph and Lin 3D kernels; the Python tests. Each
 # step runs only while time is left.
@@ -15,11 +15,6 @@ source scripts/device-env.sh
 left() { echo $(( CALL_S - SECONDS )); }
 nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm --format=csv | tee "$LOG/machine.txt"
 M=.devcarry/main
-timeout 90 $M/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/main-cuda.log" 2>&1
-echo "main vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-cuda.log"
-grep -E "Failure" -A6 "$OUT/main-cuda.log" | head -30
-timeout 40 $M/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:*Cuda*:Math.*' > "$OUT/main-tests.log" 2>&1
-echo "main vhx_tests (CUDA and Math cases) rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-tests.log"
 # The data-set A/B first: what this session changed.
 [ "$(left)" -gt 60 ] && timeout 45 bash scripts/device-dataset-ab.sh .devcarry/bench-inputs 1500 \
   old:.devcarry/cli/old/vhx new:.devcarry/cli/new/vhx 2>&1 | tee "$OUT/dataset-ab.txt"
@@ -35,6 +30,17 @@ done
 SF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar1/R8))/fused/manual'
 [ "$(left)" -gt 90 ] && timeout 20 .devcarry/stamps/bench/vhx_bench --benchmark_filter="$SF" --benchmark_min_time=0.05 \
   2>/dev/null | grep -E "^graph" | tee -a "$LOG/stamps.txt"
+cap() { local l=$(( $(left) - 5 )); echo $(( l < $1 ? (l > 1 ? l : 1) : $1 )); }  # a step's timeout
+if [ "$(left)" -gt 30 ]; then
+  timeout "$(cap 90)" $M/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/main-cuda.log" 2>&1
+  echo "main vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-cuda.log"
+  grep -E "Failure" -A6 "$OUT/main-cuda.log" | head -30
+fi
+if [ "$(left)" -gt 20 ]; then
+  timeout "$(cap 40)" $M/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:*Cuda*:Math.*' > "$OUT/main-tests.log" 2>&1
+  echo "main vhx_tests (CUDA and Math cases) rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-tests.log"
+fi
+pack_logs
 # oneblock's graph cases (its tests are carried where device-next-build.sh
 # kept them): what landing it would need.
 if [ -x .devcarry/oneblock/tests/vhx_cuda_tests ] && [ "$(left)" -gt 130 ]; then
