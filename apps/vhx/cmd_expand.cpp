@@ -89,7 +89,8 @@ int cmd_expand(int argc, char** argv) {
   a.option("jobs", "N", "with --hints-dir: worker threads (default: all cores)");
   a.option("batch", "B",
            "with --hints-dir: frames of one size per expansion call (default 32 on cuda; on "
-           "cpu each worker expands its own files unless --batch is given)");
+           "cpu each worker expands its own files unless --batch is given); up to 4 batches "
+           "of inputs are held at once, 2 of them expanding");
   a.flag("no-fsync",
          "with --hints-dir: do not flush each output to the disk before its rename (faster; "
          "after a power loss the last outputs may be empty, and a resumed run redoes those)");
