@@ -397,8 +397,13 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     std::condition_variable cv;  // a batch freed, filled or closed; the readers done
     std::vector<Batch*> free_batches;
     for (auto& b : batches) free_batches.push_back(b.get());
-    std::deque<Batch*> ready;  // closed: no more slots given out
-    Batch* open = nullptr;     // slots given out to readers of its shape
+    // Closed batches (no more slots given out), oldest first. Both lists
+    // hold at most the four batches and have room for them from the start:
+    // moving a batch between them never allocates (close_open runs where
+    // an exception would end the process).
+    std::vector<Batch*> ready;
+    ready.reserve(batches.size());
+    Batch* open = nullptr;  // slots given out to readers of its shape
     int readers_left = static_cast<int>(jobs_n);
     auto close_open = [&] {  // with mu held
       if (open == nullptr) return;
@@ -550,7 +555,7 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
             if (!ready.empty()) {
               if (ready.front()->filled < ready.front()->claimed) return false;
               b = ready.front();
-              ready.pop_front();
+              ready.erase(ready.begin());
               return true;
             }
             if (open != nullptr && open->filled > 0 && open->filled == open->claimed) {
