@@ -1,6 +1,7 @@
 // The public entry points: validate once, then hand over to a backend.
 #include <new>
 
+#include "core/detail/oom_status.h"
 #include "cpu/graph_cpu.h"
 #include "detail/backends.h"
 #include "detail/validate.h"
@@ -98,7 +99,9 @@ Status graph_expand(CpuWorkspace& ws, ConstHintMapView hints, const ImageView* i
     if (ws.scratch_ == nullptr) ws.scratch_.reset(new detail::CpuGraphScratch());
     return detail::cpu_graph_expand_with(*ws.scratch_, hints, image, out, options, stats);
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, "graph_expand: out of host memory");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, "graph_expand: out of host memory");
+    });
   }
 }
 
@@ -118,7 +121,9 @@ Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView 
 #endif
     }
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, "graph_expand: out of host memory");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, "graph_expand: out of host memory");
+    });
   }
   return detail::invalid("unknown backend");
 }
@@ -139,7 +144,9 @@ Status linear_expand(ConstHintMapView hints, HintMapView out, const LinearOption
 #endif
     }
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, "linear_expand: out of host memory");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, "linear_expand: out of host memory");
+    });
   }
   return detail::invalid("unknown backend");
 }

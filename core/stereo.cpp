@@ -3,6 +3,7 @@
 #include <new>
 #include <string>
 
+#include "core/detail/oom_status.h"
 #include "detail/stereo_checks.h"
 #include "detail/stereo_math.h"
 #include "detail/validate.h"
@@ -115,10 +116,12 @@ Status stereo_match(const ImageView& left, const ImageView& right, const ConstHi
 #endif
     }
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, "stereo_match: out of host memory (a " +
-                                          std::to_string(left.cols) + "x" +
-                                          std::to_string(left.rows) + "x" +
-                                          std::to_string(options.max_disparity) + " cost volume)");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory,
+                    "stereo_match: out of host memory (a " + std::to_string(left.cols) + "x" +
+                        std::to_string(left.rows) + "x" + std::to_string(options.max_disparity) +
+                        " cost volume)");
+    });
   }
   return detail::invalid("unknown backend");
 }
@@ -146,7 +149,9 @@ Status to_grey(const ImageView& image, Image* grey) {
     }
     *grey = std::move(g);
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, "to_grey: out of host memory");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, "to_grey: out of host memory");
+    });
   }
   return Status::Ok();
 }

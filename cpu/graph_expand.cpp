@@ -16,6 +16,7 @@
 #include <nanoflann.hpp>
 #include <new>
 
+#include "core/detail/oom_status.h"
 #include "cpu/graph_cpu.h"
 #include "detail/validate.h"
 #include "vhx/graph.h"
@@ -813,7 +814,9 @@ Status graph_edges(ConstHintMapView hints, const ImageView* image, const GraphOp
       edges->push_back(GraphEdge{list.i[e], list.j[e], t.q, t.s});
     }
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, "graph_edges: out of host memory");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, "graph_edges: out of host memory");
+    });
   }
   return Status::Ok();
 }

@@ -3,6 +3,7 @@
 #include <new>
 #include <vector>
 
+#include "core/detail/oom_status.h"
 #include "detail/guidance_checks.h"
 #include "detail/guidance_math.h"
 #include "vhx/guidance.h"
@@ -72,7 +73,9 @@ Status gsm_modulate(const float* in, float* out, const VolumeShape& sh, ConstHin
       }
     }
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, "gsm_modulate: out of host memory");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, "gsm_modulate: out of host memory");
+    });
   }
   return Status::Ok();
 }
@@ -103,7 +106,9 @@ Status hint_search_range(ConstHintMapView hints, float* out, const SearchRangeOp
       }
     }
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, "hint_search_range: out of host memory");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, "hint_search_range: out of host memory");
+    });
   }
   return Status::Ok();
 }

@@ -10,6 +10,7 @@
 #include <new>
 #include <sstream>
 
+#include "core/detail/oom_status.h"
 #include "vhx/io.h"
 
 namespace vhx {
@@ -93,7 +94,9 @@ Status read_file(const std::string& path, std::string* bytes) {
   try {
     return read_file_impl(path, bytes);
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, path + ": out of host memory reading the file");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, path + ": out of host memory reading the file");
+    });
   }
 }
 

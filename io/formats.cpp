@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <unordered_map>
 
+#include "core/detail/oom_status.h"
 #include "io/image_codec.h"
 #include "vhx/io.h"
 
@@ -31,10 +32,12 @@ Status alloc_map(const std::string& name, long long rows, long long cols, HintMa
   try {
     *m = HintMap(static_cast<int>(rows), static_cast<int>(cols));
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory,
-                  name + ": cannot allocate a " + std::to_string(cols) + "x" +
-                      std::to_string(rows) + " map (" +
-                      std::to_string(static_cast<std::uint64_t>(rows) * cols * 4) + " bytes)");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory,
+                    name + ": cannot allocate a " + std::to_string(cols) + "x" +
+                        std::to_string(rows) + " map (" +
+                        std::to_string(static_cast<std::uint64_t>(rows) * cols * 4) + " bytes)");
+    });
   }
   return Status::Ok();
 }
@@ -45,11 +48,17 @@ Status no_throw(const std::string& name, F&& f) {
   try {
     return f();
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, name + ": out of host memory");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, name + ": out of host memory");
+    });
   } catch (const std::length_error&) {
-    return Status(Code::kOutOfMemory, name + ": out of host memory (length error)");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, name + ": out of host memory (length error)");
+    });
   } catch (const std::exception& e) {
-    return Status(Code::kInternal, name + ": unexpected error while decoding: " + e.what());
+    return detail::status_without_memory(Code::kInternal, [&] {
+      return Status(Code::kInternal, name + ": unexpected error while decoding: " + e.what());
+    });
   }
 }
 

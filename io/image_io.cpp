@@ -6,6 +6,7 @@
 #include <cstring>
 #include <new>
 
+#include "core/detail/oom_status.h"
 #include "io/image_codec.h"
 #include "vhx/io.h"
 
@@ -224,7 +225,9 @@ Status read_image(const std::string& path, Image* out) {
   try {
     return read_image_impl(path, out);
   } catch (const std::bad_alloc&) {
-    return Status(Code::kOutOfMemory, path + ": out of host memory decoding the image");
+    return detail::status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, path + ": out of host memory decoding the image");
+    });
   }
 }
 

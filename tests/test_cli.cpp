@@ -395,6 +395,59 @@ TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
   }
 }
 
+// Memory running out never ends the tool with an exception or an abort: a
+// data set of KITTI-sized maps under address-space limits from nothing
+// left to plenty, both paths. Each run exits 0 or 1 with one-line errors
+// naming the file (or, where not even a thread starts, one line saying so),
+// and nothing says an exception escaped.
+// Before the out-of-memory Status was made without allocating, runs between
+// 250 and 450 MB aborted (std::bad_alloc thrown in a catch block) or
+// terminated (a thread that could not start while others ran).
+TEST_F(Cli, RunningOutOfMemoryNeverAborts) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "the sanitizers' shadow memory needs more address space than the limits give";
+#else
+  fs::create_directories(dir_ / "big");
+  std::mt19937 rng(11);
+  for (int k = 0; k < 24; ++k) {
+    vhx::HintMap h(375, 1242);
+    for (int n = 0; n < 4000; ++n)
+      h.view().row(static_cast<int>(rng() % 375))[rng() % 1242] =
+          1.f + static_cast<float>(rng() % 600) / 10.f;
+    ASSERT_TRUE(
+        vhx::write_hints((dir_ / "big" / ("f" + std::to_string(k) + ".pfm")).string(), h.view())
+            .ok());
+  }
+  int aborted = 0, ran = 0;
+  for (const char* mode : {"", "--batch 4"}) {
+    for (int mb = 100; mb <= 700; mb += 20) {
+      fs::remove_all(dir_ / "out");
+      const std::string cmd = "cd '" + dir_.string() + "' && ulimit -v " +
+                              std::to_string(mb * 1024) +
+                              " && '" VHX_CLI_PATH
+                              "' expand --hints-dir big --out-dir out --radius 20 --no-fsync "
+                              "--jobs 8 " +
+                              mode + " >'" + file("o.txt") + "' 2>'" + file("e.txt") + "'";
+      const int status = std::system(cmd.c_str());
+      const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      const std::string err = slurp(file("e.txt"));
+      if (code == 127 && err.find("error while loading shared libraries") != std::string::npos)
+        continue;  // the loader's, before vhx runs
+      ++ran;
+      if (code != 0 && code != 1) ++aborted;
+      EXPECT_TRUE(code == 0 || code == 1) << mode << " at " << mb << " MB: exit " << code << "\n"
+                                          << err;
+      // (A library the tool loads may print its own line when it cannot
+      // allocate at start-up; an exception that left the tool shows so.)
+      EXPECT_EQ(err.find("terminate called"), std::string::npos) << mode << " at " << mb << " MB";
+      EXPECT_EQ(err.find("what():"), std::string::npos) << mode << " at " << mb << " MB";
+    }
+  }
+  EXPECT_GT(ran, 10);
+  EXPECT_EQ(aborted, 0);
+#endif
+}
+
 TEST_F(Cli, NeverOverwritesAnInput) {
   const std::string before = slurp(file("hints.pfm"));
   Result r = vhx("expand --hints hints.pfm --out hints.pfm");

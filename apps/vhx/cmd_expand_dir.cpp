@@ -11,9 +11,9 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <deque>
 #include <filesystem>
-#include <functional>
 #include <memory>
 #include <mutex>
 #include <new>
@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "apps/vhx/commands.h"
+#include "core/detail/oom_status.h"
 #include "vhx/backend.h"
 #include "vhx/io.h"
 
@@ -101,7 +102,21 @@ fs::path image_for(const fs::path& dir, const fs::path& rel) {
 class Progress {
  public:
   Progress(std::size_t total, bool show) : total_(total), show_(show), t0_(now()) {}
-  void tick(std::size_t done, std::size_t failed) {
+  // Never throws: it runs while the workers do, which must be joined
+  // before anything leaves expand_dir (a line it cannot build is skipped).
+  void tick(std::size_t done, std::size_t failed) noexcept {
+    try {
+      draw(done, failed);
+    } catch (...) {
+    }
+  }
+  void finish() {
+    if (show_) std::fprintf(stderr, "\r\033[K");
+  }
+  double seconds() const { return now() - t0_; }
+
+ private:
+  void draw(std::size_t done, std::size_t failed) {
     if (!show_) return;
     const double t = now() - t0_;
     if (done < total_ && t - last_ < 0.2) return;
@@ -116,12 +131,6 @@ class Progress {
                  failed ? ("  " + std::to_string(failed) + " failed").c_str() : "");
     std::fflush(stderr);
   }
-  void finish() {
-    if (show_) std::fprintf(stderr, "\r\033[K");
-  }
-  double seconds() const { return now() - t0_; }
-
- private:
   static double now() {
     return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
         .count();
@@ -192,6 +201,25 @@ class TimeAccount {
   std::atomic<long long> ns_[kParts] = {};
 };
 
+// Starts up to n threads running f(t), t = 0 .. n-1, into *to; returns how
+// many started. A thread the system cannot start (std::system_error for
+// EAGAIN, or no memory) ends the starting without an exception: the run goes
+// on with the threads it has, and a caller with none of a kind it needs stops.
+template <class F>
+int start_threads(std::vector<std::thread>* to, int n, F f) {
+  int started = 0;
+  try {
+    to->reserve(static_cast<std::size_t>(n));
+    for (; started < n; ++started) to->emplace_back(f, started);
+  } catch (...) {
+  }
+  return started;
+}
+
+void join_all(std::vector<std::thread>* threads) {
+  for (std::thread& t : *threads) t.join();
+}
+
 }  // namespace
 
 int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions& gopt,
@@ -260,11 +288,12 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     ++failed;
     std::lock_guard<std::mutex> lk(log_mu);
     if (show) std::fprintf(stderr, "\r\033[K");
-    const std::string& m = st.message();
-    if (m.find(j.in.string()) != std::string::npos) {  // the message names the file already
-      std::fprintf(stderr, "vhx expand: %s\n", m.c_str());
+    // No allocation here (it runs on the workers, also when memory ran out).
+    const char* m = st.message().c_str();
+    if (std::strstr(m, j.in.c_str()) != nullptr) {  // the message names the file already
+      std::fprintf(stderr, "vhx expand: %s\n", m);
     } else {
-      std::fprintf(stderr, "vhx expand: %s: %s\n", j.in.string().c_str(), m.c_str());
+      std::fprintf(stderr, "vhx expand: %s: %s\n", j.in.c_str(), m);
     }
   };
   // Everything a worker does per file turns an exception (out of memory) into
@@ -275,9 +304,11 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     try {
       return f();
     } catch (const std::bad_alloc&) {
-      return Status(vhx::Code::kOutOfMemory, "out of host memory");
+      // (Short enough for the string's own storage: no allocation.)
+      return Status(vhx::Code::kOutOfMemory, "out of memory");
     } catch (const std::exception& e) {
-      return Status(vhx::Code::kInternal, e.what());
+      return vhx::detail::status_without_memory(
+          vhx::Code::kInternal, [&] { return Status(vhx::Code::kInternal, e.what()); });
     }
   };
   auto load = [&](std::size_t k) {
@@ -346,27 +377,26 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     // All cores: each worker reads, expands and writes its files.
     std::atomic<std::size_t> next{0};
     std::vector<std::thread> pool;
-    for (long long t = 0; t < jobs_n; ++t) {
-      pool.emplace_back([&] {
-        vhx::CpuWorkspace ws;
-        vhx::HintMap out;
-        for (std::size_t k; (k = next++) < jobs.size();) {
-          Loaded l = load(k);
-          if (l.status.ok()) l.status = expand_one(l, &out, ws);
-          if (!l.status.ok()) {
-            report(jobs[k], l.status);
-            ++done;
-            continue;
-          }
-          write(jobs[k], out.view());
+    const int workers = start_threads(&pool, static_cast<int>(jobs_n), [&](int) {
+      vhx::CpuWorkspace ws;
+      vhx::HintMap out;
+      for (std::size_t k; (k = next++) < jobs.size();) {
+        Loaded l = load(k);
+        if (l.status.ok()) l.status = expand_one(l, &out, ws);
+        if (!l.status.ok()) {
+          report(jobs[k], l.status);
+          ++done;
+          continue;
         }
-      });
-    }
+        write(jobs[k], out.view());
+      }
+    });
+    if (workers == 0) return fail("expand", "could not start a worker thread (out of memory?)");
     while (done < jobs.size()) {
       progress.tick(done, failed);
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
-    for (std::thread& t : pool) t.join();
+    join_all(&pool);
   } else {
     // GPU (or --batch). The readers decode each file and copy it into a slot
     // of the open batch of its shape (one size, one kind of image), on their
@@ -416,78 +446,75 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
       cv.notify_all();
     };
     std::atomic<std::size_t> next{0};
-    std::vector<std::thread> pool;
-    for (long long t = 0; t < jobs_n; ++t) {
-      pool.emplace_back([&] {
-        for (std::size_t k; (k = next++) < jobs.size();) {
-          Loaded l = load(k);
-          if (!l.status.ok()) {
-            report(jobs[k], l.status);
-            ++done;
-            continue;
-          }
-          const int rows = l.hints.rows(), cols = l.hints.cols();
-          const int ch = l.image.empty() ? 0 : l.image.channels();
-          const std::size_t plane = static_cast<std::size_t>(rows) * cols;
-          Batch* b = nullptr;
-          int slot = 0;
-          Status st = guarded([&]() -> Status {
-            std::unique_lock<std::mutex> lk(mu);
-            while (open == nullptr || open->rows != rows || open->cols != cols || open->ch != ch ||
-                   open->claimed == open->cap) {
-              close_open();
-              cv.wait(lk, [&] { return !free_batches.empty(); });
-              if (open != nullptr) continue;  // another reader opened one meanwhile
-              Batch* f = free_batches.back();
-              free_batches.pop_back();
-              // At most kMaxMapPixels pixels a batch (what one file may hold,
-              // so rows * frames fits an int). Maps of no pixel, which the
-              // readers accept, hold no byte: any count fits.
-              const std::size_t per_call = static_cast<std::size_t>(
-                  plane == 0 ? static_cast<std::uint64_t>(batch) : vhx::kMaxMapPixels / plane);
-              f->rows = rows;
-              f->cols = cols;
-              f->ch = ch;
-              f->cap = static_cast<int>(std::max<std::size_t>(
-                  1, std::min<std::size_t>(static_cast<std::size_t>(batch), per_call)));
-              f->claimed = f->filled = 0;
-              try {
-                f->jobs.resize(static_cast<std::size_t>(f->cap));
-                f->in.reserve(plane * f->cap * sizeof(float), pin);
-                if (ch) f->img.reserve(plane * f->cap * ch, pin);
-              } catch (...) {
-                free_batches.push_back(f);
-                cv.notify_all();
-                throw;
-              }
-              open = f;
-            }
-            b = open;
-            slot = b->claimed++;
-            b->jobs[static_cast<std::size_t>(slot)] = k;
-            return Status::Ok();
-          });
-          if (!st.ok()) {
-            report(jobs[k], st);
-            ++done;
-            continue;
-          }
-          spent.time(TimeAccount::kStage, [&] {
-            std::copy(l.hints.values().begin(), l.hints.values().end(),
-                      b->in.as<float>() + plane * slot);
-            if (ch)
-              std::copy(l.image.data(), l.image.data() + plane * ch,
-                        b->img.as<std::uint8_t>() + plane * ch * slot);
-          });
-          std::lock_guard<std::mutex> lk(mu);
-          ++b->filled;
-          cv.notify_all();
+    auto reader = [&](int) {
+      for (std::size_t k; (k = next++) < jobs.size();) {
+        Loaded l = load(k);
+        if (!l.status.ok()) {
+          report(jobs[k], l.status);
+          ++done;
+          continue;
         }
+        const int rows = l.hints.rows(), cols = l.hints.cols();
+        const int ch = l.image.empty() ? 0 : l.image.channels();
+        const std::size_t plane = static_cast<std::size_t>(rows) * cols;
+        Batch* b = nullptr;
+        int slot = 0;
+        Status st = guarded([&]() -> Status {
+          std::unique_lock<std::mutex> lk(mu);
+          while (open == nullptr || open->rows != rows || open->cols != cols || open->ch != ch ||
+                 open->claimed == open->cap) {
+            close_open();
+            cv.wait(lk, [&] { return !free_batches.empty(); });
+            if (open != nullptr) continue;  // another reader opened one meanwhile
+            Batch* f = free_batches.back();
+            free_batches.pop_back();
+            // At most kMaxMapPixels pixels a batch (what one file may hold,
+            // so rows * frames fits an int). Maps of no pixel, which the
+            // readers accept, hold no byte: any count fits.
+            const std::size_t per_call = static_cast<std::size_t>(
+                plane == 0 ? static_cast<std::uint64_t>(batch) : vhx::kMaxMapPixels / plane);
+            f->rows = rows;
+            f->cols = cols;
+            f->ch = ch;
+            f->cap = static_cast<int>(std::max<std::size_t>(
+                1, std::min<std::size_t>(static_cast<std::size_t>(batch), per_call)));
+            f->claimed = f->filled = 0;
+            try {
+              f->jobs.resize(static_cast<std::size_t>(f->cap));
+              f->in.reserve(plane * f->cap * sizeof(float), pin);
+              if (ch) f->img.reserve(plane * f->cap * ch, pin);
+            } catch (...) {
+              free_batches.push_back(f);
+              cv.notify_all();
+              throw;
+            }
+            open = f;
+          }
+          b = open;
+          slot = b->claimed++;
+          b->jobs[static_cast<std::size_t>(slot)] = k;
+          return Status::Ok();
+        });
+        if (!st.ok()) {
+          report(jobs[k], st);
+          ++done;
+          continue;
+        }
+        spent.time(TimeAccount::kStage, [&] {
+          std::copy(l.hints.values().begin(), l.hints.values().end(),
+                    b->in.as<float>() + plane * slot);
+          if (ch)
+            std::copy(l.image.data(), l.image.data() + plane * ch,
+                      b->img.as<std::uint8_t>() + plane * ch * slot);
+        });
         std::lock_guard<std::mutex> lk(mu);
-        if (--readers_left == 0) close_open();
+        ++b->filled;
         cv.notify_all();
-      });
-    }
+      }
+      std::lock_guard<std::mutex> lk(mu);
+      if (--readers_left == 0) close_open();
+      cv.notify_all();
+    };
     // Writers: encoding and writing a frame takes longer than its share of a
     // GPU batch, so they run on threads of their own.
     struct Write {
@@ -500,23 +527,20 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     std::deque<Write> writes;
     const std::size_t write_cap = static_cast<std::size_t>(4 * batch);
     bool closed = false;
-    std::vector<std::thread> writers;
-    for (long long t = 0; t < jobs_n; ++t) {
-      writers.emplace_back([&] {
-        for (;;) {
-          Write w;
-          {
-            std::unique_lock<std::mutex> lk(wmu);
-            wcv.wait(lk, [&] { return closed || !writes.empty(); });
-            if (writes.empty()) return;
-            w = std::move(writes.front());
-            writes.pop_front();
-            wcv.notify_all();
-          }
-          write(jobs[w.job], w.frame);
+    auto writer = [&](int) {
+      for (;;) {
+        Write w;
+        {
+          std::unique_lock<std::mutex> lk(wmu);
+          wcv.wait(lk, [&] { return closed || !writes.empty(); });
+          if (writes.empty()) return;
+          w = std::move(writes.front());
+          writes.pop_front();
+          wcv.notify_all();
         }
-      });
-    }
+        write(jobs[w.job], w.frame);
+      }
+    };
     // Outputs, which writers hold, return to a pool when the last frame of
     // their batch is written.
     std::mutex pool_mu;
@@ -543,7 +567,8 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
     // An expanding thread's one allocation, made before the threads start.
     std::vector<std::vector<std::size_t>> ran_by(kExpanders);
     for (auto& r : ran_by) r.reserve(static_cast<std::size_t>(batch));
-    auto expander = [&](std::vector<std::size_t>& ran) {
+    auto expander = [&](int e) {
+      std::vector<std::size_t>& ran = ran_by[static_cast<std::size_t>(e)];
       for (;;) {
         Batch* b = nullptr;
         {
@@ -621,20 +646,46 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
         }
       }
     };
-    std::vector<std::thread> expanders;
-    for (int e = 0; e < kExpanders; ++e) expanders.emplace_back(expander, std::ref(ran_by[e]));
+    // Started writers first, then the expanding threads, then the readers,
+    // so that a kind that cannot start at all stops the run before anything
+    // waits on it; fewer threads of a kind than asked for only slow it.
+    auto close_writers = [&] {
+      {
+        std::lock_guard<std::mutex> lk(wmu);
+        closed = true;
+      }
+      wcv.notify_all();
+    };
+    std::vector<std::thread> writers, expanders, pool;
+    if (start_threads(&writers, static_cast<int>(jobs_n), writer) == 0)
+      return fail("expand", "could not start a writer thread (out of memory?)");
+    if (start_threads(&expanders, kExpanders, expander) == 0) {
+      close_writers();
+      join_all(&writers);
+      return fail("expand", "could not start an expanding thread (out of memory?)");
+    }
+    const int readers = start_threads(&pool, static_cast<int>(jobs_n), reader);
+    {
+      // Readers that never started never finish: they are done now.
+      std::lock_guard<std::mutex> lk(mu);
+      readers_left -= static_cast<int>(jobs_n) - readers;
+      if (readers_left == 0) close_open();
+      cv.notify_all();
+    }
+    if (readers == 0) {
+      join_all(&expanders);
+      close_writers();
+      join_all(&writers);
+      return fail("expand", "could not start a reader thread (out of memory?)");
+    }
     while (done < jobs.size()) {
       progress.tick(done, failed);
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
-    for (std::thread& t : pool) t.join();
-    for (std::thread& t : expanders) t.join();
-    {
-      std::lock_guard<std::mutex> lk(wmu);
-      closed = true;
-    }
-    wcv.notify_all();
-    for (std::thread& t : writers) t.join();
+    join_all(&pool);
+    join_all(&expanders);
+    close_writers();
+    join_all(&writers);
   }
   progress.tick(done, failed);
   progress.finish();
