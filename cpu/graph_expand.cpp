@@ -683,13 +683,28 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
     const int dr = b.r - a.r;  // <= span < height
     const int dc = b.c - a.c;
     const int n = std::max(dr, std::abs(dc));
-    auto walk = [&](auto wr, auto wc) {
+    // Each line from its far end back to a (the minimum does not mind the
+    // order): a node's edges all leave from it, so walked from a their first
+    // steps hit the same few pixels one edge after another, each load of a
+    // key waiting on the store just before it; from the far end those steps
+    // come a line apart. The rasteriser's share of a perf profile on KITTI
+    // 1% LiDAR at R = 20 fell from 46-48% to 44-45% (bench/README.md).
+    if (n <= ScaledLineOffset::kMaxSteps) {
+      const std::uint64_t scale = scales[n];
+      ScaledLineOffset wr(dr, n, scale), wc(dc, n, scale);
+      wr.to_end();
+      wc.to_end();
+      for (int m = n - 1; m >= 1; --m) {
+        std::uint64_t& k = below[wr.prev()][a.c + wc.prev()];
+        k = key < k ? key : k;
+      }
+    } else {
+      MinorAxisWalker wr(dr, n), wc(dc, n);
       for (int m = 1; m < n; ++m) {
         std::uint64_t& k = below[wr.next()][a.c + wc.next()];
         k = key < k ? key : k;
       }
-    };
-    walk_line(dr, dc, n, scales, walk);
+    }
   }
   write_rows(rows);
   return filled;

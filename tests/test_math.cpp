@@ -40,6 +40,13 @@ TEST(Math, ScaledDigitalLineEqualsTheSpecFormula) {
         const int got = w.next();
         ASSERT_EQ(got, line_offset(d, n, m)) << "n=" << n << " d=" << d << " m=" << m;
       }
+      // Backwards from the far end (the dense rasteriser's order).
+      ScaledLineOffset back(d, n, scale);
+      back.to_end();
+      for (int m = n - 1; m >= 1; --m) {
+        const int got = back.prev();
+        ASSERT_EQ(got, line_offset(d, n, m)) << "back: n=" << n << " d=" << d << " m=" << m;
+      }
     }
   }
 }

@@ -232,6 +232,13 @@ struct ScaledLineOffset {
     y += step;
     return static_cast<int>(y >> kShift) - bias;
   }
+  // Moves to m = n (the line's far end), from where prev() walks back:
+  // line_offset(d, n, m) for m = n-1, n-2, ... (the same y, exactly).
+  VHX_HD void to_end() { y += step * static_cast<std::uint64_t>(bias); }
+  VHX_HD int prev() {
+    y -= step;
+    return static_cast<int>(y >> kShift) - bias;
+  }
 };
 
 // ---- linear expansion ------------------------------------------------------------
