@@ -11,7 +11,6 @@
 #include <new>
 #include <sstream>
 #include <stdexcept>
-#include <unordered_map>
 
 #include "core/detail/oom_status.h"
 #include "io/image_codec.h"
@@ -357,17 +356,32 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
     int line;
   };
   std::vector<Entry> entries;
-  std::istringstream in(bytes);
+  // Line by line and field by field over the bytes, without a stream a line
+  // (the streams' construction and locale lookups were most of the time of
+  // a 600-line list). Each line is what std::getline gives: up to '\n', a
+  // trailing '\r' dropped; its fields what std::getline(..., ',') gives (an
+  // empty last field after a trailing comma is no field).
   std::string line;
+  std::vector<std::string> fields;
   int line_no = 0;
   bool seen_data = false;
-  while (std::getline(in, line)) {
+  const char* const all = bytes.data();
+  const std::size_t size = bytes.size();
+  for (std::size_t pos = 0; pos < size;) {
+    const void* nl = std::memchr(all + pos, '\n', size - pos);
+    const std::size_t stop =
+        nl != nullptr ? static_cast<std::size_t>(static_cast<const char*>(nl) - all) : size;
+    std::size_t lend = stop;
+    const std::size_t lbegin = pos;
+    pos = stop + 1;
     ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::size_t first = line.find_first_not_of(" \t");
-    if (first == std::string::npos) continue;
-    if (line[first] == '#') {
+    if (lend > lbegin && all[lend - 1] == '\r') --lend;
+    std::size_t first = lbegin;
+    while (first < lend && (all[first] == ' ' || all[first] == '\t')) ++first;
+    if (first == lend) continue;
+    if (all[first] == '#') {
       // "# vhx hints rows=375 cols=1242"
+      line.assign(all + lbegin, lend - lbegin);
       const std::size_t rp = line.find("rows="), cp = line.find("cols=");
       if (rp != std::string::npos && cp != std::string::npos && options.rows == 0) {
         long long rv, cv;
@@ -382,29 +396,31 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
       }
       continue;
     }
-    std::vector<std::string> fields;
-    {
-      std::stringstream ss(line);
-      std::string f;
-      while (std::getline(ss, f, ',')) {
-        const std::size_t a = f.find_first_not_of(" \t"), b = f.find_last_not_of(" \t");
-        fields.push_back(a == std::string::npos ? std::string() : f.substr(a, b - a + 1));
-      }
+    std::size_t nfields = 0;
+    for (std::size_t f = lbegin; f < lend;) {
+      const void* comma = std::memchr(all + f, ',', lend - f);
+      const std::size_t fend =
+          comma != nullptr ? static_cast<std::size_t>(static_cast<const char*>(comma) - all) : lend;
+      std::size_t a = f, b = fend;
+      while (a < b && (all[a] == ' ' || all[a] == '\t')) ++a;
+      while (b > a && (all[b - 1] == ' ' || all[b - 1] == '\t')) --b;
+      if (nfields == fields.size()) fields.emplace_back();
+      fields[nfields++].assign(all + a, b - a);
+      f = fend + 1;
     }
-    if (!seen_data && fields.size() == 3 && lower(fields[0]) == "row" &&
-        lower(fields[1]) == "col") {
+    if (!seen_data && nfields == 3 && lower(fields[0]) == "row" && lower(fields[1]) == "col") {
       seen_data = true;  // the header line
       continue;
     }
     seen_data = true;
     long long r, c;
     float d;
-    if (fields.size() != 3 || !parse_int(fields[0], 0, 1 << 20, &r) ||
+    if (nfields != 3 || !parse_int(fields[0], 0, 1 << 20, &r) ||
         !parse_int(fields[1], 0, 1 << 20, &c) || !parse_float(fields[2], &d)) {
       return format_error(name, "line " + std::to_string(line_no) +
                                     ": expected 'row,col,disparity' with a non-negative integer "
                                     "row and column, got '" +
-                                    line + "'");
+                                    std::string(all + lbegin, lend - lbegin) + "'");
     }
     if (!(d > 0.f) || !std::isfinite(d)) {
       return format_error(name, "line " + std::to_string(line_no) + ": disparity " + fields[2] +
@@ -421,22 +437,26 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
   HintMap m;
   Status st = alloc_map(name, rows, cols, &m);
   if (!st.ok()) return st;
-  std::unordered_map<long long, int> seen;
-  for (const Entry& e : entries) {
+  // Every hint is > 0 and the map starts at 0: a pixel that holds a value
+  // was given before (the earlier line is looked up only then).
+  for (std::size_t k = 0; k < entries.size(); ++k) {
+    const Entry& e = entries[k];
     if (e.r >= rows || e.c >= cols) {
       return format_error(name, "line " + std::to_string(e.line) + ": pixel (row " +
                                     std::to_string(e.r) + ", col " + std::to_string(e.c) +
                                     ") is outside the " + std::to_string(cols) + "x" +
                                     std::to_string(rows) + " map");
     }
-    const long long key = e.r * cols + e.c;
-    auto [it, fresh] = seen.emplace(key, e.line);
-    if (!fresh) {
+    float& px = m.at(static_cast<int>(e.r), static_cast<int>(e.c));
+    if (px != 0.f) {
+      std::size_t earlier = 0;
+      while (entries[earlier].r != e.r || entries[earlier].c != e.c) ++earlier;
       return format_error(name, "line " + std::to_string(e.line) + ": pixel (row " +
                                     std::to_string(e.r) + ", col " + std::to_string(e.c) +
-                                    ") was already given on line " + std::to_string(it->second));
+                                    ") was already given on line " +
+                                    std::to_string(entries[earlier].line));
     }
-    m.at(static_cast<int>(e.r), static_cast<int>(e.c)) = e.d;
+    px = e.d;
   }
   *out = std::move(m);
   return Status::Ok();

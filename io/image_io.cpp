@@ -87,7 +87,28 @@ Status decode_pnm(const std::string& b, const std::string& name, RawImage* out) 
     if (channels == 1) {
       std::copy(src, src + n, dst);
     } else {
-      for (std::size_t i = 0; i < n; ++i) {
+      std::size_t i = 0;
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+      // Four pixels (12 bytes) a step as three 32-bit words, red and blue
+      // swapped with shifts and masks: about 4 times the byte loop's speed
+      // on a KITTI frame (bench/README.md, twenty-fourth session).
+      for (; i + 4 <= n; i += 4) {
+        std::uint32_t a, b, c;
+        std::memcpy(&a, src + 3 * i, 4);
+        std::memcpy(&b, src + 3 * i + 4, 4);
+        std::memcpy(&c, src + 3 * i + 8, 4);
+        const std::uint32_t oa =
+            ((a >> 16) & 0xffu) | (a & 0xff00u) | ((a & 0xffu) << 16) | (((b >> 8) & 0xffu) << 24);
+        const std::uint32_t ob =
+            (b & 0xffu) | ((a >> 24) << 8) | ((c & 0xffu) << 16) | (b & 0xff000000u);
+        const std::uint32_t oc =
+            ((b >> 16) & 0xffu) | ((c >> 24) << 8) | (c & 0xff0000u) | (((c >> 8) & 0xffu) << 24);
+        std::memcpy(dst + 3 * i, &oa, 4);
+        std::memcpy(dst + 3 * i + 4, &ob, 4);
+        std::memcpy(dst + 3 * i + 8, &oc, 4);
+      }
+#endif
+      for (; i < n; ++i) {
         dst[3 * i] = src[3 * i + 2];
         dst[3 * i + 1] = src[3 * i + 1];
         dst[3 * i + 2] = src[3 * i];
@@ -244,15 +265,19 @@ Status read_image_impl(const std::string& path, Image* out) {
                                           "grey, BGR or BGRA expected)");
   }
   const int channels = raw.channels == 2 ? 1 : raw.channels;  // grey+alpha: keep grey
+  if (channels == raw.channels) {  // the same layout: the decoded buffer is the image
+    Image img;
+    if (!img.adopt(raw.rows, raw.cols, channels, std::move(raw.data))) {
+      return Status(Code::kInternal, path + ": decoded image has the wrong size");
+    }
+    *out = std::move(img);
+    return Status::Ok();
+  }
   Image img(raw.rows, raw.cols, channels);
-  if (channels == raw.channels) {  // the same layout: one copy
-    std::copy(raw.data.begin(), raw.data.end(), img.data());
-  } else {
-    for (int r = 0; r < raw.rows; ++r) {
-      for (int c = 0; c < raw.cols; ++c) {
-        for (int ch = 0; ch < channels; ++ch)
-          img.px(r, c)[ch] = static_cast<std::uint8_t>(raw.at(r, c, ch));
-      }
+  for (int r = 0; r < raw.rows; ++r) {
+    for (int c = 0; c < raw.cols; ++c) {
+      for (int ch = 0; ch < channels; ++ch)
+        img.px(r, c)[ch] = static_cast<std::uint8_t>(raw.at(r, c, ch));
     }
   }
   *out = std::move(img);

@@ -382,6 +382,52 @@ TEST(Images, PnmRoundTripWithoutOpenCv) {
   EXPECT_EQ(static_cast<unsigned char>(bytes[bytes.size() - 60]), colour.px(0, 0)[2]);
 }
 
+TEST(Images, PpmOfAnyPixelCountReadsAsBgr) {
+  // The decoder swaps red and blue four pixels at a time, then pixel by
+  // pixel: counts from 1 to 13 cover every tail; each byte is distinct.
+  for (int cols = 1; cols <= 13; ++cols) {
+    std::string file = "P6\n" + std::to_string(cols) + " 1\n255\n";
+    for (int k = 0; k < 3 * cols; ++k) file.push_back(static_cast<char>(7 + 11 * k));
+    vhx::detail::RawImage raw;
+    ASSERT_TRUE(vhx::detail::decode_pnm(file, "x.ppm", &raw).ok());
+    const std::size_t head = file.size() - 3 * static_cast<std::size_t>(cols);
+    for (int c = 0; c < cols; ++c) {
+      for (int ch = 0; ch < 3; ++ch) {
+        ASSERT_EQ(raw.at(0, c, ch), static_cast<unsigned char>(file[head + 3 * c + 2 - ch]))
+            << cols << " columns, pixel " << c << ", channel " << ch;
+      }
+    }
+    // read_image hands the decoded buffer over as the image.
+    const std::string path = ::testing::TempDir() + "/vhx_any_count.ppm";
+    ASSERT_TRUE(vhx::write_file_atomic(path, file).ok());
+    vhx::Image img;
+    ASSERT_TRUE(vhx::read_image(path, &img).ok());
+    ASSERT_EQ(img.rows(), 1);
+    ASSERT_EQ(img.cols(), cols);
+    ASSERT_EQ(img.channels(), 3);
+    for (int c = 0; c < cols; ++c) {
+      for (int ch = 0; ch < 3; ++ch) ASSERT_EQ(img.px(0, c)[ch], raw.at(0, c, ch));
+    }
+  }
+}
+
+TEST(Images, AdoptTakesOnlyABufferOfTheRightSize) {
+  vhx::Image img(2, 2, 1, 9);
+  std::vector<std::uint8_t> short_buffer(5, 1);
+  EXPECT_FALSE(img.adopt(2, 3, 1, std::move(short_buffer)));
+  EXPECT_EQ(short_buffer.size(), 5u);  // left as it was
+  EXPECT_EQ(img.cols(), 2);
+  EXPECT_EQ(img.px(1, 1)[0], 9);
+  std::vector<std::uint8_t> pixels = {1, 2, 3, 4, 5, 6};
+  const std::uint8_t* where = pixels.data();
+  ASSERT_TRUE(img.adopt(1, 2, 3, std::move(pixels)));
+  EXPECT_EQ(img.data(), where);  // no copy
+  EXPECT_EQ(img.rows(), 1);
+  EXPECT_EQ(img.cols(), 2);
+  EXPECT_EQ(img.channels(), 3);
+  EXPECT_EQ(img.px(0, 1)[2], 6);
+}
+
 TEST(Images, TruncatedAndBogusFiles) {
   vhx::detail::RawImage img;
   vhx::Status s = vhx::detail::decode_pnm("P5\n4 4\n255\nabc", "t.pgm", &img);

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace vhx {
@@ -132,6 +133,21 @@ class Image {
   ImageView view() const {
     return ImageView{data_.data(), rows_, cols_, channels_,
                      static_cast<std::size_t>(cols_) * channels_};
+  }
+  // Takes `pixels` (rows * cols * channels bytes, interleaved, rows packed)
+  // as the image's own buffer, without a copy. Returns false, and changes
+  // neither the image nor `pixels`, when the sizes do not match.
+  bool adopt(int rows, int cols, int channels, std::vector<std::uint8_t>&& pixels) {
+    if (rows < 0 || cols < 0 || channels < 0 ||
+        pixels.size() != static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols) *
+                             static_cast<std::size_t>(channels)) {
+      return false;
+    }
+    rows_ = rows;
+    cols_ = cols;
+    channels_ = channels;
+    data_ = std::move(pixels);
+    return true;
   }
 
  private:
