@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The next device call (bench/README.md, "The next call"), within CALL_S
 # seconds (default 500), on what scripts/device-next-build.sh builds, in
-# this order: the data-set A/B of the two tools (and the CPU backend); the
-# benchmarks of main against div32 and oneblock (twice, interleaved) and
-# stamps' stage times (once); main's whole CUDA suite (the 2 GB case
-# included) and the CUDA cases of vhx_tests; oneblock's CUDA suites;
+# this order: the data-set A/B of the two tools (and the CPU backend);
+# main's whole CUDA suite (the 2 GB case included) and the CUDA cases of
+# vhx_tests; the benchmarks of main against div32 and oneblock (twice,
+# interleaved) and stamps' stage times (once); oneblock's CUDA suites;
 # memcheck over vhx_cuda_tests and racecheck of the graph and Lin 3D
 # kernels; ncu of main's graph and Lin 3D kernels; the Python tests. Each
 # step runs only while time is left.
@@ -19,17 +19,6 @@ M=.devcarry/main
 [ "$(left)" -gt 60 ] && timeout 45 bash scripts/device-dataset-ab.sh .devcarry/bench-inputs 1500 \
   old:.devcarry/cli/old/vhx new:.devcarry/cli/new/vhx 2>&1 | tee "$OUT/dataset-ab.txt"
 pack_logs
-GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual|graph/cuda/kitti1242x375/kp600/R20/batch256|linear/cuda/kitti1242x375/(kp600|lidar5)/tiles8,16/manual'
-for run in 1 2; do
-  for t in main div32 oneblock; do
-    [ "$(left)" -gt 90 ] || continue
-    timeout 20 .devcarry/$t/bench/vhx_bench --benchmark_filter="$GF" --benchmark_min_time=0.05 2>/dev/null |
-      grep -E "^(graph|linear)" | awk -v t=$t$run '{print t, $1, $2, $3}' | tee -a "$LOG/bench.txt"
-  done
-done
-SF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar1/R8))/fused/manual'
-[ "$(left)" -gt 90 ] && timeout 20 .devcarry/stamps/bench/vhx_bench --benchmark_filter="$SF" --benchmark_min_time=0.05 \
-  2>/dev/null | grep -E "^graph" | tee -a "$LOG/stamps.txt"
 cap() { local l=$(( $(left) - 5 )); echo $(( l < $1 ? (l > 1 ? l : 1) : $1 )); }  # a step's timeout
 if [ "$(left)" -gt 30 ]; then
   timeout "$(cap 90)" $M/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/main-cuda.log" 2>&1
@@ -41,6 +30,20 @@ if [ "$(left)" -gt 20 ]; then
   echo "main vhx_tests (CUDA and Math cases) rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-tests.log"
 fi
 pack_logs
+GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual|graph/cuda/kitti1242x375/kp600/R20/batch256|linear/cuda/kitti1242x375/(kp600|lidar5)/tiles8,16/manual'
+SF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar1/R8))/fused/manual'
+# Run 1, the stamps, then run 2 where time is left (a short call gets one
+# interleaved round and the stage times).
+for run in 1 2; do
+  for t in main div32 oneblock; do
+    [ "$(left)" -gt $(( run == 1 ? 30 : 90 )) ] || continue
+    timeout 20 .devcarry/$t/bench/vhx_bench --benchmark_filter="$GF" --benchmark_min_time=0.05 2>/dev/null |
+      grep -E "^(graph|linear)" | awk -v t=$t$run '{print t, $1, $2, $3}' | tee -a "$LOG/bench.txt"
+  done
+  [ "$run" = 1 ] && [ "$(left)" -gt 25 ] && timeout 20 .devcarry/stamps/bench/vhx_bench --benchmark_filter="$SF" \
+    --benchmark_min_time=0.05 2>/dev/null | grep -E "^graph" | tee -a "$LOG/stamps.txt"
+  pack_logs
+done
 # oneblock's graph cases (its tests are carried where device-next-build.sh
 # kept them): what landing it would need.
 if [ -x .devcarry/oneblock/tests/vhx_cuda_tests ] && [ "$(left)" -gt 130 ]; then
