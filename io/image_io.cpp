@@ -90,8 +90,9 @@ Status decode_pnm(const std::string& b, const std::string& name, RawImage* out) 
       std::size_t i = 0;
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
       // Four pixels (12 bytes) a step as three 32-bit words, red and blue
-      // swapped with shifts and masks: about 4 times the byte loop's speed
-      // on a KITTI frame (bench/README.md, twenty-fourth session).
+      // swapped with shifts and masks: a KITTI frame's swap 0.35 -> 0.29 ms
+      // on one core of the build VM (bench/README.md, twenty-fourth
+      // session); most of read_image's gain is the buffer it no longer copies.
       for (; i + 4 <= n; i += 4) {
         std::uint32_t a, b, c;
         std::memcpy(&a, src + 3 * i, 4);
