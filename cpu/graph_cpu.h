@@ -41,9 +41,8 @@ struct CpuGraphScratch {
   std::vector<std::uint32_t> found;             // one query's candidates
   std::vector<std::uint64_t> window;            // their bitmap sort
   std::vector<std::uint64_t> taken;             // keypoint frames: a bit a pixel
-  std::vector<std::uint64_t> ring;              // dense frames: rows of least keys
-  std::vector<std::uint64_t*> ring_rows;        // and where each ring row starts
-  std::vector<std::uint32_t> won_columns;       // a ring row's pixels won by an edge
+  std::vector<std::uint64_t> key_rows;          // dense frames: a window of rows of least keys
+  std::vector<std::uint32_t> won_columns;       // a window row's pixels won by an edge
   std::vector<std::uint64_t> sort_buffer;       // the radix sort's second array
   std::vector<std::uint32_t> sort_count;        // and its digit counts
   std::vector<std::uint64_t> band_blocks;       // a band's nodes by column block
@@ -73,8 +72,8 @@ void sort_keys(std::vector<std::uint64_t>* keys, std::vector<std::uint64_t>* buf
 
 // Whether rasterise_edges draws a frame of `edges` edges over rows x cols
 // pixels as a dense one (an edge or more for every 16 pixels): in (i, j)
-// order, each pixel keeping the least rank key that covers it, over a ring of
-// rows. Sparser frames are drawn in rank order, first writer wins.
+// order, each pixel keeping the least rank key that covers it, over a window
+// of rows. Sparser frames are drawn in rank order, first writer wins.
 inline bool rasterises_dense(std::uint64_t edges, int rows, int cols) {
   return edges * 16 >= static_cast<std::uint64_t>(rows) * static_cast<std::uint64_t>(cols);
 }

@@ -600,9 +600,10 @@ std::uint64_t draw_edges_ranked(const std::vector<NodeRef>& nodes, const EdgeLis
 // what "first writer by shortest edge" means), and a pixel is written once,
 // when no later edge can reach its row. In (i, j) order a node's edges all
 // start on its row and end at most `span` rows below it (the most any edge
-// of the list spans, found in a pass over it first), so only a ring of
-// span + 1 rows holds keys (208 KB for KITTI at R = 20), in
-// cache, where rank order sends each edge anywhere in the frame; and the
+// of the list spans, found in a pass over it first), so only a window of
+// rows holds keys (4 (span + 1) rows, 830 KB for KITTI at R = 20, of which
+// span + 1 rows are in use at a time), in cache, where rank order sends
+// each edge anywhere in the frame; and the
 // keys need no sort. Every step of every line runs (no taken test to skip
 // an edge on), a branch-free minimum each: KITTI 1% LiDAR at R = 20 has
 // 855k steps where rank order with skipping walked 380k, and is faster
@@ -612,24 +613,26 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
                                     CpuGraphScratch& sc) {
   const int rows = out.rows, cols = out.cols;
   constexpr std::uint64_t kEmpty = ~std::uint64_t{0};  // no edge yet; 0 marks a node
-  // The ring's height: the edges' largest row span, plus one (every edge
-  // ends at or below its first end's row: i < j in row-major order).
+  // The window's height: the edges' largest row span, plus one (every edge
+  // ends at or below its first end's row: i < j in row-major order), plus
+  // room to slide: rows [base, base + height) of the frame lie in the window
+  // one after another, so a line's pixels are at fixed strides from its
+  // first end. When an edge would reach past the window's last row, the
+  // rows still open move to the window's top (at most span + 1 rows, once
+  // every 3 (span + 1) rows: a third of the keys' bytes copied once more).
   int span = 0;
   for (std::size_t e = 0; e < list.i.size(); ++e)
     span = std::max(span, nodes[list.j[e]].r - nodes[list.i[e]].r);
-  const int height = std::max(1, std::min(span + 1, rows));  // ring rows
-  std::vector<std::uint64_t>& ring = sc.ring;
-  ring.resize(static_cast<std::size_t>(height) * static_cast<std::size_t>(cols));
-  auto slot = [&](int r) {
-    return ring.data() + static_cast<std::size_t>(r % height) * static_cast<std::size_t>(cols);
-  };
-  // below[k]: the ring row of row a.r + k, for the current edge's first end a.
-  std::vector<std::uint64_t*>& below = sc.ring_rows;
-  below.resize(static_cast<std::size_t>(height));
+  const int height = std::max(1, std::min(4 * (span + 1), rows));  // window rows
+  const std::ptrdiff_t pitch = cols;
+  std::vector<std::uint64_t>& window = sc.key_rows;
+  window.resize(static_cast<std::size_t>(height) * static_cast<std::size_t>(cols));
+  int base = 0;  // the frame row of the window's first row
+  auto slot = [&](int r) { return window.data() + static_cast<std::ptrdiff_t>(r - base) * pitch; };
   std::vector<std::uint32_t>& columns = sc.won_columns;
   columns.resize(static_cast<std::size_t>(cols));
   std::uint64_t filled = 0;
-  int ready = 0;  // rows [done, ready) are in the ring (cleared, nodes marked)
+  int ready = 0;  // rows [done, ready) are in the window (cleared, nodes marked)
   int done = 0;   // rows [0, done) are written
   std::size_t node = 0;
   auto write_rows = [&](int to) {  // rows [done, to) take their least keys
@@ -658,7 +661,7 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
     }
     done = std::max(done, to);
   };
-  auto take_rows = [&](int to) {  // rows [ready, to] into the ring
+  auto take_rows = [&](int to) {  // rows [ready, to] into the window
     ready = std::max(ready, done);
     while (node < nodes.size() && nodes[node].r < ready) ++node;
     for (; ready <= to; ++ready) {
@@ -667,7 +670,7 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
       for (; node < nodes.size() && nodes[node].r == ready; ++node) keys[nodes[node].c] = 0;
     }
   };
-  int row = -1;  // a's row, which below[] is for
+  int row = -1;  // a's row
   const std::size_t count = list.key.size();
   const std::uint64_t* scales = line_scales();
   for (std::size_t e = 0; e < count; ++e) {
@@ -676,32 +679,49 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
     if (a.r != row) {
       row = a.r;
       write_rows(row);  // no later edge reaches above a's row
-      take_rows(std::min(rows - 1, row + height - 1));
-      for (int k = 0; k < height; ++k) below[k] = slot(row + k);
+      const int last = std::min(rows - 1, row + span);
+      if (last >= base + height) {  // slide: rows [row, ready) to the top
+        const int keep = std::max(0, ready - row);
+        if (keep > 0) std::memmove(window.data(), slot(row), sizeof(std::uint64_t) * keep * pitch);
+        base = row;
+      }
+      take_rows(last);
     }
     const std::uint64_t key = list.key[e];
-    const int dr = b.r - a.r;  // <= span < height
+    const int dr = b.r - a.r;  // <= span
     const int dc = b.c - a.c;
     const int n = std::max(dr, std::abs(dc));
-    // Each line from its far end back to a (the minimum does not mind the
-    // order): a node's edges all leave from it, so walked from a their first
-    // steps hit the same few pixels one edge after another, each load of a
-    // key waiting on the store just before it; from the far end those steps
-    // come a line apart. The rasteriser's share of a perf profile on KITTI
-    // 1% LiDAR at R = 20 fell from 46-48% to 44-45% (bench/README.md).
+    std::uint64_t* first = slot(a.r) + a.c;  // rows a.r to a.r + dr are all in the window
     if (n <= ScaledLineOffset::kMaxSteps) {
-      const std::uint64_t scale = scales[n];
-      ScaledLineOffset wr(dr, n, scale), wc(dc, n, scale);
-      wr.to_end();
-      wc.to_end();
+      // One axis moves a pixel a step (the spec's offset on the major axis,
+      // floor((2 m n + n) / 2n), is m), the other by ScaledLineOffset: the
+      // pixel of step m is first + m * major + offset(m) * minor.
+      const bool steep = dr >= std::abs(dc);
+      const std::ptrdiff_t major = steep ? pitch : (dc > 0 ? 1 : -1);
+      const std::ptrdiff_t minor = steep ? 1 : pitch;
+      ScaledLineOffset w(steep ? dc : dr, n, scales[n]);
+      w.to_end();
+      // Each line from its far end back to a (the minimum does not mind the
+      // order): a node's edges all leave from it, so walked from a their
+      // first steps hit the same few pixels one edge after another, each
+      // load of a key waiting on the store just before it; from the far end
+      // those steps come a line apart (bench/README.md, twenty-fourth
+      // session).
+      std::uint64_t* keys = window.data();
+      std::ptrdiff_t at = (first - keys) + static_cast<std::ptrdiff_t>(n) * (major - minor);
+      std::uint64_t y = w.y;  // the bias n, folded into `at` above
       for (int m = n - 1; m >= 1; --m) {
-        std::uint64_t& k = below[wr.prev()][a.c + wc.prev()];
+        y -= w.step;
+        at -= major;
+        std::uint64_t& k =
+            keys[at + static_cast<std::ptrdiff_t>(y >> ScaledLineOffset::kShift) * minor];
         k = key < k ? key : k;
       }
     } else {
       MinorAxisWalker wr(dr, n), wc(dc, n);
       for (int m = 1; m < n; ++m) {
-        std::uint64_t& k = below[wr.next()][a.c + wc.next()];
+        const std::ptrdiff_t r = wr.next();
+        std::uint64_t& k = first[r * pitch + wc.next()];
         k = key < k ? key : k;
       }
     }
@@ -740,8 +760,7 @@ std::size_t CpuGraphScratch::bytes() const {
   b += first.capacity() * sizeof(std::uint64_t) + points.capacity() * sizeof(float) +
        found.capacity() * sizeof(std::uint32_t) +
        (window.capacity() + sort_buffer.capacity()) * sizeof(std::uint64_t) +
-       (taken.capacity() + ring.capacity()) * sizeof(std::uint64_t) +
-       ring_rows.capacity() * sizeof(std::uint64_t*) +
+       (taken.capacity() + key_rows.capacity()) * sizeof(std::uint64_t) +
        sort_count.capacity() * sizeof(std::uint32_t) +
        band_blocks.capacity() * sizeof(std::uint64_t) +
        (pool.capacity() + span.capacity() + kept.capacity() + won_columns.capacity()) *

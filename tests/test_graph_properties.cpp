@@ -207,6 +207,48 @@ TEST(GraphProperties, ExpansionEqualsTheMinimumKeyOracle) {
   }
 }
 
+// Frames the CPU draws by the per-pixel minimum (an edge or more for every
+// 16 pixels) keep a window of 4 (span + 1) rows that slides down the frame:
+// tall frames with short edges slide it many times, at every span; and
+// lines of over 1,024 steps take the other line walker there.
+TEST(GraphProperties, DenseFramesEqualTheOracleWhereTheirWindowSlides) {
+  std::mt19937 rng(99);
+  for (int k = 0; k < 24; ++k) {
+    const int rows = 120 + static_cast<int>(rng() % 200), cols = 5 + static_cast<int>(rng() % 40);
+    HintMap h = vhx_test::random_hints(rng, rows, cols, k % 2 ? 0.3 : 0.6);
+    GraphOptions o;
+    o.radius = std::array<float, 6>{3.f, 4.5f, 6.f, 9.f, 12.f, 20.f}[k % 6];
+    vhx::ExpandStats want, got;
+    HintMap oracle = vhx_test::oracle_expand(h, nullptr, o, &want);
+    HintMap out(rows, cols);
+    ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, out.view(), o, &got).ok());
+    ASSERT_TRUE(vhx::detail::rasterises_dense(got.edges, rows, cols)) << k << " " << got.edges;
+    ASSERT_TRUE(vhx_test::SameBits(out.view(), oracle.view()))
+        << rows << "x" << cols << " R=" << o.radius;
+    ASSERT_EQ(got, want);
+  }
+  // Two rows of 1,100 columns: a cluster of 24 hints at the left (enough
+  // edges to draw by the minimum) and one hint at the far right, whose
+  // edges of 1,077 steps and more are the only ones over the pixels between.
+  HintMap h(2, 1100);
+  for (int k = 0; k < 12; ++k) {
+    h.at(0, 2 * k) = 10.f + 0.37f * k;
+    h.at(1, 2 * k + 1) = 11.f + 0.21f * k;
+  }
+  h.at(1, 1099) = 30.f;
+  GraphOptions o;
+  o.radius = 1200.f;
+  vhx::ExpandStats want, got;
+  HintMap oracle = vhx_test::oracle_expand(h, nullptr, o, &want);
+  HintMap out(2, 1100);
+  ASSERT_TRUE(vhx::graph_expand(h.view(), nullptr, out.view(), o, &got).ok());
+  ASSERT_TRUE(vhx::detail::rasterises_dense(got.edges, 2, 1100)) << got.edges;
+  ASSERT_TRUE(vhx_test::SameBits(out.view(), oracle.view()));
+  ASSERT_EQ(got, want);
+  ASSERT_GT(out.at(0, 300), 10.f);   // drawn by the edge (0, 22) - (1, 1099)
+  ASSERT_GT(out.at(1, 1000), 11.f);  // by (1, 23) - (1, 1099)
+}
+
 TEST(GraphProperties, GraphEdgesAreInRankOrder) {
   std::mt19937 rng(5);
   HintMap h = vhx_test::random_hints(rng, 30, 40, 0.2);
