@@ -10,6 +10,13 @@
 #include "io/image_codec.h"
 #include "vhx/io.h"
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define VHX_SWAP_SSSE3 1
+#elif defined(__ARM_NEON) && defined(__aarch64__)
+#include <arm_neon.h>
+#endif
+
 #if VHX_IO_WITH_OPENCV
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -44,6 +51,83 @@ bool pnm_token(const std::string& b, std::size_t* pos, long long* value) {
   *value = v;
   *pos = p;
   return true;
+}
+
+#if defined(VHX_SWAP_SSSE3)
+// One step: pixels [at, at + 4) (12 bytes) by a 16-byte load, a byte
+// shuffle and a 16-byte store, whose last 4 bytes are the next pixel's as
+// they are (the next step writes them again, swapped).
+__attribute__((target("ssse3"))) inline void swap_step_ssse3(const std::uint8_t* src,
+                                                             std::uint8_t* dst, std::size_t at,
+                                                             __m128i order) {
+  const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + 3 * at));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 3 * at), _mm_shuffle_epi8(v, order));
+}
+
+// 16 pixels a round, then 4; returns the pixels done. A step touches bytes
+// [3 at, 3 at + 16), inside the 3n bytes while at + 6 <= n.
+__attribute__((target("ssse3"))) std::size_t swap_red_blue_ssse3(const std::uint8_t* src,
+                                                                 std::uint8_t* dst, std::size_t n) {
+  const __m128i order = _mm_setr_epi8(2, 1, 0, 5, 4, 3, 8, 7, 6, 11, 10, 9, 12, 13, 14, 15);
+  std::size_t i = 0;
+  for (; i + 18 <= n; i += 16) {
+    swap_step_ssse3(src, dst, i, order);
+    swap_step_ssse3(src, dst, i + 4, order);
+    swap_step_ssse3(src, dst, i + 8, order);
+    swap_step_ssse3(src, dst, i + 12, order);
+  }
+  for (; i + 6 <= n; i += 4) swap_step_ssse3(src, dst, i, order);
+  return i;
+}
+#endif
+
+// dst = src with the first and third byte of every 3-byte pixel swapped
+// (PPM's RGB into OpenCV's BGR), n pixels.
+void swap_red_blue(const std::uint8_t* src, std::uint8_t* dst, std::size_t n) {
+  std::size_t i = 0;
+#if defined(VHX_SWAP_SSSE3)
+  // decode_pnm of a KITTI frame (1242 x 375): 0.25 ms with the 32-bit words
+  // below, 0.04 ms here, on one core of the build VM (bench/README.md,
+  // twenty-fifth session). Every x86-64 processor since 2006 has SSSE3; the
+  // check keeps the build's baseline (SSE2) correct on any.
+  static const bool ssse3 = __builtin_cpu_supports("ssse3") != 0;
+  if (ssse3) i = swap_red_blue_ssse3(src, dst, n);
+#elif defined(__ARM_NEON) && defined(__aarch64__)
+  // 16 pixels a step, split into their three channel planes and back.
+  for (; i + 16 <= n; i += 16) {
+    uint8x16x3_t v = vld3q_u8(src + 3 * i);
+    const uint8x16_t red = v.val[0];
+    v.val[0] = v.val[2];
+    v.val[2] = red;
+    vst3q_u8(dst + 3 * i, v);
+  }
+#endif
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+  // Four pixels (12 bytes) a step as three 32-bit words, red and blue
+  // swapped with shifts and masks (0.35 -> 0.29 ms a KITTI frame against
+  // the byte loop below, twenty-fourth session).
+  for (; i + 4 <= n; i += 4) {
+    std::uint32_t a, b, c;
+    std::memcpy(&a, src + 3 * i, 4);
+    std::memcpy(&b, src + 3 * i + 4, 4);
+    std::memcpy(&c, src + 3 * i + 8, 4);
+    const std::uint32_t oa =
+        ((a >> 16) & 0xffu) | (a & 0xff00u) | ((a & 0xffu) << 16) | (((b >> 8) & 0xffu) << 24);
+    const std::uint32_t ob =
+        (b & 0xffu) | ((a >> 24) << 8) | ((c & 0xffu) << 16) | (b & 0xff000000u);
+    const std::uint32_t oc =
+        ((b >> 16) & 0xffu) | ((c >> 24) << 8) | (c & 0xff0000u) | (((c >> 8) & 0xffu) << 24);
+    std::memcpy(dst + 3 * i, &oa, 4);
+    std::memcpy(dst + 3 * i + 4, &ob, 4);
+    std::memcpy(dst + 3 * i + 8, &oc, 4);
+  }
+#endif
+  for (; i < n; ++i) {
+    const std::uint8_t r = src[3 * i];
+    dst[3 * i] = src[3 * i + 2];
+    dst[3 * i + 1] = src[3 * i + 1];
+    dst[3 * i + 2] = r;
+  }
 }
 
 std::string lower_ext(const std::string& e) {
@@ -87,33 +171,7 @@ Status decode_pnm(const std::string& b, const std::string& name, RawImage* out) 
     if (channels == 1) {
       std::copy(src, src + n, dst);
     } else {
-      std::size_t i = 0;
-#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
-      // Four pixels (12 bytes) a step as three 32-bit words, red and blue
-      // swapped with shifts and masks: a KITTI frame's swap 0.35 -> 0.29 ms
-      // on one core of the build VM (bench/README.md, twenty-fourth
-      // session); most of read_image's gain is the buffer it no longer copies.
-      for (; i + 4 <= n; i += 4) {
-        std::uint32_t a, b, c;
-        std::memcpy(&a, src + 3 * i, 4);
-        std::memcpy(&b, src + 3 * i + 4, 4);
-        std::memcpy(&c, src + 3 * i + 8, 4);
-        const std::uint32_t oa =
-            ((a >> 16) & 0xffu) | (a & 0xff00u) | ((a & 0xffu) << 16) | (((b >> 8) & 0xffu) << 24);
-        const std::uint32_t ob =
-            (b & 0xffu) | ((a >> 24) << 8) | ((c & 0xffu) << 16) | (b & 0xff000000u);
-        const std::uint32_t oc =
-            ((b >> 16) & 0xffu) | ((c >> 24) << 8) | (c & 0xff0000u) | (((c >> 8) & 0xffu) << 24);
-        std::memcpy(dst + 3 * i, &oa, 4);
-        std::memcpy(dst + 3 * i + 4, &ob, 4);
-        std::memcpy(dst + 3 * i + 8, &oc, 4);
-      }
-#endif
-      for (; i < n; ++i) {
-        dst[3 * i] = src[3 * i + 2];
-        dst[3 * i + 1] = src[3 * i + 1];
-        dst[3 * i + 2] = src[3 * i];
-      }
+      swap_red_blue(src, dst, n);
     }
     *out = std::move(img);
     return Status::Ok();

@@ -383,11 +383,12 @@ TEST(Images, PnmRoundTripWithoutOpenCv) {
 }
 
 TEST(Images, PpmOfAnyPixelCountReadsAsBgr) {
-  // The decoder swaps red and blue four pixels at a time, then pixel by
-  // pixel: counts from 1 to 13 cover every tail; each byte is distinct.
-  for (int cols = 1; cols <= 13; ++cols) {
+  // The decoder swaps red and blue 16 pixels at a time, then 4 (SSSE3), then
+  // 4 in 32-bit words, then pixel by pixel: counts from 1 to 40 cover every
+  // tail of each; each byte is distinct.
+  for (int cols = 1; cols <= 40; ++cols) {
     std::string file = "P6\n" + std::to_string(cols) + " 1\n255\n";
-    for (int k = 0; k < 3 * cols; ++k) file.push_back(static_cast<char>(7 + 11 * k));
+    for (int k = 0; k < 3 * cols; ++k) file.push_back(static_cast<char>(7 + 11 * k + k / 23));
     vhx::detail::RawImage raw;
     ASSERT_TRUE(vhx::detail::decode_pnm(file, "x.ppm", &raw).ok());
     const std::size_t head = file.size() - 3 * static_cast<std::size_t>(cols);
