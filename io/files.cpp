@@ -1,4 +1,6 @@
 // Files: whole reads, atomic writes, and sets of outputs that land together.
+#include <fcntl.h>
+#include <sys/uio.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -11,6 +13,7 @@
 #include <sstream>
 
 #include "core/detail/oom_status.h"
+#include "io/file_pieces.h"
 #include "vhx/io.h"
 
 namespace vhx {
@@ -41,6 +44,56 @@ Status write_whole(const std::string& path, const std::string& bytes, bool sync)
   if (!write_ok || !flush_ok || !close_ok) {
     errno = saved;
     std::remove(path.c_str());
+    return Status(Code::kIoError, path + ": write failed: " + errno_text());
+  }
+  return Status::Ok();
+}
+
+// Writes the pieces to a new file `path` with writev, a round of up to 256
+// pieces at a time, resuming where a short write stopped.
+Status write_whole_pieces(const std::string& path, const detail::FilePiece* p, std::size_t n,
+                          bool sync) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) return Status(Code::kIoError, path + ": cannot create: " + errno_text());
+  constexpr std::size_t kRound = 256;
+  ::iovec iov[kRound];
+  std::size_t k = 0, off = 0;  // the next byte: piece k, offset off
+  bool write_ok = true;
+  int saved = 0;
+  while (k < n) {
+    std::size_t m = 0, bytes = 0;
+    for (std::size_t q = k; q < n && m < kRound; ++q, ++m) {
+      const std::size_t skip = q == k ? off : 0;
+      iov[m].iov_base = const_cast<char*>(static_cast<const char*>(p[q].data) + skip);
+      iov[m].iov_len = p[q].size - skip;
+      bytes += iov[m].iov_len;
+    }
+    const ::ssize_t w = bytes == 0 ? 0 : ::writev(fd, iov, static_cast<int>(m));
+    if (w < 0 && errno == EINTR) continue;
+    if (w < 0 || (w == 0 && bytes > 0)) {
+      write_ok = false;
+      saved = w < 0 ? errno : ENOSPC;
+      break;
+    }
+    std::size_t left = static_cast<std::size_t>(w);
+    while (k < n && left >= p[k].size - off) {
+      left -= p[k].size - off;
+      ++k;
+      off = 0;
+    }
+    off += left;
+  }
+  if (write_ok && sync && ::fsync(fd) != 0) {
+    write_ok = false;
+    saved = errno;
+  }
+  if (::close(fd) != 0 && write_ok) {
+    write_ok = false;
+    saved = errno;
+  }
+  if (!write_ok) {
+    std::remove(path.c_str());
+    errno = saved;
     return Status(Code::kIoError, path + ": write failed: " + errno_text());
   }
   return Status::Ok();
@@ -106,6 +159,26 @@ Status write_file_atomic(const std::string& path, const std::string& bytes,
   const Status s = write_beside(path, bytes, options.sync, &tmp);
   return s.ok() ? move_into_place(tmp, path, "") : s;
 }
+
+namespace detail {
+
+Status write_pieces_atomic(const std::string& path, const FilePiece* pieces, std::size_t count,
+                           const WriteOptions& options) {
+  try {
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) return Status(Code::kIoError, path + ": is a directory");
+    const std::string tmp = temp_name_for(path);
+    const Status s = write_whole_pieces(tmp, pieces, count, options.sync);
+    if (!s.ok()) return Status(Code::kIoError, path + ": " + s.message());
+    return move_into_place(tmp, path, "");
+  } catch (const std::bad_alloc&) {
+    return status_without_memory(Code::kOutOfMemory, [&] {
+      return Status(Code::kOutOfMemory, path + ": out of host memory writing the file");
+    });
+  }
+}
+
+}  // namespace detail
 
 void OutputSet::stage(const std::string& path, std::string bytes) {
   files_.emplace_back(path, std::move(bytes));

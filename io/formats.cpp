@@ -11,8 +11,10 @@
 #include <new>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 #include "core/detail/oom_status.h"
+#include "io/file_pieces.h"
 #include "io/image_codec.h"
 #include "vhx/io.h"
 
@@ -626,6 +628,25 @@ Status write_hints(const std::string& path, ConstHintMapView map, HintFormat for
   if (format == HintFormat::kAuto) {
     return Status(Code::kInvalidArgument,
                   path + ": unknown hint-map extension (use .pfm, .png, .npy or .csv)");
+  }
+  if (format == HintFormat::kPfm && host_little_endian() && map.frames == 1 && map.rows > 0 &&
+      map.cols > 0) {
+    // The header and the rows, bottom row first, straight from the map: no
+    // copy of the whole file in memory (the same bytes as encode_pfm).
+    try {
+      const std::string head =
+          "Pf\n" + std::to_string(map.cols) + " " + std::to_string(map.rows) + "\n-1\n";
+      std::vector<detail::FilePiece> pieces;
+      pieces.reserve(static_cast<std::size_t>(map.rows) + 1);
+      pieces.push_back({head.data(), head.size()});
+      const std::size_t row_bytes = static_cast<std::size_t>(map.cols) * sizeof(float);
+      for (int r = map.rows - 1; r >= 0; --r) pieces.push_back({map.row(r), row_bytes});
+      return detail::write_pieces_atomic(path, pieces.data(), pieces.size(), options);
+    } catch (const std::bad_alloc&) {
+      return detail::status_without_memory(Code::kOutOfMemory, [&] {
+        return Status(Code::kOutOfMemory, path + ": out of host memory writing the file");
+      });
+    }
   }
   std::string bytes;
   Status s = encode_hints(map, format, &bytes);

@@ -526,6 +526,38 @@ TEST(Files, UnsyncedWritesAndWholeReads) {
   EXPECT_EQ(vhx::read_file(dir.file("none"), &got).code(), Code::kIoError);
 }
 
+// A PFM is written from the map's rows as they are (writev, 256 pieces a
+// round): the same bytes as encode_hints, for maps of 1 row to several
+// rounds of rows, flushed or not, through a pitch wider than a row; a
+// failed write leaves nothing behind.
+TEST(Files, PfmWrittenFromTheRowsEqualsItsEncoding) {
+  TempDir dir;
+  for (int rows : {1, 2, 255, 256, 257, 600}) {
+    for (bool sync : {false, true}) {
+      HintMap m = sample_map(rows, 7, 5, true);
+      std::vector<float> wide(static_cast<std::size_t>(rows) * 9, -3.f);
+      for (int r = 0; r < rows; ++r)
+        for (int c = 0; c < 7; ++c) wide[static_cast<std::size_t>(r) * 9 + c] = m.at(r, c);
+      const vhx::ConstHintMapView view{wide.data(), rows, 7, 9 * sizeof(float)};
+      std::string want;
+      ASSERT_TRUE(vhx::encode_hints(m.view(), vhx::HintFormat::kPfm, &want).ok());
+      vhx::WriteOptions w;
+      w.sync = sync;
+      const std::string path = dir.file("p" + std::to_string(rows) + ".pfm");
+      ASSERT_TRUE(vhx::write_hints(path, view, vhx::HintFormat::kAuto, w).ok());
+      std::string got;
+      ASSERT_TRUE(vhx::read_file(path, &got).ok());
+      ASSERT_EQ(got.size(), want.size()) << rows;
+      ASSERT_TRUE(got == want) << rows << " rows";
+    }
+  }
+  HintMap m = sample_map(4, 4, 3, true);
+  const vhx::Status s = vhx::write_hints(dir.file("no/such/dir/x.pfm"), m.view());
+  EXPECT_EQ(s.code(), Code::kIoError);
+  EXPECT_NE(s.message().find("x.pfm"), std::string::npos) << s.message();
+  EXPECT_EQ(vhx::write_hints(dir.file(""), m.view(), vhx::HintFormat::kPfm).code(), Code::kIoError);
+}
+
 TEST(Files, OutputSetWritesAllOrNothing) {
   TempDir dir;
   {
