@@ -3,8 +3,11 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <new>
+#include <vector>
 
 #include "core/detail/oom_status.h"
 #include "io/image_codec.h"
@@ -54,29 +57,52 @@ bool pnm_token(const std::string& b, std::size_t* pos, long long* value) {
 }
 
 #if defined(VHX_SWAP_SSSE3)
-// One step: pixels [at, at + 4) (12 bytes) by a 16-byte load, a byte
-// shuffle and a 16-byte store, whose last 4 bytes are the next pixel's as
-// they are (the next step writes them again, swapped).
-__attribute__((target("ssse3"))) inline void swap_step_ssse3(const std::uint8_t* src,
-                                                             std::uint8_t* dst, std::size_t at,
-                                                             __m128i order) {
-  const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + 3 * at));
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 3 * at), _mm_shuffle_epi8(v, order));
-}
+// Which byte of the three 16-byte input vectors of a 48-byte round (16
+// pixels) goes to each byte of each output vector: kSwapMasks[o][v][k] is
+// the byte of input vector v that output vector o takes at byte k, or 0x80
+// (none: pshufb writes 0 there). Out byte g = 16 o + k is channel g % 3 of
+// pixel g / 3, which takes the input's channel 2 - g % 3.
+struct SwapMasks {
+  alignas(16) std::uint8_t m[3][3][16];
+  SwapMasks() : m() {
+    for (int o = 0; o < 3; ++o) {
+      for (int k = 0; k < 16; ++k) {
+        const int g = 16 * o + k, src = 3 * (g / 3) + (2 - g % 3);
+        for (int v = 0; v < 3; ++v)
+          m[o][v][k] = static_cast<std::uint8_t>(src / 16 == v ? src % 16 : 0x80);
+      }
+    }
+  }
+};
 
-// 16 pixels a round, then 4; returns the pixels done. A step touches bytes
-// [3 at, 3 at + 16), inside the 3n bytes while at + 6 <= n.
+// 16 pixels a round: three 16-byte loads, seven byte shuffles (an output
+// vector takes bytes of two or three input vectors), three 16-byte stores.
+// Every load of a round comes before its stores and no two rounds touch the
+// same bytes, so it also works in place (dst == src) without a load waiting
+// on a store it overlaps. Returns the pixels done.
 __attribute__((target("ssse3"))) std::size_t swap_red_blue_ssse3(const std::uint8_t* src,
                                                                  std::uint8_t* dst, std::size_t n) {
-  const __m128i order = _mm_setr_epi8(2, 1, 0, 5, 4, 3, 8, 7, 6, 11, 10, 9, 12, 13, 14, 15);
+  static const SwapMasks masks;
+  auto mask = [](int o, int v) {
+    return _mm_load_si128(reinterpret_cast<const __m128i*>(masks.m[o][v]));
+  };
+  const __m128i m00 = mask(0, 0), m01 = mask(0, 1), m10 = mask(1, 0), m11 = mask(1, 1),
+                m12 = mask(1, 2), m21 = mask(2, 1), m22 = mask(2, 2);
   std::size_t i = 0;
-  for (; i + 18 <= n; i += 16) {
-    swap_step_ssse3(src, dst, i, order);
-    swap_step_ssse3(src, dst, i + 4, order);
-    swap_step_ssse3(src, dst, i + 8, order);
-    swap_step_ssse3(src, dst, i + 12, order);
+  for (; i + 16 <= n; i += 16) {
+    const __m128i* in = reinterpret_cast<const __m128i*>(src + 3 * i);
+    const __m128i v0 = _mm_loadu_si128(in), v1 = _mm_loadu_si128(in + 1),
+                  v2 = _mm_loadu_si128(in + 2);
+    const __m128i o0 = _mm_or_si128(_mm_shuffle_epi8(v0, m00), _mm_shuffle_epi8(v1, m01));
+    const __m128i o1 =
+        _mm_or_si128(_mm_or_si128(_mm_shuffle_epi8(v0, m10), _mm_shuffle_epi8(v1, m11)),
+                     _mm_shuffle_epi8(v2, m12));
+    const __m128i o2 = _mm_or_si128(_mm_shuffle_epi8(v1, m21), _mm_shuffle_epi8(v2, m22));
+    __m128i* out = reinterpret_cast<__m128i*>(dst + 3 * i);
+    _mm_storeu_si128(out, o0);
+    _mm_storeu_si128(out + 1, o1);
+    _mm_storeu_si128(out + 2, o2);
   }
-  for (; i + 6 <= n; i += 4) swap_step_ssse3(src, dst, i, order);
   return i;
 }
 #endif
@@ -136,21 +162,38 @@ std::string lower_ext(const std::string& e) {
   return s;
 }
 
-}  // namespace
+// The header of a binary PGM/PPM: "P5" or "P6", width, height and maxval
+// (comments allowed between them), then one whitespace character.
+struct PnmHeader {
+  int channels = 0;
+  long long cols = 0, rows = 0, maxval = 0;
+  std::size_t pixels_at = 0;  // where the samples begin
+};
 
-Status decode_pnm(const std::string& b, const std::string& name, RawImage* out) {
+Status parse_pnm_header(const std::string& b, const std::string& name, PnmHeader* hd) {
   if (b.size() < 2 || b[0] != 'P' || (b[1] != '5' && b[1] != '6')) {
     return format_error(name, "not a binary PGM/PPM file (expected P5 or P6)");
   }
-  const int channels = b[1] == '5' ? 1 : 3;
+  hd->channels = b[1] == '5' ? 1 : 3;
   std::size_t p = 2;
-  long long w, h, maxval;
-  if (!pnm_token(b, &p, &w) || !pnm_token(b, &p, &h) || !pnm_token(b, &p, &maxval) || maxval < 1 ||
-      maxval > 65535) {
+  if (!pnm_token(b, &p, &hd->cols) || !pnm_token(b, &p, &hd->rows) ||
+      !pnm_token(b, &p, &hd->maxval) || hd->maxval < 1 || hd->maxval > 65535) {
     return format_error(name, "bad PGM/PPM header");
   }
   if (p >= b.size()) return format_error(name, "truncated PGM/PPM header");
-  ++p;  // one whitespace character
+  hd->pixels_at = p + 1;  // one whitespace character
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status decode_pnm(const std::string& b, const std::string& name, RawImage* out) {
+  PnmHeader hd;
+  Status hs = parse_pnm_header(b, name, &hd);
+  if (!hs.ok()) return hs;
+  const int channels = hd.channels;
+  const long long w = hd.cols, h = hd.rows, maxval = hd.maxval;
+  std::size_t p = hd.pixels_at;
   Status sz = check_map_size(name, h, w);
   if (!sz.ok()) return sz;
   RawImage img;
@@ -311,7 +354,54 @@ Status read_image(const std::string& path, Image* out) {
   }
 }
 
+namespace {
+
+namespace fs = std::filesystem;
+
+// An 8-bit binary PGM/PPM read straight into the image's buffer, red and
+// blue swapped there: no copy of the whole file in memory first (read_image
+// of a KITTI frame 0.14 -> 0.10 ms on one core of the build VM,
+// bench/README.md). Anything else (another format, a 16-bit file, a header
+// longer than the first read, a file shorter than its header says, any
+// error) returns false and is read the general way, which gives the error.
+bool read_pnm8_directly(const std::string& path, Image* out) {
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec || size < 8) return false;
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return false;
+  struct Closer {
+    std::FILE* f;
+    ~Closer() { std::fclose(f); }
+  } closer{f};
+  std::string head(4096, '\0');
+  head.resize(std::fread(&head[0], 1, head.size(), f));
+  detail::PnmHeader hd;
+  if (!detail::parse_pnm_header(head, path, &hd).ok() || hd.maxval > 255 ||
+      !check_map_size(path, hd.rows, hd.cols).ok()) {
+    return false;
+  }
+  const std::size_t n = static_cast<std::size_t>(hd.rows) * static_cast<std::size_t>(hd.cols);
+  const std::size_t need = n * static_cast<std::size_t>(hd.channels);
+  if (size < hd.pixels_at || size - hd.pixels_at < need) return false;  // truncated
+  std::vector<std::uint8_t> data(need);
+  const std::size_t have = std::min(need, head.size() - hd.pixels_at);
+  std::memcpy(data.data(), head.data() + hd.pixels_at, have);
+  if (need > have && std::fread(data.data() + have, 1, need - have, f) != need - have) return false;
+  if (hd.channels == 3) detail::swap_red_blue(data.data(), data.data(), n);  // in place
+  Image img;
+  if (!img.adopt(static_cast<int>(hd.rows), static_cast<int>(hd.cols), hd.channels,
+                 std::move(data))) {
+    return false;
+  }
+  *out = std::move(img);
+  return true;
+}
+
+}  // namespace
+
 Status read_image_impl(const std::string& path, Image* out) {
+  if (read_pnm8_directly(path, out)) return Status::Ok();
   std::string bytes;
   Status s = read_file(path, &bytes);
   if (!s.ok()) return s;

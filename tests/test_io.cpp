@@ -442,6 +442,53 @@ TEST(Images, TruncatedAndBogusFiles) {
   }
 }
 
+// read_image reads an 8-bit PGM/PPM straight into the image's buffer when
+// its header is in the file's first 4 KB; every other file goes through
+// read_file and decode_raw_image. Both ways give the same image and the
+// same errors: headers with comments, one of over 4 KB (comments), one
+// whose token ends where the first read does, grey and colour, 16-bit
+// (refused), truncated samples, trailing bytes.
+TEST(Images, ReadImageReadsPnmLikeItsDecoder) {
+  TempDir dir;
+  auto pixels = [](int n) {
+    std::string b;
+    for (int k = 0; k < n; ++k) b.push_back(static_cast<char>(k * 37 + 5));
+    return b;
+  };
+  std::vector<std::string> files = {
+      "P6\n37 3\n255\n" + pixels(333),
+      "P6 # a comment\n# another\n37 3 # size\n255\n" + pixels(333) + "trailing",
+      "P6\n# " + std::string(5000, 'c') + "\n37 3\n255\n" + pixels(333),
+      "P5\n41 2\n255\n" + pixels(82),
+      "P6\n" + std::string(4096 - 3 - 6, '\n') + "37 3\n255\n" +
+          pixels(333),                  // the first read cuts "255"
+      "P6\n37 3\n255\n" + pixels(332),  // one byte short
+      "P5\n4 4\n65535\n" + pixels(32),  // 16-bit
+      "P6\n37 3\n",                     // no maxval
+  };
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    const std::string path = dir.file("f" + std::to_string(k) + ".ppm");
+    ASSERT_TRUE(vhx::write_file_atomic(path, files[k]).ok());
+    vhx::Image img;
+    const vhx::Status got = vhx::read_image(path, &img);
+    vhx::detail::RawImage raw;
+    const vhx::Status want = vhx::detail::decode_raw_image(files[k], path, &raw);
+    if (!want.ok() || raw.depth != 1) {
+      EXPECT_FALSE(got.ok()) << k;
+      if (!want.ok()) EXPECT_EQ(got.message(), want.message()) << k;
+      continue;
+    }
+    ASSERT_TRUE(got.ok()) << k << ": " << got.message();
+    ASSERT_EQ(img.rows(), raw.rows) << k;
+    ASSERT_EQ(img.cols(), raw.cols) << k;
+    ASSERT_EQ(img.channels(), raw.channels) << k;
+    for (int r = 0; r < raw.rows; ++r)
+      for (int c = 0; c < raw.cols; ++c)
+        for (int ch = 0; ch < raw.channels; ++ch)
+          ASSERT_EQ(img.px(r, c)[ch], raw.at(r, c, ch)) << k << " at " << r << "," << c;
+  }
+}
+
 TEST(Images, EveryKindInTheDataSetLoads) {
   REQUIRE_DATA();
   REQUIRE_OPENCV();
