@@ -113,7 +113,7 @@ void swap_red_blue(const std::uint8_t* src, std::uint8_t* dst, std::size_t n) {
   std::size_t i = 0;
 #if defined(VHX_SWAP_SSSE3)
   // decode_pnm of a KITTI frame (1242 x 375): 0.25 ms with the 32-bit words
-  // below, 0.04 ms here, on one core of the build VM (bench/README.md,
+  // below, 0.04-0.05 ms here, on one core of the build VM (bench/README.md,
   // twenty-fifth session). Every x86-64 processor since 2006 has SSSE3; the
   // check keeps the build's baseline (SSE2) correct on any.
   static const bool ssse3 = __builtin_cpu_supports("ssse3") != 0;
