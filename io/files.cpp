@@ -33,24 +33,9 @@ std::string temp_name_for(const std::string& path) {
   return os.str();
 }
 
-Status write_whole(const std::string& path, const std::string& bytes, bool sync) {
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  if (f == nullptr) return Status(Code::kIoError, path + ": cannot create: " + errno_text());
-  const std::size_t n = bytes.empty() ? 0 : std::fwrite(bytes.data(), 1, bytes.size(), f);
-  const bool write_ok = n == bytes.size();
-  const int saved = errno;
-  const bool flush_ok = std::fflush(f) == 0 && (!sync || ::fsync(::fileno(f)) == 0);
-  const bool close_ok = std::fclose(f) == 0;
-  if (!write_ok || !flush_ok || !close_ok) {
-    errno = saved;
-    std::remove(path.c_str());
-    return Status(Code::kIoError, path + ": write failed: " + errno_text());
-  }
-  return Status::Ok();
-}
-
 // Writes the pieces to a new file `path` with writev, a round of up to 256
-// pieces at a time, resuming where a short write stopped.
+// pieces at a time, resuming where a short write stopped (every atomic
+// write, one piece or many, comes here).
 Status write_whole_pieces(const std::string& path, const detail::FilePiece* p, std::size_t n,
                           bool sync) {
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
@@ -99,16 +84,22 @@ Status write_whole_pieces(const std::string& path, const detail::FilePiece* p, s
   return Status::Ok();
 }
 
-// Writes `bytes` to a new temporary file beside `path` and names it in *tmp
-// (nothing is left behind on failure).
-Status write_beside(const std::string& path, const std::string& bytes, bool sync,
-                    std::string* tmp) {
+// Writes the pieces to a new temporary file beside `path` and names it in
+// *tmp (nothing is left behind on failure).
+Status write_pieces_beside(const std::string& path, const detail::FilePiece* pieces,
+                           std::size_t count, bool sync, std::string* tmp) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) return Status(Code::kIoError, path + ": is a directory");
   *tmp = temp_name_for(path);
-  const Status s = write_whole(*tmp, bytes, sync);
+  const Status s = write_whole_pieces(*tmp, pieces, count, sync);
   if (!s.ok()) return Status(Code::kIoError, path + ": " + s.message());
   return Status::Ok();
+}
+
+Status write_beside(const std::string& path, const std::string& bytes, bool sync,
+                    std::string* tmp) {
+  const detail::FilePiece piece{bytes.data(), bytes.size()};
+  return write_pieces_beside(path, &piece, 1, sync, tmp);
 }
 
 // Renames the temporary file over `path`; on failure removes it.
@@ -153,24 +144,14 @@ Status read_file(const std::string& path, std::string* bytes) {
   }
 }
 
-Status write_file_atomic(const std::string& path, const std::string& bytes,
-                         const WriteOptions& options) {
-  std::string tmp;
-  const Status s = write_beside(path, bytes, options.sync, &tmp);
-  return s.ok() ? move_into_place(tmp, path, "") : s;
-}
-
 namespace detail {
 
 Status write_pieces_atomic(const std::string& path, const FilePiece* pieces, std::size_t count,
                            const WriteOptions& options) {
   try {
-    std::error_code ec;
-    if (fs::is_directory(path, ec)) return Status(Code::kIoError, path + ": is a directory");
-    const std::string tmp = temp_name_for(path);
-    const Status s = write_whole_pieces(tmp, pieces, count, options.sync);
-    if (!s.ok()) return Status(Code::kIoError, path + ": " + s.message());
-    return move_into_place(tmp, path, "");
+    std::string tmp;
+    const Status s = write_pieces_beside(path, pieces, count, options.sync, &tmp);
+    return s.ok() ? move_into_place(tmp, path, "") : s;
   } catch (const std::bad_alloc&) {
     return status_without_memory(Code::kOutOfMemory, [&] {
       return Status(Code::kOutOfMemory, path + ": out of host memory writing the file");
@@ -179,6 +160,12 @@ Status write_pieces_atomic(const std::string& path, const FilePiece* pieces, std
 }
 
 }  // namespace detail
+
+Status write_file_atomic(const std::string& path, const std::string& bytes,
+                         const WriteOptions& options) {
+  const detail::FilePiece piece{bytes.data(), bytes.size()};
+  return detail::write_pieces_atomic(path, &piece, 1, options);
+}
 
 void OutputSet::stage(const std::string& path, std::string bytes) {
   files_.emplace_back(path, std::move(bytes));
