@@ -195,10 +195,14 @@ Status decode_pfm(const std::string& bytes, const std::string& name, HintMap* ou
   return Status::Ok();
 }
 
+// A little-endian grey PFM's header (scale -1), for encode_pfm and the
+// row-by-row write of write_hints.
+std::string pfm_header(ConstHintMapView map) {
+  return "Pf\n" + std::to_string(map.cols) + " " + std::to_string(map.rows) + "\n-1\n";
+}
+
 void encode_pfm(ConstHintMapView map, std::string* bytes) {
-  std::ostringstream head;
-  head << "Pf\n" << map.cols << " " << map.rows << "\n-1\n";
-  std::string s = head.str();
+  std::string s = pfm_header(map);
   const std::size_t row_bytes = static_cast<std::size_t>(map.cols) * 4;
   // Appended row by row, bottom row first: no zero-fill of the 2 MB a KITTI
   // map takes before it is overwritten (a data set's writers spent 3% of
@@ -634,8 +638,7 @@ Status write_hints(const std::string& path, ConstHintMapView map, HintFormat for
     // The header and the rows, bottom row first, straight from the map: no
     // copy of the whole file in memory (the same bytes as encode_pfm).
     try {
-      const std::string head =
-          "Pf\n" + std::to_string(map.cols) + " " + std::to_string(map.rows) + "\n-1\n";
+      const std::string head = pfm_header(map);
       std::vector<detail::FilePiece> pieces;
       pieces.reserve(static_cast<std::size_t>(map.rows) + 1);
       pieces.push_back({head.data(), head.size()});
