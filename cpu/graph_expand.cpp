@@ -671,6 +671,7 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
     }
   };
   int row = -1;  // a's row
+  std::uint64_t* const keys = window.data();
   const std::size_t count = list.key.size();
   const std::uint64_t* scales = line_scales();
   for (std::size_t e = 0; e < count; ++e) {
@@ -707,7 +708,6 @@ std::uint64_t draw_edges_by_minimum(const std::vector<NodeRef>& nodes, const Edg
       // load of a key waiting on the store just before it; from the far end
       // those steps come a line apart (bench/README.md, twenty-fourth
       // session).
-      std::uint64_t* keys = window.data();
       std::ptrdiff_t at = (first - keys) + static_cast<std::ptrdiff_t>(n) * (major - minor);
       std::uint64_t y = w.y;  // the bias n, folded into `at` above
       for (int m = n - 1; m >= 1; --m) {

@@ -58,10 +58,10 @@ bool pnm_token(const std::string& b, std::size_t* pos, long long* value) {
 
 #if defined(VHX_SWAP_SSSE3)
 // Which byte of the three 16-byte input vectors of a 48-byte round (16
-// pixels) goes to each byte of each output vector: kSwapMasks[o][v][k] is
-// the byte of input vector v that output vector o takes at byte k, or 0x80
-// (none: pshufb writes 0 there). Out byte g = 16 o + k is channel g % 3 of
-// pixel g / 3, which takes the input's channel 2 - g % 3.
+// pixels) goes to each byte of each output vector: m[o][v][k] is the byte
+// of input vector v that output vector o takes at byte k, or 0x80 (none:
+// pshufb writes 0 there). Out byte g = 16 o + k is channel g % 3 of pixel
+// g / 3, which takes the input's channel 2 - g % 3.
 struct SwapMasks {
   alignas(16) std::uint8_t m[3][3][16];
   SwapMasks() : m() {
