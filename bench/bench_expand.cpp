@@ -40,10 +40,22 @@ void graph_cpu(benchmark::State& st, std::string set, std::string scene, float r
   vhx::HintMap out(in->hints.rows(), in->hints.cols());
   vhx::ExpandStats s;
   vhx::CpuWorkspace ws;  // `workspace` rows: one kept across the calls, as a pipeline would
+  auto call = [&] {
+    return workspace ? vhx::graph_expand(ws, in->hints.view(), &iv, out.view(), o, &s)
+                     : vhx::graph_expand(in->hints.view(), &iv, out.view(), o, &s);
+  };
+  // One call before the timed ones: the steady state of a loop of frames,
+  // where the workspace (the row's, or the plain call's thread workspace)
+  // has grown to the frame. Without it a row of a few iterations counted
+  // its workspace's growth (KITTI 5% LiDAR at R = 20: 94-100 ms against
+  // 76-77 ms).
+  const vhx::Status first = call();
+  if (!first.ok()) {
+    st.SkipWithError(first.to_string().c_str());
+    return;
+  }
   for (auto _ : st) {
-    const vhx::Status status = workspace
-                                   ? vhx::graph_expand(ws, in->hints.view(), &iv, out.view(), o, &s)
-                                   : vhx::graph_expand(in->hints.view(), &iv, out.view(), o, &s);
+    const vhx::Status status = call();
     if (!status.ok()) {
       st.SkipWithError(status.to_string().c_str());
       return;
@@ -51,6 +63,11 @@ void graph_cpu(benchmark::State& st, std::string set, std::string scene, float r
     benchmark::DoNotOptimize(out.data());
   }
   set_counters(st, *in, s);
+  // The host memory the call's workspace holds after it (the plain call's is
+  // the thread's, kept while it is at most kThreadCpuWorkspaceKeep).
+  st.counters["held_MiB"] =
+      static_cast<double>(workspace ? ws.bytes() : vhx::thread_cpu_workspace().bytes()) /
+      (1024.0 * 1024.0);
 }
 
 void linear_cpu(benchmark::State& st, std::string set, std::string scene) {

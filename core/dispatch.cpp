@@ -1,4 +1,6 @@
 // The public entry points: validate once, then hand over to a backend.
+#include <atomic>
+#include <cstddef>
 #include <new>
 
 #include "core/detail/oom_status.h"
@@ -91,6 +93,25 @@ std::size_t CpuWorkspace::bytes() const noexcept {
 }
 void CpuWorkspace::release() noexcept { scratch_.reset(); }
 
+namespace {
+
+std::atomic<std::size_t> thread_keep{kThreadCpuWorkspaceKeep};
+
+}  // namespace
+
+namespace detail {
+
+void set_thread_cpu_workspace_keep(std::size_t bytes) noexcept {
+  thread_keep.store(bytes, std::memory_order_relaxed);
+}
+
+}  // namespace detail
+
+CpuWorkspace& thread_cpu_workspace() noexcept {
+  thread_local CpuWorkspace ws;
+  return ws;
+}
+
 Status graph_expand(CpuWorkspace& ws, ConstHintMapView hints, const ImageView* image,
                     HintMapView out, const GraphOptions& options, ExpandStats* stats) {
   Status s = detail::check_graph_call(hints, image, out, options);
@@ -111,8 +132,16 @@ Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView 
   if (!s.ok()) return s;
   try {
     switch (backend) {
-      case Backend::kCpu:
-        return detail::cpu_graph_expand(hints, image, out, options, stats);
+      case Backend::kCpu: {
+        // The thread's workspace, kept while it is small (graph.h); a call
+        // out of memory frees it too.
+        CpuWorkspace& ws = thread_cpu_workspace();
+        Status r = graph_expand(ws, hints, image, out, options, stats);
+        if (r.code() == Code::kOutOfMemory ||
+            ws.bytes() > thread_keep.load(std::memory_order_relaxed))
+          ws.release();
+        return r;
+      }
       case Backend::kCuda:
 #if VHX_WITH_CUDA
         return detail::cuda_graph_expand_host(hints, image, out, options, stats);

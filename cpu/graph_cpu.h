@@ -94,5 +94,9 @@ Status cpu_graph_expand_with(CpuGraphScratch& scratch, ConstHintMapView hints,
                              const ImageView* image, HintMapView out, const GraphOptions& options,
                              ExpandStats* stats);
 
+// The most bytes thread_cpu_workspace() keeps after a plain call
+// (kThreadCpuWorkspaceKeep unless a test sets it; every thread's).
+void set_thread_cpu_workspace_keep(std::size_t bytes) noexcept;
+
 }  // namespace detail
 }  // namespace vhx

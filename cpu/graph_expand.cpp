@@ -745,12 +745,6 @@ std::uint64_t rasterise_edges(const std::vector<NodeRef>& nodes, EdgeList* edges
   return draw_edges_ranked(nodes, *edges, first_position, out, sc);
 }
 
-Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
-                        const GraphOptions& options, ExpandStats* stats) {
-  CpuGraphScratch scratch;
-  return cpu_graph_expand_with(scratch, hints, image, out, options, stats);
-}
-
 std::size_t CpuGraphScratch::bytes() const {
   std::size_t b = 0;
   for (const auto& v : nodes) b += v.capacity() * sizeof(NodeRef);

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <random>
+#include <thread>
 
 #include "oracle.h"
 #include "test_util.h"
@@ -294,6 +295,47 @@ TEST(GraphProperties, ManyEdgesAreInRankOrderInBothOrders) {
 }  // namespace
 
 namespace {
+
+// The plain call's thread workspace: it keeps a frame's buffers (a second
+// call on the frame grows nothing and gives the same bits), frees them
+// when they outgrow the keep limit, starts again empty after release(), and
+// each thread has its own.
+TEST(GraphProperties, PlainCallsKeepAThreadWorkspaceWhileItIsSmall) {
+  std::mt19937 rng(26);
+  HintMap h = vhx_test::random_hints(rng, 120, 160, 0.2);
+  GraphOptions o;
+  o.radius = 10.f;
+  vhx::ExpandStats want;
+  HintMap oracle = vhx_test::oracle_expand(h, nullptr, o, &want);
+  vhx::CpuWorkspace& ws = vhx::thread_cpu_workspace();
+  ws.release();
+  auto expand = [&] {
+    HintMap out(h.rows(), h.cols(), 3.f);
+    vhx::ExpandStats got;
+    EXPECT_TRUE(vhx::graph_expand(h.view(), nullptr, out.view(), o, &got).ok());
+    EXPECT_TRUE(vhx_test::SameBits(out.view(), oracle.view()));
+    EXPECT_EQ(got, want);
+  };
+  expand();
+  const std::size_t held = ws.bytes();
+  EXPECT_GT(held, 0u);
+  EXPECT_LE(held, vhx::kThreadCpuWorkspaceKeep);
+  expand();
+  EXPECT_EQ(ws.bytes(), held) << "the second call on one frame grew the thread's workspace";
+  std::size_t other = 1;
+  std::thread([&] { other = vhx::thread_cpu_workspace().bytes(); }).join();
+  EXPECT_EQ(other, 0u) << "a new thread's workspace is not empty";
+  // Over the keep limit: the call's buffers are freed at its end.
+  vhx::detail::set_thread_cpu_workspace_keep(held - 1);
+  expand();
+  EXPECT_EQ(ws.bytes(), 0u);
+  vhx::detail::set_thread_cpu_workspace_keep(vhx::kThreadCpuWorkspaceKeep);
+  expand();
+  EXPECT_EQ(ws.bytes(), held);
+  ws.release();
+  EXPECT_EQ(ws.bytes(), 0u);
+  expand();
+}
 
 // One CpuWorkspace through a run of frames that grow, shrink and come in
 // stacks: every result equals the plain call's and the oracle's, bit for

@@ -11,8 +11,6 @@
 namespace vhx {
 namespace detail {
 
-Status cpu_graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView out,
-                        const GraphOptions& options, ExpandStats* stats);
 Status cpu_linear_expand(ConstHintMapView hints, HintMapView out, const LinearOptions& options,
                          ExpandStats* stats);
 

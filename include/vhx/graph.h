@@ -74,6 +74,19 @@ class CpuWorkspace {
   std::unique_ptr<detail::CpuGraphScratch> scratch_;
 };
 
+// The workspace that graph_expand(..., Backend::kCpu) uses: one per host
+// thread, empty until the thread's first plain call and freed when the
+// thread exits. After each plain call it keeps its buffers only while they
+// hold at most kThreadCpuWorkspaceKeep bytes (larger frames free theirs at
+// the call's end, as before), so a loop over frames of one size allocates
+// nothing after its first call. Without it, glibc handed the buffers back
+// and the next call faulted them in again: KITTI 1% LiDAR at R = 20 took
+// 10.8 ms a plain call against 6.0 ms with a workspace on the build VM
+// (bench/README.md, twenty-sixth session). release() frees it sooner;
+// passing it to graph_expand(ws, ...) is allowed (the same thread only).
+CpuWorkspace& thread_cpu_workspace() noexcept;
+inline constexpr std::size_t kThreadCpuWorkspaceKeep = std::size_t{64} << 20;  // 64 MiB
+
 // graph_expand on the CPU with the buffers of `ws`. Same arguments, errors
 // and results as graph_expand(..., Backend::kCpu); on error nothing is
 // written to `out` (the workspace keeps what it held).
