@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The next device call (bench/README.md, "The next call"), within CALL_S
 # seconds (default 500), on what scripts/device-next-build.sh builds, in
-# this order: the data-set A/B of the two tools (and the CPU backend);
-# main's whole CUDA suite (the 2 GB case included) and the CUDA cases of
-# vhx_tests; the benchmarks of main against div32 and oneblock (twice,
+# this order: main's whole CUDA suite (the 2 GB case included) and the
+# CUDA cases of vhx_tests; the data-set A/B of the two tools (and the CPU
+# backend); the benchmarks of main against div32 and oneblock (twice,
 # interleaved) and stamps' stage times (once); oneblock's CUDA suites;
 # memcheck over vhx_cuda_tests and racecheck of the graph and Lin 3D
 # kernels; ncu of main's graph and Lin 3D kernels; the Python tests. Each
@@ -15,11 +15,9 @@ source scripts/device-env.sh
 left() { echo $(( CALL_S - SECONDS )); }
 nvidia-smi --query-gpu=name,driver_version,clocks.sm,clocks.max.sm --format=csv | tee "$LOG/machine.txt"
 M=.devcarry/main
-# The data-set A/B first: what this session changed.
-[ "$(left)" -gt 60 ] && timeout 45 bash scripts/device-dataset-ab.sh .devcarry/bench-inputs 1500 \
-  old:.devcarry/cli/old/vhx new:.devcarry/cli/new/vhx 2>&1 | tee "$OUT/dataset-ab.txt"
-pack_logs
 cap() { local l=$(( $(left) - 5 )); echo $(( l < $1 ? (l > 1 ? l : 1) : $1 )); }  # a step's timeout
+# The CUDA suites first: they compare the kernels with the CPU reference,
+# which has changed since they last ran on a GPU.
 if [ "$(left)" -gt 30 ]; then
   timeout "$(cap 90)" $M/tests/vhx_cuda_tests --gtest_brief=1 > "$OUT/main-cuda.log" 2>&1
   echo "main vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-cuda.log"
@@ -29,6 +27,10 @@ if [ "$(left)" -gt 20 ]; then
   timeout "$(cap 40)" $M/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:*Cuda*:Math.*' > "$OUT/main-tests.log" 2>&1
   echo "main vhx_tests (CUDA and Math cases) rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/main-tests.log"
 fi
+pack_logs
+# The data-set A/B of the two tools (and the CPU backend).
+[ "$(left)" -gt 60 ] && timeout 45 bash scripts/device-dataset-ab.sh .devcarry/bench-inputs 1500 \
+  old:.devcarry/cli/old/vhx new:.devcarry/cli/new/vhx 2>&1 | tee "$OUT/dataset-ab.txt"
 pack_logs
 GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual|graph/cuda/kitti1242x375/kp600/R20/batch256|linear/cuda/kitti1242x375/(kp600|lidar5)/tiles8,16/manual'
 SF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar1/R8))/fused/manual'
