@@ -3,11 +3,11 @@
 # seconds (default 500), on what scripts/device-next-build.sh builds, in
 # this order: main's whole CUDA suite (the 2 GB case included) and the
 # CUDA cases of vhx_tests; the data-set A/B of the two tools (and the CPU
-# backend); the benchmarks of main against div32 and oneblock (twice,
-# interleaved) and stamps' stage times (once); oneblock's CUDA suites;
-# memcheck over vhx_cuda_tests and racecheck of the graph and Lin 3D
-# kernels; ncu of main's graph and Lin 3D kernels; the Python tests. Each
-# step runs only while time is left.
+# backend); main's benchmarks (twice) and stamps' stage times (once); a
+# short soak (2,000 cases, phase 2 beside them); memcheck over
+# vhx_cuda_tests and racecheck of the graph and Lin 3D kernels; ncu of
+# main's graph and Lin 3D kernels; the Python tests. Each step runs only
+# while time is left.
 set -u
 CALL_S=${CALL_S:-500}
 export OUT=${OUT:-/tmp/vhx-out}
@@ -37,23 +37,18 @@ SF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar1/
 # Run 1, the stamps, then run 2 where time is left (a short call gets one
 # interleaved round and the stage times).
 for run in 1 2; do
-  for t in main div32 oneblock; do
-    [ "$(left)" -gt $(( run == 1 ? 30 : 90 )) ] || continue
-    timeout 20 .devcarry/$t/bench/vhx_bench --benchmark_filter="$GF" --benchmark_min_time=0.05 2>/dev/null |
-      grep -E "^(graph|linear)" | awk -v t=$t$run '{print t, $1, $2, $3}' | tee -a "$LOG/bench.txt"
-  done
+  [ "$(left)" -gt $(( run == 1 ? 30 : 90 )) ] && timeout 20 $M/bench/vhx_bench --benchmark_filter="$GF" \
+    --benchmark_min_time=0.05 2>/dev/null | grep -E "^(graph|linear)" |
+    awk -v t=main$run '{print t, $1, $2, $3}' | tee -a "$LOG/bench.txt"
   [ "$run" = 1 ] && [ "$(left)" -gt 25 ] && timeout 20 .devcarry/stamps/bench/vhx_bench --benchmark_filter="$SF" \
     --benchmark_min_time=0.05 2>/dev/null | grep -E "^graph" | tee -a "$LOG/stamps.txt"
   pack_logs
 done
-# oneblock's graph cases (its tests are carried where device-next-build.sh
-# kept them): what landing it would need.
-if [ -x .devcarry/oneblock/tests/vhx_cuda_tests ] && [ "$(left)" -gt 130 ]; then
-  VHX_TEST_QUICK=1 timeout 60 .devcarry/oneblock/tests/vhx_cuda_tests --gtest_brief=1 --gtest_filter='-*TwoGigabytes*' \
-    > "$OUT/oneblock-cuda.log" 2>&1
-  echo "oneblock vhx_cuda_tests rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/oneblock-cuda.log"
-  timeout 40 .devcarry/oneblock/tests/vhx_tests --gtest_brief=1 --gtest_filter='*cuda*:*Cuda*' > "$OUT/oneblock-tests.log" 2>&1
-  echo "oneblock vhx_tests (CUDA cases) rc=$?"; grep -E "^\[  (PASSED|FAILED) |tests ran" "$OUT/oneblock-tests.log"
+# A short soak: 2,000 random cases against the CPU reference, with phase 2
+# (1 minute of random frames through one workspace) beside them.
+if [ -x .devcarry/soak/vhx_soak ] && [ "$(left)" -gt 150 ]; then
+  timeout 90 .devcarry/soak/vhx_soak --cases 2000 --minutes 1 --concurrent --threads 14 > "$LOG/soak.log" 2>&1
+  echo "soak rc=$?"; grep -E "^phase|vhx_soak:" "$LOG/soak.log" | head -6
 fi
 # The pinned-memory test pins memory twice on purpose, and another test
 # plants an API error: memcheck's API-error reports are off.

@@ -88,7 +88,7 @@ int cmd_expand(int argc, char** argv) {
   a.option("format", "pfm|npy|png", "with --out-dir: the outputs' format (default pfm)");
   a.option("jobs", "N", "with --hints-dir: worker threads (default: all cores)");
   a.option("batch", "B",
-           "with --hints-dir: frames of one size per expansion call (default 32 on cuda; on "
+           "with --hints-dir: frames of one size per expansion call (default 8 on cuda; on "
            "cpu each worker expands its own files unless --batch is given); up to 4 batches "
            "of inputs are held at once, 2 of them expanding");
   a.flag("no-fsync",

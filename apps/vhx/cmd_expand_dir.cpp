@@ -234,7 +234,11 @@ int expand_dir(const Args& a, const std::string& method, const vhx::GraphOptions
   Status s =
       a.get_int("jobs", static_cast<long long>(std::max(1u, std::thread::hardware_concurrency())),
                 1, 256, &jobs_n);
-  if (s.ok()) s = a.get_int("batch", 32, 1, 4096, &batch);
+  // 8 frames a batch by default: on the H100 machine (16 cores) it ran
+  // 12,000 KITTI VIO frames at 4,755-5,417 frames/s where 32 ran 4,586-4,670
+  // (4: 3,360-4,854, 16: 3,895-4,393) and 3,000 LiDAR frames at 2,447-2,451
+  // (32: 1,420-1,442; bench/README.md, twenty-sixth session).
+  if (s.ok()) s = a.get_int("batch", 8, 1, 4096, &batch);
   if (!s.ok()) return fail("expand", s.message(), kExitUsage);
   if (backend == vhx::Backend::kCuda) {  // say it once, not once per file
     const Status gpu = vhx::cuda_status();
