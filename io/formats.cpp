@@ -3,6 +3,7 @@
 // names the file and the problem when something is wrong.
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -11,6 +12,7 @@
 #include <new>
 #include <sstream>
 #include <stdexcept>
+#include <system_error>
 #include <vector>
 
 #include "core/detail/oom_status.h"
@@ -135,6 +137,39 @@ bool parse_int(const std::string& t, long long lo, long long hi, long long* out)
   if (errno != 0 || end != t.c_str() + t.size() || v < lo || v > hi) return false;
   *out = v;
   return true;
+}
+
+bool parse_float(const std::string& t, float* out);
+
+// parse_int and parse_float on the bytes [p, p + n), with a fast path
+// each for the plain tokens of a hint list (all digits; a decimal number
+// std::from_chars reads whole) and the string functions for the rest, so
+// that what is accepted, and every value, is what they give: from_chars and
+// strtof both round correctly (tests: CsvFastParsingEqualsStrtof).
+bool parse_int_at(const char* p, std::size_t n, long long lo, long long hi, long long* out) {
+  if (n >= 1 && n <= 9) {
+    long long v = 0;
+    std::size_t k = 0;
+    for (; k < n && p[k] >= '0' && p[k] <= '9'; ++k) v = v * 10 + (p[k] - '0');
+    if (k == n) {
+      if (v < lo || v > hi) return false;
+      *out = v;
+      return true;
+    }
+  }
+  return parse_int(std::string(p, n), lo, hi, out);
+}
+
+bool parse_float_at(const char* p, std::size_t n, float* out) {
+  if (n > 0 && ((p[0] >= '0' && p[0] <= '9') || p[0] == '.')) {
+    float v = 0.f;
+    const std::from_chars_result r = std::from_chars(p, p + n, v);
+    if (r.ec == std::errc() && r.ptr == p + n) {
+      *out = v;
+      return true;
+    }
+  }
+  return parse_float(std::string(p, n), out);
 }
 
 bool parse_float(const std::string& t, float* out) {
@@ -368,7 +403,13 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
   // trailing '\r' dropped; its fields what std::getline(..., ',') gives (an
   // empty last field after a trailing comma is no field).
   std::string line;
-  std::vector<std::string> fields;
+  struct Field {
+    std::size_t a, b;  // its bytes [a, b)
+  };
+  std::vector<Field> fields;
+  auto text = [&](std::size_t k) {
+    return std::string(bytes, fields[k].a, fields[k].b - fields[k].a);
+  };
   int line_no = 0;
   bool seen_data = false;
   const char* const all = bytes.data();
@@ -411,25 +452,27 @@ Status decode_csv(const std::string& bytes, const std::string& name, HintMap* ou
       while (a < b && (all[a] == ' ' || all[a] == '\t')) ++a;
       while (b > a && (all[b - 1] == ' ' || all[b - 1] == '\t')) --b;
       if (nfields == fields.size()) fields.emplace_back();
-      fields[nfields++].assign(all + a, b - a);
+      fields[nfields++] = Field{a, b};
       f = fend + 1;
     }
-    if (!seen_data && nfields == 3 && lower(fields[0]) == "row" && lower(fields[1]) == "col") {
+    if (!seen_data && nfields == 3 && lower(text(0)) == "row" && lower(text(1)) == "col") {
       seen_data = true;  // the header line
       continue;
     }
     seen_data = true;
     long long r, c;
     float d;
-    if (nfields != 3 || !parse_int(fields[0], 0, 1 << 20, &r) ||
-        !parse_int(fields[1], 0, 1 << 20, &c) || !parse_float(fields[2], &d)) {
+    auto at = [&](std::size_t k) { return all + fields[k].a; };
+    auto len = [&](std::size_t k) { return fields[k].b - fields[k].a; };
+    if (nfields != 3 || !parse_int_at(at(0), len(0), 0, 1 << 20, &r) ||
+        !parse_int_at(at(1), len(1), 0, 1 << 20, &c) || !parse_float_at(at(2), len(2), &d)) {
       return format_error(name, "line " + std::to_string(line_no) +
                                     ": expected 'row,col,disparity' with a non-negative integer "
                                     "row and column, got '" +
                                     std::string(all + lbegin, lend - lbegin) + "'");
     }
     if (!(d > 0.f) || !std::isfinite(d)) {
-      return format_error(name, "line " + std::to_string(line_no) + ": disparity " + fields[2] +
+      return format_error(name, "line " + std::to_string(line_no) + ": disparity " + text(2) +
                                     " is not a hint (must be finite and > 0)");
     }
     entries.push_back(Entry{r, c, d, line_no});

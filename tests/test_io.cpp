@@ -255,6 +255,83 @@ TEST(Csv, SizeFromTheCallerAndErrorsWithLineNumbers) {
   EXPECT_NE(s.message().find("line 1"), std::string::npos) << s.message();
 }
 
+// The decoder reads plain tokens on a fast path (digits; a decimal number
+// std::from_chars reads whole) and the rest with strtoll / strtof: every
+// value must be strtof's, bit for bit, and every token they accept or
+// refuse must still be accepted or refused.
+TEST(Csv, CsvFastParsingEqualsStrtof) {
+  std::mt19937_64 rng(26);
+  const int rows = 64, cols = 64;
+  std::vector<std::string> tokens;
+  char buf[64];
+  for (int k = 0; k < rows * cols; ++k) {
+    const double x = std::ldexp(static_cast<double>(rng() >> 11), -static_cast<int>(rng() % 70));
+    switch (k % 8) {
+      case 0:
+        std::snprintf(buf, sizeof buf, "%.*f", static_cast<int>(rng() % 12), x);
+        break;
+      case 1:
+        std::snprintf(buf, sizeof buf, "%.9g", x);
+        break;
+      case 2:
+        std::snprintf(buf, sizeof buf, "%.17g", x);
+        break;
+      case 3:  // more digits than a float holds, halfway cases included
+        std::snprintf(buf, sizeof buf, "%llu.%llu", static_cast<unsigned long long>(rng() % 1000),
+                      static_cast<unsigned long long>(rng()));
+        break;
+      case 4:
+        std::snprintf(buf, sizeof buf, "%.6E", x);
+        break;
+      case 5:  // forms only strtof reads: a sign, a hexadecimal float
+        std::snprintf(buf, sizeof buf, rng() % 2 ? "+%.7g" : "%a", x);
+        break;
+      case 6:  // a leading point, a trailing point, leading zeros
+        std::snprintf(buf, sizeof buf,
+                      rng() % 3 == 0 ? ".%llu"
+                      : rng() % 2    ? "%llu."
+                                     : "000%llu",
+                      static_cast<unsigned long long>(1 + rng() % 100000));
+        break;
+      default:
+        std::snprintf(buf, sizeof buf, "%u", static_cast<unsigned>(1 + rng() % 1000));
+        break;
+    }
+    tokens.push_back(buf);
+  }
+  std::string csv = "# vhx hints rows=64 cols=64\nrow,col,disparity\n";
+  std::vector<float> want(rows * cols, 0.f);
+  for (int k = 0; k < rows * cols; ++k) {
+    const float v = std::strtof(tokens[k].c_str(), nullptr);
+    if (!(v > 0.f) || !std::isfinite(v)) continue;  // not a hint: left out
+    want[k] = v;
+    const int r = k / cols, c = k % cols;
+    // The pixel numbers in three spellings strtoll reads alike.
+    const char* form = k % 3 == 0 ? "%d,%d," : k % 3 == 1 ? "+%d, %d ," : "00%d,\t%d,";
+    std::snprintf(buf, sizeof buf, form, r, c);
+    csv += buf + tokens[k] + "\n";
+  }
+  HintMap m;
+  const vhx::Status s = decode(csv, HintFormat::kCsv, &m);
+  ASSERT_TRUE(s.ok()) << s.message();
+  for (int k = 0; k < rows * cols; ++k) {
+    const float got = m.at(k / cols, k % cols);
+    ASSERT_EQ(std::memcmp(&got, &want[k], 4), 0) << "token '" << tokens[k] << "'";
+  }
+  // Refused, as strtof and strtoll refuse them.
+  vhx::HintReadOptions o;
+  o.rows = 4;
+  o.cols = 5;
+  for (const char* bad : {"1,2,3.5x\n", "1,2,\n", "1,2,1e400\n", "1,2,1e-60\n", "1,2,.\n",
+                          "1,2,1e\n", "1x,2,3\n", "1,2.0,3\n", "1,,3\n", "99999999999,2,3\n"}) {
+    EXPECT_FALSE(decode(bad, HintFormat::kCsv, &m, o).ok()) << bad;
+  }
+  ASSERT_TRUE(decode("1,2,5.\n3,4,.25\n0,0,1e-2\n", HintFormat::kCsv, &m, o).ok());
+  EXPECT_EQ(m.at(1, 2), 5.f);
+  EXPECT_EQ(m.at(3, 4), 0.25f);
+  EXPECT_EQ(m.at(0, 0), 0.01f);
+}
+
 // ---- KITTI 16-bit PNG -------------------------------------------------------------
 
 TEST(Png16, RoundTripQuantisesToOne256th) {
