@@ -82,7 +82,7 @@ void set_counters(benchmark::State& st, const Input& in, const vhx::ExpandStats&
 }
 
 // The workspace's graph pipeline in a case: the library's default, or one named.
-enum Pipe { kDefault, kFused, kStaged };
+enum Pipe { kDefault, kFused, kFusedSparse, kStaged };
 
 void graph_cuda(benchmark::State& st, std::string set, std::string scene, float radius, int frames,
                 vhx::cuda::RankMode mode, bool use_graph, Pipe pipe) {
@@ -101,6 +101,7 @@ void graph_cuda(benchmark::State& st, std::string set, std::string scene, float 
   vhx::cuda::Workspace ws;
   if (pipe == kFused) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kFused);
   if (pipe == kStaged) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kStaged);
+  if (pipe == kFusedSparse) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kFusedSparse);
   // Enough edges for these inputs: measure once, then reserve that much.
   vhx::Status s = ws.reserve(in->hints.rows(), in->hints.cols(), frames, 1 << 16);
   if (s.ok()) s = vhx::cuda::graph_expand(ws, d.in, &d.img, d.o, o, stream, mode);
@@ -223,7 +224,7 @@ void register_cuda_benchmarks() {
                          {"lidar5", kKitti, 20.f, 1, RankMode::kKey, false}};
   std::vector<G> cases;
   for (bool replay : {false, true}) {
-    for (Pipe pipe : {kFused, kStaged}) {
+    for (Pipe pipe : {kFused, kFusedSparse, kStaged}) {
       for (G g : one_frame) {
         if (replay && g.set != std::string("kp560") && g.set != std::string("kp600")) continue;
         g.graph = replay;
@@ -260,7 +261,9 @@ void register_cuda_benchmarks() {
     if (g.frames > 1) name += "/batch" + std::to_string(g.frames);
     if (g.mode == RankMode::kSort) name += "/thrust-sort";
     if (g.graph) name += "/cuda-graph";
-    if (g.pipe != kDefault) name += g.pipe == kFused ? "/fused" : "/staged";
+    if (g.pipe != kDefault) {
+      name += g.pipe == kFused ? "/fused" : g.pipe == kFusedSparse ? "/fused-sparse" : "/staged";
+    }
     benchmark::RegisterBenchmark(name.c_str(), graph_cuda, std::string(g.set), std::string(g.scene),
                                  g.radius, g.frames, g.mode, g.graph, g.pipe)
         ->UseManualTime()

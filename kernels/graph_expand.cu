@@ -1437,27 +1437,27 @@ struct ArenaAllocator {
 // The most blocks of graph_fused the device holds at once (up to two a
 // multiprocessor), 0 where it has no cooperative launches; asked once a
 // device.
-Status fused_blocks(int device, int sms, unsigned* blocks) {
+Status fused_blocks(int device, int sms, int per_sm_cap, unsigned* blocks) {
+  // The fused kernel's resident blocks a multiprocessor (0: no cooperative
+  // launch), asked once a device.
   constexpr int kDevices = 64;
-  static std::atomic<int> known[kDevices];  // blocks + 1; 0: not asked yet
-  if (device >= 0 && device < kDevices) {
-    const int k = known[device].load(std::memory_order_relaxed);
-    if (k > 0) {
-      *blocks = static_cast<unsigned>(k - 1);
-      return Status::Ok();
+  static std::atomic<int> known[kDevices];  // per_sm + 1; 0: not asked yet
+  int per_sm = -1;
+  if (device >= 0 && device < kDevices) per_sm = known[device].load(std::memory_order_relaxed) - 1;
+  if (per_sm < 0) {
+    int coop = 0;
+    per_sm = 0;
+    VHX_CUDA_TRY(cudaDeviceGetAttribute(&coop, cudaDevAttrCooperativeLaunch, device));
+    if (coop != 0) {
+      VHX_CUDA_TRY(cudaOccupancyMaxActiveBlocksPerMultiprocessor(
+          &per_sm, reinterpret_cast<const void*>(graph_fused), static_cast<int>(kFusedThreads), 0));
+    }
+    if (device >= 0 && device < kDevices) {
+      known[device].store(per_sm + 1, std::memory_order_relaxed);
     }
   }
-  int coop = 0, per_sm = 0;
-  VHX_CUDA_TRY(cudaDeviceGetAttribute(&coop, cudaDevAttrCooperativeLaunch, device));
-  if (coop != 0) {
-    VHX_CUDA_TRY(cudaOccupancyMaxActiveBlocksPerMultiprocessor(
-        &per_sm, reinterpret_cast<const void*>(graph_fused), static_cast<int>(kFusedThreads), 0));
-  }
-  const long long b = coop != 0 ? static_cast<long long>(std::min(per_sm, 2)) * sms : 0;
+  const long long b = static_cast<long long>(std::min(per_sm, per_sm_cap)) * sms;
   *blocks = static_cast<unsigned>(std::min<long long>(b, kMaxFusedBlocks));
-  if (device >= 0 && device < kDevices) {
-    known[device].store(static_cast<int>(*blocks) + 1, std::memory_order_relaxed);
-  }
   return Status::Ok();
 }
 
@@ -1518,8 +1518,9 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
                            const ImageView* image, HintMapView out, const GraphOptions& options,
                            cuda::Outcome* outcome, cudaStream_t stream, cuda::RankMode mode,
                            cuda::GraphPipeline pipeline) {
-  if (pipeline != cuda::GraphPipeline::kFused && pipeline != cuda::GraphPipeline::kStaged) {
-    return invalid("graph pipeline must be kFused or kStaged");
+  if (pipeline != cuda::GraphPipeline::kFused && pipeline != cuda::GraphPipeline::kStaged &&
+      pipeline != cuda::GraphPipeline::kFusedSparse) {
+    return invalid("graph pipeline must be kFused, kFusedSparse or kStaged");
   }
   const std::uint64_t pixels = static_cast<std::uint64_t>(hints.frames) * hints.rows * hints.cols;
   const std::uint64_t capacity = plan.shape().edge_capacity;
@@ -1555,9 +1556,10 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   sg.count = static_cast<unsigned long long>(hints.frames) * hints.rows * sg.per_row;
 
   // One frame: the one-launch pipeline, where the device can run it.
-  if (hints.frames == 1 && !sort && pipeline == cuda::GraphPipeline::kFused) {
+  if (hints.frames == 1 && !sort && pipeline != cuda::GraphPipeline::kStaged) {
     unsigned blocks = 0;
-    VHX_TRY(fused_blocks(device, sms, &blocks));
+    VHX_TRY(
+        fused_blocks(device, sms, pipeline == cuda::GraphPipeline::kFusedSparse ? 1 : 2, &blocks));
     if (blocks > 0) {
       FusedArgs a;
       a.g = g;

@@ -218,8 +218,9 @@ Status Plan::create(const PlanShape& shape, Plan* plan) {
     return detail::invalid("plan: rank_mode must be kKey or kSort");
   }
   if (shape.graph_pipeline != GraphPipeline::kFused &&
+      shape.graph_pipeline != GraphPipeline::kFusedSparse &&
       shape.graph_pipeline != GraphPipeline::kStaged) {
-    return detail::invalid("plan: graph_pipeline must be kFused or kStaged");
+    return detail::invalid("plan: graph_pipeline must be kFused, kFusedSparse or kStaged");
   }
   LinearOptions lo;
   lo.tiles = shape.tiles;

@@ -218,8 +218,11 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream,
 template <class Body>
 void for_each_pipeline(Body body) {
   for (vhx::cuda::GraphPipeline pipe :
-       {vhx::cuda::GraphPipeline::kStaged, vhx::cuda::GraphPipeline::kFused}) {
-    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused ? "fused" : "staged");
+       {vhx::cuda::GraphPipeline::kStaged, vhx::cuda::GraphPipeline::kFused,
+        vhx::cuda::GraphPipeline::kFusedSparse}) {
+    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused         ? "fused"
+                 : pipe == vhx::cuda::GraphPipeline::kFusedSparse ? "fused, sparse"
+                                                                  : "staged");
     body(pipe);
     if (testing::Test::HasFatalFailure()) return;
   }
@@ -354,7 +357,8 @@ TEST_F(CudaTest, BothGraphPipelinesEqualTheCpuOnSingleFrames) {
         d_in.upload(0, h);
         DevImage d_img({img}, 0);
         for (vhx::cuda::GraphPipeline pipe :
-             {vhx::cuda::GraphPipeline::kFused, vhx::cuda::GraphPipeline::kStaged}) {
+             {vhx::cuda::GraphPipeline::kFused, vhx::cuda::GraphPipeline::kFusedSparse,
+              vhx::cuda::GraphPipeline::kStaged}) {
           vhx::cuda::Workspace ws;
           ws.set_graph_pipeline(pipe);
           // lidar5 at R = 20 has more edges than a workspace's default.
@@ -876,6 +880,10 @@ TEST(CudaPlan, ShapesBeyondTheLimitsAreRefusedWithoutAllocating) {
   s.graph_pipeline = vhx::cuda::GraphPipeline::kFused;
   ASSERT_TRUE(vhx::cuda::Plan::create(s, &fused).ok());
   EXPECT_EQ(staged.scratch_bytes(), fused.scratch_bytes());
+  vhx::cuda::Plan sparse;
+  s.graph_pipeline = vhx::cuda::GraphPipeline::kFusedSparse;
+  ASSERT_TRUE(vhx::cuda::Plan::create(s, &sparse).ok());
+  EXPECT_EQ(sparse.scratch_bytes(), fused.scratch_bytes());
   EXPECT_EQ(vhx::cuda::Workspace().graph_pipeline(), vhx::cuda::GraphPipeline::kFused);
 }
 

@@ -83,6 +83,15 @@ enum class GraphPipeline {
   // frame 141 against 178 us at R = 8 and 519 against 576 us at R = 20
   // (bench/README.md).
   kFused,
+  // kFused with one block a multiprocessor instead of up to two, so that
+  // half as many blocks meet at each of its grid barriers: for sparse,
+  // VIO-like frames (hundreds to a few thousand hints), slower on dense
+  // ones. Same output, same outcome. Measured on an H100 (bench/README.md,
+  // twenty-sixth session): teddy's 560 corners 23.1 us against kFused's
+  // 24.7, KITTI's 552 at R = 20 27.6 against 28.3 (20.8 against 22.3 and
+  // 25.2 against 25.8 replayed in a CUDA graph); a 5% LiDAR-like KITTI
+  // frame 184 against 141 us at R = 8.
+  kFusedSparse,
 };
 
 // ---- outcomes, written by the stream -------------------------------------------
