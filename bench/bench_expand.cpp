@@ -65,9 +65,11 @@ void graph_cpu(benchmark::State& st, std::string set, std::string scene, float r
   set_counters(st, *in, s);
   // The host memory the call's workspace holds after it (the plain call's is
   // the thread's, kept while it is at most kThreadCpuWorkspaceKeep).
-  st.counters["held_MiB"] =
-      static_cast<double>(workspace ? ws.bytes() : vhx::thread_cpu_workspace().bytes()) /
-      (1024.0 * 1024.0);
+  st.counters["held_MiB"] = static_cast<double>(workspace ? ws.bytes()
+                                                : vhx::thread_cpu_workspace() != nullptr
+                                                    ? vhx::thread_cpu_workspace()->bytes()
+                                                    : 0) /
+                            (1024.0 * 1024.0);
 }
 
 void linear_cpu(benchmark::State& st, std::string set, std::string scene) {

@@ -1,5 +1,8 @@
 // The public entry points: validate once, then hand over to a backend.
 #include <atomic>
+#if defined(__unix__) || defined(__APPLE__)
+#include <pthread.h>
+#endif
 #include <cstddef>
 #include <new>
 
@@ -107,10 +110,41 @@ void set_thread_cpu_workspace_keep(std::size_t bytes) noexcept {
 
 }  // namespace detail
 
-CpuWorkspace& thread_cpu_workspace() noexcept {
-  thread_local CpuWorkspace ws;
+// The thread's workspace hangs on a POSIX thread key, not on a
+// thread_local object: glibc registers a thread_local's destructor when the
+// object is first used, and aborts the process ("failed to register TLS
+// destructor") when that allocation fails. A key's destructor frees it at
+// the thread's exit; every failure here means no workspace (nullptr).
+#if defined(__unix__) || defined(__APPLE__)
+namespace {
+
+void free_thread_workspace(void* p) { delete static_cast<CpuWorkspace*>(p); }
+
+struct ThreadKey {
+  pthread_key_t key{};
+  bool ok = pthread_key_create(&key, free_thread_workspace) == 0;
+};
+
+}  // namespace
+
+CpuWorkspace* thread_cpu_workspace() noexcept {
+  static const ThreadKey k;
+  if (!k.ok) return nullptr;
+  if (void* p = pthread_getspecific(k.key)) return static_cast<CpuWorkspace*>(p);
+  CpuWorkspace* ws = new (std::nothrow) CpuWorkspace();
+  if (ws == nullptr) return nullptr;
+  if (pthread_setspecific(k.key, ws) != 0) {
+    delete ws;
+    return nullptr;
+  }
   return ws;
 }
+#else
+CpuWorkspace* thread_cpu_workspace() noexcept {
+  thread_local CpuWorkspace ws;
+  return &ws;
+}
+#endif
 
 Status graph_expand(CpuWorkspace& ws, ConstHintMapView hints, const ImageView* image,
                     HintMapView out, const GraphOptions& options, ExpandStats* stats) {
@@ -135,7 +169,10 @@ Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView 
       case Backend::kCpu: {
         // The thread's workspace, kept while it is small (graph.h); a call
         // out of memory frees it too.
-        CpuWorkspace& ws = thread_cpu_workspace();
+        // Without one (no memory for it), a workspace of the call's own.
+        CpuWorkspace* kept = thread_cpu_workspace();
+        CpuWorkspace own;
+        CpuWorkspace& ws = kept != nullptr ? *kept : own;
         Status r = graph_expand(ws, hints, image, out, options, stats);
         if (r.code() == Code::kOutOfMemory ||
             ws.bytes() > thread_keep.load(std::memory_order_relaxed))

@@ -307,7 +307,8 @@ TEST(GraphProperties, PlainCallsKeepAThreadWorkspaceWhileItIsSmall) {
   o.radius = 10.f;
   vhx::ExpandStats want;
   HintMap oracle = vhx_test::oracle_expand(h, nullptr, o, &want);
-  vhx::CpuWorkspace& ws = vhx::thread_cpu_workspace();
+  ASSERT_NE(vhx::thread_cpu_workspace(), nullptr);
+  vhx::CpuWorkspace& ws = *vhx::thread_cpu_workspace();
   ws.release();
   auto expand = [&] {
     HintMap out(h.rows(), h.cols(), 3.f);
@@ -323,7 +324,10 @@ TEST(GraphProperties, PlainCallsKeepAThreadWorkspaceWhileItIsSmall) {
   expand();
   EXPECT_EQ(ws.bytes(), held) << "the second call on one frame grew the thread's workspace";
   std::size_t other = 1;
-  std::thread([&] { other = vhx::thread_cpu_workspace().bytes(); }).join();
+  std::thread([&] {
+    vhx::CpuWorkspace* w = vhx::thread_cpu_workspace();
+    other = w != nullptr && w != &ws ? w->bytes() : 1;
+  }).join();
   EXPECT_EQ(other, 0u) << "a new thread's workspace is not empty";
   // Over the keep limit: the call's buffers are freed at its end.
   vhx::detail::set_thread_cpu_workspace_keep(held - 1);

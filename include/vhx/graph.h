@@ -84,7 +84,10 @@ class CpuWorkspace {
 // 10.8 ms a plain call against 6.0 ms with a workspace on the build VM
 // (bench/README.md, twenty-sixth session). release() frees it sooner;
 // passing it to graph_expand(ws, ...) is allowed (the same thread only).
-CpuWorkspace& thread_cpu_workspace() noexcept;
+// nullptr where it cannot be made (no memory): the plain call then uses a
+// workspace of its own, as before. (It hangs on a POSIX thread key, not a
+// thread_local, whose first use can abort the process when memory runs out.)
+CpuWorkspace* thread_cpu_workspace() noexcept;
 inline constexpr std::size_t kThreadCpuWorkspaceKeep = std::size_t{64} << 20;  // 64 MiB
 
 // graph_expand on the CPU with the buffers of `ws`. Same arguments, errors
