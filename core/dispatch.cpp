@@ -167,9 +167,9 @@ Status graph_expand(ConstHintMapView hints, const ImageView* image, HintMapView 
   try {
     switch (backend) {
       case Backend::kCpu: {
-        // The thread's workspace, kept while it is small (graph.h); a call
-        // out of memory frees it too.
-        // Without one (no memory for it), a workspace of the call's own.
+        // The thread's workspace, kept while it is small (graph.h), and
+        // freed by a call that ran out of memory; where none can be made,
+        // a workspace of the call's own.
         CpuWorkspace* kept = thread_cpu_workspace();
         CpuWorkspace own;
         CpuWorkspace& ws = kept != nullptr ? *kept : own;

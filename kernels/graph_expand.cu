@@ -1434,12 +1434,11 @@ struct ArenaAllocator {
   void deallocate(char*, std::size_t) {}
 };
 
-// The most blocks of graph_fused the device holds at once (up to two a
-// multiprocessor), 0 where it has no cooperative launches; asked once a
-// device.
+// The blocks of a graph_fused launch: the most the device holds at once,
+// up to per_sm_cap a multiprocessor (2 for kFused, 1 for kFusedSparse); 0
+// where it has no cooperative launches. The resident blocks a
+// multiprocessor are asked once a device.
 Status fused_blocks(int device, int sms, int per_sm_cap, unsigned* blocks) {
-  // The fused kernel's resident blocks a multiprocessor (0: no cooperative
-  // launch), asked once a device.
   constexpr int kDevices = 64;
   static std::atomic<int> known[kDevices];  // per_sm + 1; 0: not asked yet
   int per_sm = -1;

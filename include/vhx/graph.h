@@ -76,12 +76,13 @@ class CpuWorkspace {
 
 // The workspace that graph_expand(..., Backend::kCpu) uses: one per host
 // thread, empty until the thread's first plain call and freed when the
-// thread exits. After each plain call it keeps its buffers only while they
-// hold at most kThreadCpuWorkspaceKeep bytes (larger frames free theirs at
-// the call's end, as before), so a loop over frames of one size allocates
-// nothing after its first call. Without it, glibc handed the buffers back
-// and the next call faulted them in again: KITTI 1% LiDAR at R = 20 took
-// 10.8 ms a plain call against 6.0 ms with a workspace on the build VM
+// thread exits (the main thread's with the process). After each plain
+// call it keeps its buffers only while they hold at most
+// kThreadCpuWorkspaceKeep bytes (larger frames free theirs at the call's
+// end, as before), so a loop over frames of one size allocates nothing
+// after its first call. Without it, glibc handed the buffers back and the
+// next call faulted them in again: KITTI 1% LiDAR at R = 20 took 10.8 ms a
+// plain call against 6.0 ms with a workspace on the build VM
 // (bench/README.md, twenty-sixth session). release() frees it sooner;
 // passing it to graph_expand(ws, ...) is allowed (the same thread only).
 // nullptr where it cannot be made (no memory): the plain call then uses a
