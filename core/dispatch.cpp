@@ -1,12 +1,10 @@
 // The public entry points: validate once, then hand over to a backend.
 #include <atomic>
-#if defined(__unix__) || defined(__APPLE__)
-#include <pthread.h>
-#endif
 #include <cstddef>
 #include <new>
 
 #include "core/detail/oom_status.h"
+#include "core/detail/thread_slot.h"
 #include "cpu/graph_cpu.h"
 #include "detail/backends.h"
 #include "detail/validate.h"
@@ -110,41 +108,13 @@ void set_thread_cpu_workspace_keep(std::size_t bytes) noexcept {
 
 }  // namespace detail
 
-// The thread's workspace hangs on a POSIX thread key, not on a
-// thread_local object: glibc registers a thread_local's destructor when the
-// object is first used, and aborts the process ("failed to register TLS
-// destructor") when that allocation fails. A key's destructor frees it at
-// the thread's exit; every failure here means no workspace (nullptr).
-#if defined(__unix__) || defined(__APPLE__)
-namespace {
-
-void free_thread_workspace(void* p) { delete static_cast<CpuWorkspace*>(p); }
-
-struct ThreadKey {
-  pthread_key_t key{};
-  bool ok = pthread_key_create(&key, free_thread_workspace) == 0;
-};
-
-}  // namespace
-
+// The thread's workspace hangs on a thread key (detail::ThreadSlot), not on
+// a thread_local object, whose first use aborts the process where memory
+// has run out; every failure here means no workspace (nullptr).
 CpuWorkspace* thread_cpu_workspace() noexcept {
-  static const ThreadKey k;
-  if (!k.ok) return nullptr;
-  if (void* p = pthread_getspecific(k.key)) return static_cast<CpuWorkspace*>(p);
-  CpuWorkspace* ws = new (std::nothrow) CpuWorkspace();
-  if (ws == nullptr) return nullptr;
-  if (pthread_setspecific(k.key, ws) != 0) {
-    delete ws;
-    return nullptr;
-  }
-  return ws;
+  static detail::ThreadSlot<CpuWorkspace> slot;
+  return slot.get();
 }
-#else
-CpuWorkspace* thread_cpu_workspace() noexcept {
-  thread_local CpuWorkspace ws;
-  return &ws;
-}
-#endif
 
 Status graph_expand(CpuWorkspace& ws, ConstHintMapView hints, const ImageView* image,
                     HintMapView out, const GraphOptions& options, ExpandStats* stats) {

@@ -4,10 +4,11 @@
 #include <cuda_runtime_api.h>
 
 #include <cstring>
-#include <map>
 #include <memory>
+#include <vector>
 
 #include "detail/backends.h"
+#include "detail/thread_slot.h"
 #include "detail/validate.h"
 #include "kernels/workspace_impl.h"
 #include "vhx/cuda.h"
@@ -163,33 +164,64 @@ Status linear_expand_host(Workspace& ws, ConstHintMapView hints, HintMapView out
   return Status::Ok();
 }
 
-Workspace& thread_workspace() {
+namespace {
+
+// A host thread's workspaces, one per device ordinal, made as they are asked
+// for.
+struct ThreadWorkspaces {
+  std::vector<std::unique_ptr<Workspace>> per_device;
+};
+
+}  // namespace
+
+Workspace* thread_workspace() noexcept {
   // One per host thread and device: a workspace belongs to one device, and
-  // threads never share one.
-  thread_local std::map<int, std::unique_ptr<Workspace>> per_device;
+  // threads never share one. On a thread key, not a thread_local
+  // (detail::ThreadSlot says why).
+  static detail::ThreadSlot<ThreadWorkspaces> slot;
+  ThreadWorkspaces* mine = slot.get();
+  if (mine == nullptr) return nullptr;
   int device = 0;
-  if (cudaGetDevice(&device) != cudaSuccess) device = 0;
-  std::unique_ptr<Workspace>& ws = per_device[device];
-  if (!ws) ws = std::make_unique<Workspace>();
-  return *ws;
+  if (cudaGetDevice(&device) != cudaSuccess || device < 0) device = 0;
+  try {
+    const std::size_t d = static_cast<std::size_t>(device);
+    if (mine->per_device.size() <= d) mine->per_device.resize(d + 1);
+    std::unique_ptr<Workspace>& ws = mine->per_device[d];
+    if (!ws) ws = std::make_unique<Workspace>();
+    return ws.get();
+  } catch (...) {
+    return nullptr;
+  }
 }
 
 }  // namespace cuda
 
 namespace detail {
 
+namespace {
+
+Status no_thread_workspace() {
+  return Status(Code::kOutOfMemory, "out of host memory for the thread's CUDA workspace");
+}
+
+}  // namespace
+
 Status cuda_graph_expand_host(ConstHintMapView hints, const ImageView* image, HintMapView out,
                               const GraphOptions& options, ExpandStats* stats) {
   ErrorStateGuard guard;
   VHX_TRY(cuda_runtime_status());
-  return cuda::graph_expand_host(cuda::thread_workspace(), hints, image, out, options, stats);
+  cuda::Workspace* ws = cuda::thread_workspace();
+  if (ws == nullptr) return no_thread_workspace();
+  return cuda::graph_expand_host(*ws, hints, image, out, options, stats);
 }
 
 Status cuda_linear_expand_host(ConstHintMapView hints, HintMapView out,
                                const LinearOptions& options, ExpandStats* stats) {
   ErrorStateGuard guard;
   VHX_TRY(cuda_runtime_status());
-  return cuda::linear_expand_host(cuda::thread_workspace(), hints, out, options, stats);
+  cuda::Workspace* ws = cuda::thread_workspace();
+  if (ws == nullptr) return no_thread_workspace();
+  return cuda::linear_expand_host(*ws, hints, out, options, stats);
 }
 
 }  // namespace detail

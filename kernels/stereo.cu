@@ -19,6 +19,7 @@
 
 #include "detail/stereo_checks.h"
 #include "detail/stereo_math.h"
+#include "detail/thread_slot.h"
 #include "detail/validate.h"
 #include "kernels/cuda_util.h"
 #include "kernels/scratch.h"
@@ -843,7 +844,12 @@ Status cuda_stereo_match_host(const ImageView& left, const ImageView& right,
       if (stream != nullptr) cudaStreamDestroy(stream);
     }
   };
-  thread_local Cache cache;
+  // On a thread key, not a thread_local (ThreadSlot says why).
+  static ThreadSlot<Cache> slot;
+  Cache* mine = slot.get();
+  if (mine == nullptr)
+    return Status(Code::kOutOfMemory, "stereo_match: out of host memory for the thread's buffers");
+  Cache& cache = *mine;
   if (cache.stream == nullptr)
     VHX_CUDA_TRY(cudaStreamCreateWithFlags(&cache.stream, cudaStreamNonBlocking));
   cuda::StereoPlan plan;

@@ -5,6 +5,8 @@ set_target_properties(vhx_python PROPERTIES
   OUTPUT_NAME _vhx
   LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/python/vhx")
 target_link_libraries(vhx_python PRIVATE vhx_io)
+# The library's internal headers (core/detail/thread_slot.h).
+target_include_directories(vhx_python PRIVATE "${PROJECT_SOURCE_DIR}")
 target_compile_definitions(vhx_python PRIVATE
   VHX_PY_WITH_CUDA=${VHX_CUDA_ENABLED} VHX_PY_VERSION="${PROJECT_VERSION}")
 vhx_set_compile_flags(vhx_python)

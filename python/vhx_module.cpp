@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "core/detail/thread_slot.h"
 #include "vhx/graph.h"
 #include "vhx/guidance.h"
 #include "vhx/io.h"
@@ -129,16 +130,19 @@ py::dict stats_dict(const vhx::ExpandStats& s) {
 cudaStream_t as_stream(std::uintptr_t s) { return reinterpret_cast<cudaStream_t>(s); }
 
 // The workspace for device arrays: one per host thread and device, from the
-// library (kept, so repeated calls allocate nothing).
-vhx::cuda::Workspace& workspace() { return vhx::cuda::thread_workspace(); }
+// library (kept, so repeated calls allocate nothing); nullptr where the host
+// has no memory for it.
+vhx::cuda::Workspace* workspace() { return vhx::cuda::thread_workspace(); }
+
+vhx::Status no_workspace() {
+  return vhx::Status(vhx::Code::kOutOfMemory, "out of host memory for the thread's CUDA workspace");
+}
 #endif
 
-// The CPU graph expansion's buffers: one workspace per host thread (kept, so
-// repeated calls on frames of one size touch no fresh pages).
-vhx::CpuWorkspace& cpu_workspace() {
-  thread_local vhx::CpuWorkspace ws;
-  return ws;
-}
+// The CPU graph expansion's buffers: the library's workspace of the host
+// thread (kept, so repeated calls on frames of one size touch no fresh pages;
+// this module keeps it whatever its size). nullptr where it cannot be made.
+vhx::CpuWorkspace* cpu_workspace() { return vhx::thread_cpu_workspace(); }
 
 vhx::GraphOptions graph_options(float radius, float tau, const std::string& order) {
   vhx::GraphOptions o;
@@ -175,9 +179,10 @@ py::dict graph_expand(const py::dict& hints_d, const py::object& image_d, const 
     vhx::Status s;
     {
       py::gil_scoped_release nogil;
-      s = b == vhx::Backend::kCpu
-              ? vhx::graph_expand(cpu_workspace(), hv, has_image ? &iv : nullptr, ov, opt, &st)
-              : vhx::graph_expand(hv, has_image ? &iv : nullptr, ov, opt, &st, b);
+      vhx::CpuWorkspace* ws = b == vhx::Backend::kCpu ? cpu_workspace() : nullptr;
+      // Without a workspace of the thread's, the plain call (its own).
+      s = ws != nullptr ? vhx::graph_expand(*ws, hv, has_image ? &iv : nullptr, ov, opt, &st)
+                        : vhx::graph_expand(hv, has_image ? &iv : nullptr, ov, opt, &st, b);
     }
     raise(s);
     return stats_dict(st);
@@ -186,11 +191,13 @@ py::dict graph_expand(const py::dict& hints_d, const py::object& image_d, const 
   vhx::Status s;
   {
     py::gil_scoped_release nogil;
-    vhx::cuda::Workspace& ws = workspace();
+    vhx::cuda::Workspace* wsp = workspace();
     cudaStream_t cs = as_stream(stream);
+    if (wsp == nullptr) s = no_workspace();
     // Queue on the caller's stream, then wait for it to learn the outcome;
     // grow and run again when the frames need more edges.
-    for (int attempt = 0; attempt < 2; ++attempt) {
+    for (int attempt = 0; wsp != nullptr && attempt < 2; ++attempt) {
+      vhx::cuda::Workspace& ws = *wsp;
       s = vhx::cuda::graph_expand(ws, hv, has_image ? &iv : nullptr, ov, opt, cs);
       if (!s.ok()) break;
       const cudaError_t e = cudaStreamSynchronize(cs);
@@ -206,7 +213,7 @@ py::dict graph_expand(const py::dict& hints_d, const py::object& image_d, const 
       s = ws.reserve(hv.rows, hv.cols, hv.frames, s.needed());
       if (!s.ok()) break;
     }
-    if (s.ok()) st = ws.graph_outcome().total;
+    if (s.ok()) st = wsp->graph_outcome().total;
   }
   raise(s);
   return stats_dict(st);
@@ -228,9 +235,10 @@ py::dict linear_expand(const py::dict& hints_d, const py::dict& out_d,
   vhx::ExpandStats st;
   vhx::Status s;
   if (h.device == "cpu") {
+    const vhx::Backend b = backend_of(backend);  // may raise: before the GIL is let go
     {
       py::gil_scoped_release nogil;
-      s = vhx::linear_expand(hv, ov, opt, &st, backend_of(backend));
+      s = vhx::linear_expand(hv, ov, opt, &st, b);
     }
     raise(s);
     return stats_dict(st);
@@ -238,12 +246,13 @@ py::dict linear_expand(const py::dict& hints_d, const py::dict& out_d,
 #if VHX_PY_WITH_CUDA
   {
     py::gil_scoped_release nogil;
-    vhx::cuda::Workspace& ws = workspace();
-    s = vhx::cuda::linear_expand(ws, hv, ov, opt, as_stream(stream));
+    vhx::cuda::Workspace* ws = workspace();
+    s = ws != nullptr ? vhx::cuda::linear_expand(*ws, hv, ov, opt, as_stream(stream))
+                      : no_workspace();
     if (s.ok() && want_stats) {
       const cudaError_t e = cudaStreamSynchronize(as_stream(stream));
       if (e != cudaSuccess) s = vhx::Status(vhx::Code::kCudaError, cudaGetErrorString(e));
-      if (s.ok()) st = ws.linear_outcome().total;
+      if (s.ok()) st = ws->linear_outcome().total;
     }
   }
   raise(s);
@@ -416,43 +425,52 @@ py::dict stereo(const py::dict& left_d, const py::dict& right_d, const py::objec
   } else {
 #if VHX_PY_WITH_CUDA
     py::gil_scoped_release nogil;
-    // Scratch per host thread, kept between calls.
+    // Scratch per host thread, kept between calls and freed when the thread
+    // exits; on a thread key, not a thread_local (ThreadSlot says why).
     struct Cache {
       void* p = nullptr;
       std::size_t bytes = 0;
       vhx::cuda::Outcome* oc = nullptr;
       int frames = 0;
+      ~Cache() {
+        cudaFree(p);
+        cudaFreeHost(oc);
+      }
     };
-    thread_local Cache cache;
+    static vhx::detail::ThreadSlot<Cache> slot;
+    Cache* cache = slot.get();
+    if (cache == nullptr)
+      s = vhx::Status(vhx::Code::kOutOfMemory, "stereo: out of host memory for the thread's cache");
     vhx::cuda::StereoPlan plan;
-    s = vhx::cuda::StereoPlan::create({lv.rows, lv.cols, lv.frames, o.max_disparity}, &plan);
-    if (s.ok() && cache.bytes < plan.scratch_bytes()) {
-      cudaFree(cache.p);
-      cache.p = nullptr;
-      cache.bytes = 0;
-      if (cudaMalloc(&cache.p, plan.scratch_bytes()) != cudaSuccess) {
+    if (s.ok())
+      s = vhx::cuda::StereoPlan::create({lv.rows, lv.cols, lv.frames, o.max_disparity}, &plan);
+    if (s.ok() && cache->bytes < plan.scratch_bytes()) {
+      cudaFree(cache->p);
+      cache->p = nullptr;
+      cache->bytes = 0;
+      if (cudaMalloc(&cache->p, plan.scratch_bytes()) != cudaSuccess) {
         s = vhx::Status(vhx::Code::kOutOfMemory, "stereo: cannot allocate " +
                                                      std::to_string(plan.scratch_bytes()) +
                                                      " bytes of GPU scratch");
       } else {
-        cache.bytes = plan.scratch_bytes();
+        cache->bytes = plan.scratch_bytes();
       }
     }
-    if (s.ok() && cache.frames < lv.frames) {
-      cudaFreeHost(cache.oc);
-      cache.oc = nullptr;
-      cache.frames = 0;
-      if (cudaHostAlloc(reinterpret_cast<void**>(&cache.oc), vhx::cuda::outcome_bytes(lv.frames),
+    if (s.ok() && cache->frames < lv.frames) {
+      cudaFreeHost(cache->oc);
+      cache->oc = nullptr;
+      cache->frames = 0;
+      if (cudaHostAlloc(reinterpret_cast<void**>(&cache->oc), vhx::cuda::outcome_bytes(lv.frames),
                         cudaHostAllocMapped) == cudaSuccess)
-        cache.frames = lv.frames;
+        cache->frames = lv.frames;
     }
     if (s.ok())
-      s = vhx::cuda::stereo_match(plan, {cache.p, cache.bytes}, lv, rv, has_hints ? &chv : nullptr,
-                                  ov, o, cache.oc, as_stream(stream));
-    if (s.ok() && cudaStreamSynchronize(as_stream(stream)) == cudaSuccess && cache.oc != nullptr) {
+      s = vhx::cuda::stereo_match(plan, {cache->p, cache->bytes}, lv, rv,
+                                  has_hints ? &chv : nullptr, ov, o, cache->oc, as_stream(stream));
+    if (s.ok() && cudaStreamSynchronize(as_stream(stream)) == cudaSuccess && cache->oc != nullptr) {
       st.pixels = static_cast<std::uint64_t>(lv.frames) * lv.rows * lv.cols;
-      st.valid = cache.oc->total.filled;
-      st.guided = cache.oc->total.nodes;
+      st.valid = cache->oc->total.filled;
+      st.guided = cache->oc->total.nodes;
     }
 #else
     (void)stream;
@@ -536,8 +554,13 @@ PYBIND11_MODULE(_vhx, m) {
   m.def("confidence_filter", &confidence_filter);
   m.def("stereo", &stereo);
   m.def("dlpack_desc", &dlpack_desc);
-  m.def("cpu_workspace_bytes", [] { return cpu_workspace().bytes(); });
-  m.def("release_cpu_workspace", [] { cpu_workspace().release(); });
+  m.def("cpu_workspace_bytes", [] {
+    vhx::CpuWorkspace* ws = cpu_workspace();
+    return ws != nullptr ? ws->bytes() : std::size_t{0};
+  });
+  m.def("release_cpu_workspace", [] {
+    if (vhx::CpuWorkspace* ws = cpu_workspace()) ws->release();
+  });
   m.def("cuda_built", &vhx::cuda_built);
   m.def("cuda_available", [] { return vhx::cuda_status().ok(); });
   m.def("cuda_device_description", &vhx::cuda_device_description);

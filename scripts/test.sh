@@ -25,6 +25,23 @@ check_format() {
   echo "test: formatting ok"
 }
 
+# No thread_local objects in the library, the tool or the Python module:
+# glibc aborts the process when it cannot register one's destructor (out of
+# memory), so per-thread buffers hang on detail::ThreadSlot. A line may opt
+# out with the comment "vhx-lint: thread_local allowed".
+check_thread_local() {
+  local hits
+  hits=$(git ls-files 'core/*' 'cpu/*' 'kernels/*' 'io/*' 'eval/*' 'apps/*' 'python/*' 'include/*' |
+    grep -E '\.(h|hpp|cpp|cu|cuh)$' | xargs grep -nE '^[^/]*\bthread_local\b' |
+    grep -v 'vhx-lint: thread_local allowed' || true)
+  if [ -n "$hits" ]; then
+    echo "test: thread_local objects in library code (use detail::ThreadSlot, core/detail/thread_slot.h):"
+    echo "$hits"
+    return 1
+  fi
+  echo "test: no thread_local objects in library code"
+}
+
 # Debian's Python (with its numpy and pytest) for the Python module, also
 # where another python3 comes first on the PATH.
 py_opts=()
@@ -91,6 +108,7 @@ without_opencv() {
 }
 
 check_format
+check_thread_local
 build_and_test cpu -DVHX_WITH_CUDA=OFF
 without_opencv
 sanitized_tests

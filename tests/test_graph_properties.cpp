@@ -3,10 +3,13 @@
 // an independent per-pixel minimum-key oracle.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <new>
 #include <random>
 #include <thread>
 
+#include "core/detail/thread_slot.h"
 #include "oracle.h"
 #include "test_util.h"
 #include "vhx/graph.h"
@@ -339,6 +342,57 @@ TEST(GraphProperties, PlainCallsKeepAThreadWorkspaceWhileItIsSmall) {
   ws.release();
   EXPECT_EQ(ws.bytes(), 0u);
   expand();
+}
+
+// The per-thread slot behind the thread workspaces (detail::ThreadSlot): one
+// object a thread, the same at every call on it, made only when asked for,
+// destroyed when its thread exits, and nullptr (not an exception or an
+// abort) when the object cannot be made, after which a later call makes it.
+struct SlotProbe {
+  static std::atomic<int> alive;
+  static std::atomic<bool> fail;
+  SlotProbe() {
+    if (fail.load()) throw std::bad_alloc();
+    ++alive;
+  }
+  ~SlotProbe() { --alive; }
+  int value = 0;
+};
+std::atomic<int> SlotProbe::alive{0};
+std::atomic<bool> SlotProbe::fail{false};
+
+TEST(GraphProperties, ThreadSlotsGiveEachThreadItsOwnObjectAndFreeItAtExit) {
+  static vhx::detail::ThreadSlot<SlotProbe> slot;
+  EXPECT_EQ(slot.peek(), nullptr);
+  SlotProbe::fail = true;
+  EXPECT_EQ(slot.get(), nullptr) << "a constructor that throws must give nullptr";
+  EXPECT_EQ(slot.peek(), nullptr);
+  SlotProbe::fail = false;
+  SlotProbe* mine = slot.get();
+  ASSERT_NE(mine, nullptr);
+  EXPECT_EQ(slot.get(), mine);
+  EXPECT_EQ(slot.peek(), mine);
+  mine->value = 7;
+  EXPECT_EQ(SlotProbe::alive.load(), 1);
+  SlotProbe* theirs[2] = {nullptr, nullptr};
+  int seen_value = -1, alive_inside = 0;
+  std::thread([&] {
+    theirs[0] = slot.get();
+    theirs[1] = slot.get();
+    seen_value = theirs[0] != nullptr ? theirs[0]->value : -1;
+    alive_inside = SlotProbe::alive.load();
+  }).join();
+  ASSERT_NE(theirs[0], nullptr);
+  EXPECT_NE(theirs[0], mine);
+  EXPECT_EQ(theirs[1], theirs[0]);
+  EXPECT_EQ(seen_value, 0) << "a new thread saw another thread's object";
+  EXPECT_EQ(alive_inside, 2);
+  EXPECT_EQ(SlotProbe::alive.load(), 1) << "the thread's object outlived its thread";
+  EXPECT_EQ(slot.get(), mine);
+  EXPECT_EQ(mine->value, 7);
+  // A thread that never asks makes nothing.
+  std::thread([&] { EXPECT_EQ(slot.peek(), nullptr); }).join();
+  EXPECT_EQ(SlotProbe::alive.load(), 1);
 }
 
 // One CpuWorkspace through a run of frames that grow, shrink and come in

@@ -290,8 +290,11 @@ Status linear_expand_host(Workspace& ws, ConstHintMapView hints, HintMapView out
                           cudaStream_t stream = nullptr);
 
 // The workspace that vhx::graph_expand / linear_expand(..., Backend::kCuda)
-// use: one per host thread and device (the device current at the call).
-Workspace& thread_workspace();
+// use: one per host thread and device (the device current at the call),
+// made at the first call and freed when the thread exits. nullptr where it
+// cannot be made (no host memory). It hangs on a POSIX thread key, not a
+// thread_local, whose first use can abort the process when memory runs out.
+Workspace* thread_workspace() noexcept;
 
 }  // namespace cuda
 }  // namespace vhx
