@@ -6,7 +6,8 @@
 // Phase 1: N seeded random cases (default 10000): shapes from 1x1 to
 // max-side x max-side (log-uniform, default 2000), every density, radii,
 // colour gate or not, 1 to 4 frames, padded pitches and frame gaps, in place
-// or not, graph (both rank modes) and Lin 3D (random tilings). Each case's
+// or not, graph (both rank modes, all three pipelines) and Lin 3D (random
+// tilings). Each case's
 // GPU output and statistics must equal the CPU's bit for bit. CPU references
 // run on T threads (default: all cores).
 // Phase 2: M minutes (default 10) of random frames through one Workspace,
@@ -128,10 +129,22 @@ struct Dev {
   }
 };
 
+// The graph pipelines, each drawn as often (a case's, a phase-2 call's).
+constexpr vhx::cuda::GraphPipeline kPipelines[] = {vhx::cuda::GraphPipeline::kStaged,
+                                                   vhx::cuda::GraphPipeline::kFused,
+                                                   vhx::cuda::GraphPipeline::kFusedSparse};
+
+const char* pipeline_name(vhx::cuda::GraphPipeline p) {
+  return p == vhx::cuda::GraphPipeline::kStaged  ? " staged"
+         : p == vhx::cuda::GraphPipeline::kFused ? " fused"
+                                                 : " fused-sparse";
+}
+
 struct Case {
   int rows, cols, frames, channels, pad, gap;
   double density;
   bool linear, in_place, sort;
+  vhx::cuda::GraphPipeline pipeline;
   vhx::GraphOptions go;
   vhx::LinearOptions lo;
   std::vector<vhx::HintMap> in;
@@ -162,6 +175,7 @@ Case make_case(std::mt19937& rng, int max_side) {
   c.linear = rng() % 3 == 0;
   c.in_place = rng() % 4 == 0;
   c.sort = rng() % 6 == 0;
+  c.pipeline = kPipelines[rng() % 3];
   const float radii[] = {1.f, 1.5f, 2.f, 3.f, 5.f, 8.f, 12.5f, 20.f, 25.f, 40.f};
   c.go.radius = radii[rng() % 10];
   if (c.density > 0.1 && c.go.radius > 8.f) c.go.radius = 8.f;
@@ -216,6 +230,7 @@ int run_case(const Case& c, vhx::cuda::Workspace& ws, cudaStream_t stream, std::
   }
   const Dev& target = c.in_place ? in : out;
   vhx::Status s;
+  ws.set_graph_pipeline(c.pipeline);
   for (int attempt = 0; attempt < 2; ++attempt) {
     s = c.linear ? vhx::cuda::linear_expand(ws, in.view(), target.view(), c.lo, stream)
                  : vhx::cuda::graph_expand(
@@ -344,9 +359,10 @@ Phase1 run_phase1(const Options& o, cudaStream_t stream) {
       if (bad > 0) {
         ++diffs;
         const Case& c = cases[k];
-        std::printf("DIFF case %ld (seed %u): %dx%dx%d density %g R=%g channels %d %s%s: %s\n",
+        std::printf("DIFF case %ld (seed %u): %dx%dx%d density %g R=%g channels %d %s%s%s: %s\n",
                     first + k, o.seed, c.rows, c.cols, c.frames, c.density, c.go.radius, c.channels,
-                    c.linear ? "linear" : "graph", c.in_place ? " in place" : "", why.c_str());
+                    c.linear ? "linear" : "graph", c.in_place ? " in place" : "",
+                    c.linear ? "" : pipeline_name(c.pipeline), why.c_str());
       }
     }
     if ((first / batch) % 20 == 0) {
@@ -405,6 +421,7 @@ Phase2 run_phase2(const Options& o, cudaStream_t stream, const std::atomic<int>*
     // sanitised, and the workspace must stay usable.
     const bool starve = rng() % 5 == 0;
     if (starve) go.max_edges = rng() % 50;
+    soak.set_graph_pipeline(kPipelines[rng() % 3]);
     if (!vhx::cuda::graph_expand(soak, din.view(), nullptr, dout.view(), go, stream).ok()) {
       ++wrong;
       continue;
