@@ -11,7 +11,7 @@ mkdir -p "$dst"
 suffix=$($py -c "import sysconfig; print(sysconfig.get_config_var('EXT_SUFFIX'))")
 echo "python: $($py --version), pybind11 $($py -m pybind11 --version 2>/dev/null)"
 c++ -O2 -shared -fPIC -std=c++17 $($py -m pybind11 --includes) python/vhx_module.cpp \
-  -I include -I $B/generated -I /usr/local/cuda/include -DVHX_PY_WITH_CUDA=1 -DVHX_PY_VERSION='"0.1.0"' \
+  -I include -I . -I $B/generated -I /usr/local/cuda/include -DVHX_PY_WITH_CUDA=1 -DVHX_PY_VERSION='"0.1.0"' \
   $B/libvhx_io.a $B/libvhx.a -L/usr/local/cuda/lib64 -lcudart_static -lrt -ldl -lpthread \
   -o "$dst/_vhx$suffix" || { echo "python module: build failed"; exit 1; }
 cp python/vhx/__init__.py "$dst/"
