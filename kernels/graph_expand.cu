@@ -9,17 +9,22 @@
 //     image plane with one cell per pixel, each cell's node found in O(1)
 //     (a collision-free spatial hash of the nodes).
 //  2. scatter the nodes (pixel, disparity, colour) into compact arrays, and
-//     set every pixel's owner to idle.
+//     write every pixel's sanitised input to the output.
 //  3. count, per node i, the pairs (i, j > i) within the radius window that
 //     pass the spec's exact test; exclusive scan = edge positions in (i, j)
 //     order; decide which frames fit the edge limit (a prefix of the
 //     frames), write their edges.
-//  4. rasterise: every edge walks its digital line and takes, per pixel, the
-//     atomic minimum of its rank key (RankMode::kKey) or of its position in
-//     the Thrust-sorted keys (RankMode::kSort).
-//  5. per pixel: input hint, else the winning edge's value, else 0; a frame
-//     that did not fit gets its sanitised input. The outcome is copied to
-//     the caller's memory last.
+//  4. rasterise: the owners of the pixels the edges cross are set idle (of
+//     every pixel where the edges take more steps than a quarter of the
+//     pixels), then every edge walks its digital line and takes, per pixel,
+//     the atomic minimum of its rank key (RankMode::kKey) or of its position
+//     in the Thrust-sorted keys (RankMode::kSort).
+//  5. every pixel an edge won gets that edge's value (the output already
+//     holds the sanitised input, so a frame that did not fit keeps it), found
+//     along the edges again or, as in 4, by pixels. The last block totals the
+//     frames and writes the caller's outcome.
+// Pixel-sized traffic is 16 bytes a pixel on sparse frames (read twice,
+// pos and the output written once), which bounds a batch of VIO frames.
 // The scans are vhx's own (one block for small inputs, three launches for
 // large ones), not CUB's: CUB's error checks call cudaGetLastError, which
 // would clear an error the application left pending. Only RankMode::kSort
@@ -86,12 +91,6 @@ __device__ __forceinline__ void split(const Geometry& g, unsigned p, unsigned* f
   const unsigned rem = p - *f * g.rc;
   *r = rem / static_cast<unsigned>(g.cols);
   *c = rem - *r * static_cast<unsigned>(g.cols);
-}
-
-// The pixel a thread of a one-thread-per-pixel launch takes, in 64 bits
-// (grids are rounded up past P, which may be close to 2^32).
-__device__ __forceinline__ std::uint64_t pixel_index() {
-  return static_cast<std::uint64_t>(blockIdx.x) * blockDim.x + threadIdx.x;
 }
 
 __device__ __forceinline__ unsigned warp_sum(unsigned v) {
@@ -209,15 +208,23 @@ __device__ __forceinline__ unsigned place_segment(const Geometry& g, const Image
   return base;
 }
 
+// A pitched float plane stack in device memory, written.
+struct OutDev {
+  char* base;
+  std::size_t pitch, stride;
+  __device__ float* row(unsigned f, unsigned r) const {
+    return reinterpret_cast<float*>(base + f * stride + r * pitch);
+  }
+};
+
 // A warp per segment: pos[p] for every pixel of the segment (and pos[P] =
 // the total), the segment's nodes into the compact arrays, every pixel's
-// owner set idle (the scratch holds nothing from an earlier call). `off` =
-// the scanned segment counts, or null: the block sums cnt[0 .. its first
-// segment) itself.
+// sanitised value into the output (in place, after its warp read it).
+// `off` = the scanned segment counts, or null: the block sums cnt[0 .. its
+// first segment) itself.
 __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg,
                               const unsigned* cnt, const unsigned* off, unsigned* pos,
-                              unsigned* node_pix, float* node_d, unsigned* node_rgb,
-                              unsigned long long* owner) {
+                              unsigned* node_pix, float* node_d, unsigned* node_rgb, OutDev out) {
   __shared__ unsigned part[kSegsPerBlock];
   const unsigned warp = threadIdx.x >> 5, lane = threadIdx.x & 31u;
   for (unsigned long long b = blockIdx.x; b * kSegsPerBlock < sg.count; b += gridDim.x) {
@@ -242,8 +249,8 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
       __syncthreads();  // part is reused by the next group of segments
     }
     if (s >= sg.count) continue;
-    base = place_segment(g, img, f, r, c0, v, lane, base, pos, node_pix, node_d, node_rgb, owner,
-                         nullptr);
+    base = place_segment(g, img, f, r, c0, v, lane, base, pos, node_pix, node_d, node_rgb, nullptr,
+                         out.row(f, r));
     if (s == sg.count - 1 && lane == 0) pos[g.P] = base;
   }
 }
@@ -790,82 +797,164 @@ __global__ void raster_min(Geometry g, bool length2d, int kmax, const unsigned l
   }
 }
 
-// Pass 2: every pixel once. Input hints stay, owned pixels take their
-// winning edge's value, the rest is 0; a frame that did not fit keeps its
-// sanitised input.
-__global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t out_pitch,
-                         std::size_t out_stride, const uint2* edges, const unsigned* node_pix,
-                         const float* node_d, const unsigned long long* sorted,
-                         const unsigned long long* owner, cuda::Outcome* oc,
-                         cuda::Outcome* publish) {
-  const std::uint64_t p64 = pixel_index();
-  const bool inside = p64 < g.P;
-  const unsigned p = inside ? static_cast<unsigned>(p64) : g.P - 1;
-  unsigned f = 0, r = 0, c = 0;
-  split(g, p, &f, &r, &c);
-  auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
-  bool filled = false;
-  if (inside) {
-    // The three loads are independent: issued together, a pixel waits one
-    // memory latency for them, not three in a row.
-    const float v = *in.at(f, r, c);
-    const std::int32_t code = fo[f].code;
-    const unsigned long long w = owner[p];
-    float o = 0.f;
-    if (is_hint(v)) {
-      o = v;
-    } else if (code == 0) {
-      if (w != kIdle) {
-        const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
-        o = value_at(edge_geometry(g, edges[e], node_pix, node_d), r, c);
-        filled = true;
+// Whether the usable edges take more steps (at most kmax - 1 each) than a
+// quarter of the pixels (LiDAR-like frames): then the owners are cleared
+// and resolved by pixels, where walking every edge again would cost more
+// than a pass over the frames; else along the edges. Grid-uniform, from
+// the same total in every kernel that asks.
+__device__ __forceinline__ bool owners_by_pixels(const Geometry& g, int kmax,
+                                                 unsigned long long edges) {
+  const unsigned long long steps = edges * static_cast<unsigned long long>(kmax > 1 ? kmax - 1 : 1);
+  return steps > g.P / 4;
+}
+
+// Before raster_min: idle owners wherever an edge can write (every pixel,
+// or the steps of every usable edge). The scratch holds nothing from an
+// earlier call, and no other pixel's owner is read.
+__global__ void clear_owners(Geometry g, int kmax, const unsigned long long* usable,
+                             const uint2* edges, const unsigned* node_pix, const float* node_d,
+                             unsigned long long* owner) {
+  const unsigned long long total = *usable;
+  const unsigned long long gid =
+      static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
+  const unsigned long long threads = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
+  if (owners_by_pixels(g, kmax, total)) {
+    for (unsigned long long p = gid; p < g.P; p += threads) owner[p] = kIdle;
+    return;
+  }
+  const unsigned lane = static_cast<unsigned>(gid % kGroup);
+  for (unsigned long long e = gid / kGroup; e < total; e += threads / kGroup) {
+    const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
+    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(kGroup)) {
+      const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
+      const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
+      owner[eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c)] = kIdle;
+    }
+  }
+}
+
+// Adds each lane's `won` pixels to its frame's count: one atomic a warp
+// where the warp's lanes are in one frame, else one a lane. Every lane of
+// the warp calls it.
+__device__ __forceinline__ void add_filled(cuda::FrameOutcome* fo, unsigned f, unsigned won) {
+  if (__all_sync(0xffffffffu, f == __shfl_sync(0xffffffffu, f, 0))) {
+    const unsigned t = warp_sum(won);
+    if ((threadIdx.x & 31u) == 0 && t != 0) {
+      atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled),
+                static_cast<unsigned long long>(t));
+    }
+  } else if (won != 0) {
+    atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled),
+              static_cast<unsigned long long>(won));
+  }
+}
+
+// The pixels an edge won, along the edges, G lanes an edge: each step whose
+// owner is the edge's rank (an input hint's owner stays idle, no edge's
+// rank) gets the edge's value there. The warp's lanes loop together (for
+// add_filled).
+template <unsigned G>
+__device__ __forceinline__ void resolve_along(const Geometry& g, bool length2d,
+                                              unsigned long long total, const uint2* edges,
+                                              const unsigned* node_pix, const float* node_d,
+                                              const unsigned long long* sorted,
+                                              const unsigned long long* owner, const OutDev& out,
+                                              cuda::FrameOutcome* fo) {
+  const unsigned long long gid =
+      static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
+  const unsigned lane = static_cast<unsigned>(gid % G);
+  const unsigned long long groups = static_cast<unsigned long long>(gridDim.x) * blockDim.x / G;
+  const unsigned long long warp0 = (gid / 32) * (32 / G);  // the warp's first group
+  for (unsigned long long kb = warp0; kb < total; kb += groups) {
+    const unsigned long long k = kb + (gid % 32) / G;
+    unsigned won = 0, f = 0;
+    if (k < total) {
+      const unsigned long long e = sorted != nullptr ? (sorted[k] & kLow32) : k;
+      const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
+      const unsigned long long rank = sorted != nullptr ? k : edge_rank(eg, e, length2d);
+      f = eg.fbase / g.rc;
+      for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
+        const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
+        const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
+        const unsigned p = eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c);
+        if (owner[p] != rank) continue;
+        out.row(f, static_cast<unsigned>(r))[c] = line_value(eg.da, eg.dd, m, eg.n);
+        ++won;
       }
     }
-    *reinterpret_cast<float*>(out_base + f * out_stride + r * out_pitch +
-                              static_cast<std::size_t>(c) * sizeof(float)) = o;
+    // Lanes past the end take lane 0's frame (lane 0 is always inside).
+    const unsigned f0 = __shfl_sync(0xffffffffu, f, 0);
+    add_filled(fo, k < total ? f : f0, won);
   }
-  // One pair of atomics per block when the block's pixels lie in one frame
-  // (a KITTI frame: 1,820 blocks, not 14,500 warps, adding to the same two
-  // words), else one per warp when the warp's pixels do.
-  auto* total = reinterpret_cast<unsigned long long*>(&oc->total.filled);
-  const unsigned filled_mask = __ballot_sync(0xffffffffu, filled);
-  const unsigned b0 = blockIdx.x * blockDim.x;  // < P: the grid is ceil(P / blockDim)
-  const unsigned b1 = static_cast<unsigned>(
-      min(static_cast<unsigned long long>(b0) + blockDim.x, static_cast<unsigned long long>(g.P)) -
-      1);
-  if (b0 / g.rc == b1 / g.rc) {  // block-uniform
-    __shared__ unsigned block_filled;
-    if (threadIdx.x == 0) block_filled = 0;
-    __syncthreads();
-    if ((threadIdx.x & 31u) == 0 && filled_mask != 0) atomicAdd(&block_filled, __popc(filled_mask));
-    __syncthreads();
-    if (threadIdx.x == 0 && block_filled != 0) {
-      const unsigned long long k = block_filled;
-      atomicAdd(reinterpret_cast<unsigned long long*>(&fo[b0 / g.rc].stats.filled), k);
-      atomicAdd(total, k);
+}
+
+// After raster_min: every pixel an edge won gets that edge's value (by
+// pixels or along the edges, as clear_owners chose), and is counted in its
+// frame; the last block to finish totals the frames and writes the caller's
+// outcome (publish), where the stream can write it.
+__global__ void resolve_owners(Geometry g, bool length2d, int kmax,
+                               const unsigned long long* usable, const uint2* edges,
+                               const unsigned* node_pix, const float* node_d,
+                               const unsigned long long* sorted, const unsigned long long* owner,
+                               OutDev out, cuda::Outcome* oc, cuda::Outcome* publish) {
+  const unsigned long long total = *usable;
+  auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
+  if (owners_by_pixels(g, kmax, total)) {
+    const unsigned long long threads = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
+    // Rounds of whole warps, so that add_filled sees every lane.
+    for (unsigned long long p0 =
+             static_cast<unsigned long long>(blockIdx.x) * blockDim.x + (threadIdx.x & ~31u);
+         p0 < g.P; p0 += threads) {
+      const unsigned long long p = p0 + (threadIdx.x & 31u);
+      unsigned f = 0, won = 0;
+      if (p < g.P) {
+        unsigned r = 0, c = 0;
+        split(g, static_cast<unsigned>(p), &f, &r, &c);
+        const unsigned long long w = owner[p];
+        if (w != kIdle) {
+          const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
+          out.row(f, r)[c] = value_at(edge_geometry(g, edges[e], node_pix, node_d), r, c);
+          won = 1;
+        }
+      }
+      const unsigned f0 = __shfl_sync(0xffffffffu, f, 0);  // lane 0 is always inside
+      add_filled(fo, p < g.P ? f : f0, won);
     }
-  } else if (__all_sync(0xffffffffu, f == __shfl_sync(0xffffffffu, f, 0))) {
-    if ((threadIdx.x & 31u) == 0 && filled_mask != 0) {
-      const unsigned long long k = static_cast<unsigned long long>(__popc(filled_mask));
-      atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled), k);
-      atomicAdd(total, k);
+  } else {
+    const unsigned lanes = raster_group(kmax, total);
+    if (lanes == 32) {
+      resolve_along<32>(g, length2d, total, edges, node_pix, node_d, sorted, owner, out, fo);
+    } else if (lanes == 16) {
+      resolve_along<16>(g, length2d, total, edges, node_pix, node_d, sorted, owner, out, fo);
+    } else {
+      resolve_along<kGroup>(g, length2d, total, edges, node_pix, node_d, sorted, owner, out, fo);
     }
-  } else if (filled) {
-    atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled), 1ull);
-    atomicAdd(total, 1ull);
   }
-  // publish (the caller's outcome, where the stream can write it): the last
-  // block to finish (a ticket in frame 0's reserved word, which plan_frames
-  // zeroed) copies the outcome there, instead of a memcpy after the launch.
-  if (publish == nullptr) return;  // launch-uniform
+  // The last block: the frames' total (their counts are final once every
+  // block has taken its ticket, in frame 0's reserved word, which
+  // plan_frames zeroed), then the caller's copy.
   __shared__ bool last;
+  __shared__ unsigned long long sum;
   __threadfence();  // this thread's counts before the block's ticket
   __syncthreads();
-  if (threadIdx.x == 0) last = atomicAdd(&fo[0].reserved, 1u) == gridDim.x - 1;
+  if (threadIdx.x == 0) {
+    last = atomicAdd(&fo[0].reserved, 1u) == gridDim.x - 1;
+    sum = 0;
+  }
   __syncthreads();
   if (!last) return;
   __threadfence();
-  copy_outcome(oc, publish, static_cast<int>(g.frames));
+  unsigned long long t = 0;
+  for (int f = static_cast<int>(threadIdx.x); f < g.frames; f += static_cast<int>(blockDim.x))
+    t += __ldcg(reinterpret_cast<const unsigned long long*>(&fo[f].stats.filled));
+  atomicAdd(&sum, t);
+  __syncthreads();
+  if (threadIdx.x == 0) {
+    oc->total.filled = sum;
+    fo[0].reserved = 0;
+  }
+  __syncthreads();
+  if (publish != nullptr) copy_outcome(oc, publish, static_cast<int>(g.frames));
 }
 
 // ---- one frame in one launch --------------------------------------------------
@@ -1001,7 +1090,7 @@ __device__ __forceinline__ unsigned resolve_edges(const FusedArgs& a, unsigned l
 
 // Stage F by pixels: each pixel an edge won (its owner is not idle; an
 // input hint's never leaves idle) gets that edge's value at its step, as
-// finalize computes it; returns the pixels this thread wrote. For frames
+// resolve_owners computes it; returns the pixels this thread wrote. For frames
 // whose edges take more steps than a quarter of the pixels (LiDAR-like),
 // where walking every edge again costs more than one pass over the frame.
 __device__ __forceinline__ unsigned resolve_pixels(const FusedArgs& a) {
@@ -1374,9 +1463,7 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
 
       // F. the winners' values: by edges, or by pixels when the edges' steps
       // (at most kmax - 1 each) outnumber a quarter of the pixels (grid-uniform)
-      const unsigned long long steps =
-          edges * static_cast<unsigned long long>(a.w.kmax > 1 ? a.w.kmax - 1 : 1);
-      if (steps > a.g.P / 4) {
+      if (owners_by_pixels(a.g, a.w.kmax, edges)) {
         won = resolve_pixels(a);
       } else if (lanes == 32) {
         won = resolve_edges<32>(a, edges);
@@ -1459,10 +1546,6 @@ Status fused_blocks(int device, int sms, int per_sm_cap, unsigned* blocks) {
   *blocks = static_cast<unsigned>(std::min<long long>(b, kMaxFusedBlocks));
   return Status::Ok();
 }
-
-// Up to this many finalize blocks (2 million pixels) the kernel writes the
-// caller's outcome itself.
-constexpr unsigned kPublishBlocks = 8192;
 
 unsigned grid_for(unsigned long long items, int sms) {
   const unsigned long long want = (items + kBlock - 1) / kBlock;
@@ -1607,13 +1690,14 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   if (!direct) {
     VHX_TRY(count_scan(CountSource{seg_cnt, nullptr, sg.count}, tile_sums, seg_off, sms, stream));
   }
+  const OutDev out_dev{reinterpret_cast<char*>(out.data), out.pitch, out.stride()};
   const unsigned scatter_grid = static_cast<unsigned>(
       std::min<unsigned long long>((sg.count + kSegsPerBlock - 1) / kSegsPerBlock, 0x7fffffffull));
   VHX_TRY(
       launch("scatter_nodes", scatter_nodes, dim3(scatter_grid), dim3(kBlock), 0, stream, g, in,
              img, sg, static_cast<const unsigned*>(seg_cnt),
              direct ? static_cast<const unsigned*>(nullptr) : static_cast<const unsigned*>(seg_off),
-             w.pos, w.node_pix, w.node_d, w.node_rgb, w.owner));
+             w.pos, w.node_pix, w.node_d, w.node_rgb, out_dev));
   // 3. edges: count, scan, which frames fit, write
   const unsigned node_blocks = grid_for(32ull * g.P, sms);  // a warp per node
   VHX_TRY(launch("count_edges", count_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
@@ -1650,23 +1734,27 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
       }
     }
   }
+  // The owners' grids take either every edge or every pixel (clear_owners).
+  const unsigned owner_blocks = grid_for(
+      std::max<unsigned long long>(g.P, kGroup * std::max<unsigned long long>(limit, 1)), sms);
+  VHX_TRY(launch("clear_owners", clear_owners, dim3(owner_blocks), dim3(kBlock), 0, stream, g,
+                 win.kmax, static_cast<const unsigned long long*>(w.usable),
+                 static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
+                 static_cast<const float*>(w.node_d), w.owner));
   VHX_TRY(launch("raster_min", raster_min, dim3(edge_blocks), dim3(kBlock), 0, stream, g,
                  prm.length2d, win.kmax, static_cast<const unsigned long long*>(w.usable),
                  static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
                  static_cast<const float*>(w.node_d), static_cast<const unsigned*>(w.pos),
                  static_cast<const unsigned long long*>(keys), w.owner));
-  // 5. output, then the outcome: finalize's last block writes the caller's
-  // outcome itself when the grid is small (a frame; each block takes a
-  // ticket on one word, which on a 256-frame batch's 466,000 blocks made
-  // the call 12% slower, H200, 2026-12-17), else it is copied.
-  const unsigned pixel_blocks =
-      static_cast<unsigned>((static_cast<std::uint64_t>(g.P) + kBlock - 1) / kBlock);
-  cuda::Outcome* const publish = pixel_blocks <= kPublishBlocks ? outcome_alias(outcome) : nullptr;
-  VHX_TRY(launch("finalize", finalize, dim3(pixel_blocks), dim3(kBlock), 0, stream, g, in,
-                 reinterpret_cast<char*>(out.data), out.pitch, out.stride(),
+  // 5. the pixels the edges won, then the outcome (resolve_owners' last
+  // block writes the caller's where the stream can write it, else it is
+  // copied).
+  cuda::Outcome* const publish = outcome_alias(outcome);
+  VHX_TRY(launch("resolve_owners", resolve_owners, dim3(owner_blocks), dim3(kBlock), 0, stream, g,
+                 prm.length2d, win.kmax, static_cast<const unsigned long long*>(w.usable),
                  static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
                  static_cast<const float*>(w.node_d), static_cast<const unsigned long long*>(keys),
-                 static_cast<const unsigned long long*>(w.owner), w.outcome, publish));
+                 static_cast<const unsigned long long*>(w.owner), out_dev, w.outcome, publish));
   return publish != nullptr ? Status::Ok() : publish_outcome(w, outcome, hints.frames, stream);
 }
 
