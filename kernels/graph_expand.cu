@@ -9,22 +9,26 @@
 //     image plane with one cell per pixel, each cell's node found in O(1)
 //     (a collision-free spatial hash of the nodes).
 //  2. scatter the nodes (pixel, disparity, colour) into compact arrays, and
-//     write every pixel's sanitised input to the output.
+//     set every pixel's owner to idle (the per-pixel tail) or write every
+//     pixel's sanitised input to the output (the edge tail).
 //  3. count, per node i, the pairs (i, j > i) within the radius window that
 //     pass the spec's exact test; exclusive scan = edge positions in (i, j)
 //     order; decide which frames fit the edge limit (a prefix of the
 //     frames), write their edges.
-//  4. rasterise: the owners of the pixels the edges cross are set idle (of
-//     every pixel where the edges take more steps than a quarter of the
-//     pixels), then every edge walks its digital line and takes, per pixel,
-//     the atomic minimum of its rank key (RankMode::kKey) or of its position
-//     in the Thrust-sorted keys (RankMode::kSort).
-//  5. every pixel an edge won gets that edge's value (the output already
-//     holds the sanitised input, so a frame that did not fit keeps it), found
-//     along the edges again or, as in 4, by pixels. The last block totals the
-//     frames and writes the caller's outcome.
-// Pixel-sized traffic is 16 bytes a pixel on sparse frames (read twice,
-// pos and the output written once), which bounds a batch of VIO frames.
+//  4. rasterise: every edge walks its digital line and takes, per pixel, the
+//     atomic minimum of its rank key (RankMode::kKey) or of its position in
+//     the Thrust-sorted keys (RankMode::kSort). The edge tail first sets
+//     idle the owners of the pixels the edges cross (of every pixel where
+//     the edges take more steps than a quarter of the pixels).
+//  5. the per-pixel tail: per pixel, input hint, else the winning edge's
+//     value, else 0; a frame that did not fit gets its sanitised input. The
+//     edge tail: every pixel an edge won gets that edge's value, found along
+//     the edges again (or, as in 4, by pixels); the rest keeps the sanitised
+//     input of 2. The outcome is written to the caller's memory last.
+// The tails (kernels/graph_tail.h) give the same bits; calls of up to
+// kEdgeTailPixels pixels take the per-pixel one (a launch fewer), larger
+// ones the edge tail: 16 bytes of pixel traffic a pixel on sparse frames
+// against 36, which bounds a batch of VIO frames.
 // The scans are vhx's own (one block for small inputs, three launches for
 // large ones), not CUB's: CUB's error checks call cudaGetLastError, which
 // would clear an error the application left pending. Only RankMode::kSort
@@ -41,6 +45,7 @@
 #include "detail/expansion_math.h"
 #include "detail/validate.h"
 #include "kernels/cuda_util.h"
+#include "kernels/graph_tail.h"
 #include "kernels/scratch.h"
 #include "vhx/cuda.h"
 
@@ -84,6 +89,12 @@ struct ImageDev {
            (static_cast<std::uint32_t>(px[2]) << 16);
   }
 };
+
+// The pixel a thread of a one-thread-per-pixel launch takes, in 64 bits
+// (grids are rounded up past P, which may be close to 2^32).
+__device__ __forceinline__ std::uint64_t pixel_index() {
+  return static_cast<std::uint64_t>(blockIdx.x) * blockDim.x + threadIdx.x;
+}
 
 __device__ __forceinline__ void split(const Geometry& g, unsigned p, unsigned* f, unsigned* r,
                                       unsigned* c) {
@@ -218,13 +229,15 @@ struct OutDev {
 };
 
 // A warp per segment: pos[p] for every pixel of the segment (and pos[P] =
-// the total), the segment's nodes into the compact arrays, every pixel's
-// sanitised value into the output (in place, after its warp read it).
-// `off` = the scanned segment counts, or null: the block sums cnt[0 .. its
-// first segment) itself.
+// the total), the segment's nodes into the compact arrays, and either every
+// pixel's owner set idle (owner, the per-pixel tail) or every pixel's
+// sanitised value in the output (out.base, the edge tail; in place, after
+// its warp read it). `off` = the scanned segment counts, or null: the block
+// sums cnt[0 .. its first segment) itself.
 __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg,
                               const unsigned* cnt, const unsigned* off, unsigned* pos,
-                              unsigned* node_pix, float* node_d, unsigned* node_rgb, OutDev out) {
+                              unsigned* node_pix, float* node_d, unsigned* node_rgb,
+                              unsigned long long* owner, OutDev out) {
   __shared__ unsigned part[kSegsPerBlock];
   const unsigned warp = threadIdx.x >> 5, lane = threadIdx.x & 31u;
   for (unsigned long long b = blockIdx.x; b * kSegsPerBlock < sg.count; b += gridDim.x) {
@@ -249,8 +262,8 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
       __syncthreads();  // part is reused by the next group of segments
     }
     if (s >= sg.count) continue;
-    base = place_segment(g, img, f, r, c0, v, lane, base, pos, node_pix, node_d, node_rgb, nullptr,
-                         out.row(f, r));
+    base = place_segment(g, img, f, r, c0, v, lane, base, pos, node_pix, node_d, node_rgb, owner,
+                         out.base != nullptr ? out.row(f, r) : nullptr);
     if (s == sg.count - 1 && lane == 0) pos[g.P] = base;
   }
 }
@@ -795,6 +808,84 @@ __global__ void raster_min(Geometry g, bool length2d, int kmax, const unsigned l
   } else {
     raster_edges<kGroup>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
   }
+}
+
+// The per-pixel tail's pass 2 (calls of up to kEdgeTailPixels pixels):
+// every pixel once. Input hints stay, owned pixels take their winning edge's
+// value, the rest is 0; a frame that did not fit keeps its sanitised input.
+__global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t out_pitch,
+                         std::size_t out_stride, const uint2* edges, const unsigned* node_pix,
+                         const float* node_d, const unsigned long long* sorted,
+                         const unsigned long long* owner, cuda::Outcome* oc,
+                         cuda::Outcome* publish) {
+  const std::uint64_t p64 = pixel_index();
+  const bool inside = p64 < g.P;
+  const unsigned p = inside ? static_cast<unsigned>(p64) : g.P - 1;
+  unsigned f = 0, r = 0, c = 0;
+  split(g, p, &f, &r, &c);
+  auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
+  bool filled = false;
+  if (inside) {
+    // The three loads are independent: issued together, a pixel waits one
+    // memory latency for them, not three in a row.
+    const float v = *in.at(f, r, c);
+    const std::int32_t code = fo[f].code;
+    const unsigned long long w = owner[p];
+    float o = 0.f;
+    if (is_hint(v)) {
+      o = v;
+    } else if (code == 0) {
+      if (w != kIdle) {
+        const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
+        o = value_at(edge_geometry(g, edges[e], node_pix, node_d), r, c);
+        filled = true;
+      }
+    }
+    *reinterpret_cast<float*>(out_base + f * out_stride + r * out_pitch +
+                              static_cast<std::size_t>(c) * sizeof(float)) = o;
+  }
+  // One pair of atomics per block when the block's pixels lie in one frame
+  // (a KITTI frame: 1,820 blocks, not 14,500 warps, adding to the same two
+  // words), else one per warp when the warp's pixels do.
+  auto* total = reinterpret_cast<unsigned long long*>(&oc->total.filled);
+  const unsigned filled_mask = __ballot_sync(0xffffffffu, filled);
+  const unsigned b0 = blockIdx.x * blockDim.x;  // < P: the grid is ceil(P / blockDim)
+  const unsigned b1 = static_cast<unsigned>(
+      min(static_cast<unsigned long long>(b0) + blockDim.x, static_cast<unsigned long long>(g.P)) -
+      1);
+  if (b0 / g.rc == b1 / g.rc) {  // block-uniform
+    __shared__ unsigned block_filled;
+    if (threadIdx.x == 0) block_filled = 0;
+    __syncthreads();
+    if ((threadIdx.x & 31u) == 0 && filled_mask != 0) atomicAdd(&block_filled, __popc(filled_mask));
+    __syncthreads();
+    if (threadIdx.x == 0 && block_filled != 0) {
+      const unsigned long long k = block_filled;
+      atomicAdd(reinterpret_cast<unsigned long long*>(&fo[b0 / g.rc].stats.filled), k);
+      atomicAdd(total, k);
+    }
+  } else if (__all_sync(0xffffffffu, f == __shfl_sync(0xffffffffu, f, 0))) {
+    if ((threadIdx.x & 31u) == 0 && filled_mask != 0) {
+      const unsigned long long k = static_cast<unsigned long long>(__popc(filled_mask));
+      atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled), k);
+      atomicAdd(total, k);
+    }
+  } else if (filled) {
+    atomicAdd(reinterpret_cast<unsigned long long*>(&fo[f].stats.filled), 1ull);
+    atomicAdd(total, 1ull);
+  }
+  // publish (the caller's outcome, where the stream can write it): the last
+  // block to finish (a ticket in frame 0's reserved word, which plan_frames
+  // zeroed) copies the outcome there, instead of a memcpy after the launch.
+  if (publish == nullptr) return;  // launch-uniform
+  __shared__ bool last;
+  __threadfence();  // this thread's counts before the block's ticket
+  __syncthreads();
+  if (threadIdx.x == 0) last = atomicAdd(&fo[0].reserved, 1u) == gridDim.x - 1;
+  __syncthreads();
+  if (!last) return;
+  __threadfence();
+  copy_outcome(oc, publish, static_cast<int>(g.frames));
 }
 
 // Whether the usable edges take more steps (at most kmax - 1 each) than a
@@ -1547,6 +1638,12 @@ Status fused_blocks(int device, int sms, int per_sm_cap, unsigned* blocks) {
   return Status::Ok();
 }
 
+// Up to this many finalize blocks (2 million pixels) the kernel writes the
+// caller's outcome itself.
+constexpr unsigned kPublishBlocks = 8192;
+
+std::atomic<std::uint64_t> edge_tail_pixels{kEdgeTailPixels};
+
 unsigned grid_for(unsigned long long items, int sms) {
   const unsigned long long want = (items + kBlock - 1) / kBlock;
   return static_cast<unsigned>(
@@ -1574,6 +1671,10 @@ Status write_empty_outcome(cuda::Outcome* oc, int frames, int kind, std::uint64_
                            std::uint64_t max_edges, cudaStream_t stream) {
   return launch("empty_outcome", empty_outcome, dim3(1), dim3(256), 0, stream, frames,
                 static_cast<std::int32_t>(kind), capacity, max_edges, oc);
+}
+
+void set_edge_tail_pixels(std::uint64_t pixels) noexcept {
+  edge_tail_pixels.store(pixels, std::memory_order_relaxed);
 }
 
 Status graph_scan_temp_bytes(std::uint64_t items, std::size_t* bytes) {
@@ -1690,14 +1791,17 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   if (!direct) {
     VHX_TRY(count_scan(CountSource{seg_cnt, nullptr, sg.count}, tile_sums, seg_off, sms, stream));
   }
-  const OutDev out_dev{reinterpret_cast<char*>(out.data), out.pitch, out.stride()};
+  // The tail (kernels/graph_tail.h): along the edges for large calls.
+  const bool edge_tail = g.P > edge_tail_pixels.load(std::memory_order_relaxed);
+  const OutDev out_dev{edge_tail ? reinterpret_cast<char*>(out.data) : nullptr, out.pitch,
+                       out.stride()};
   const unsigned scatter_grid = static_cast<unsigned>(
       std::min<unsigned long long>((sg.count + kSegsPerBlock - 1) / kSegsPerBlock, 0x7fffffffull));
   VHX_TRY(
       launch("scatter_nodes", scatter_nodes, dim3(scatter_grid), dim3(kBlock), 0, stream, g, in,
              img, sg, static_cast<const unsigned*>(seg_cnt),
              direct ? static_cast<const unsigned*>(nullptr) : static_cast<const unsigned*>(seg_off),
-             w.pos, w.node_pix, w.node_d, w.node_rgb, out_dev));
+             w.pos, w.node_pix, w.node_d, w.node_rgb, edge_tail ? nullptr : w.owner, out_dev));
   // 3. edges: count, scan, which frames fit, write
   const unsigned node_blocks = grid_for(32ull * g.P, sms);  // a warp per node
   VHX_TRY(launch("count_edges", count_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
@@ -1737,24 +1841,40 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   // The owners' grids take either every edge or every pixel (clear_owners).
   const unsigned owner_blocks = grid_for(
       std::max<unsigned long long>(g.P, kGroup * std::max<unsigned long long>(limit, 1)), sms);
-  VHX_TRY(launch("clear_owners", clear_owners, dim3(owner_blocks), dim3(kBlock), 0, stream, g,
-                 win.kmax, static_cast<const unsigned long long*>(w.usable),
-                 static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
-                 static_cast<const float*>(w.node_d), w.owner));
+  if (edge_tail) {
+    VHX_TRY(launch("clear_owners", clear_owners, dim3(owner_blocks), dim3(kBlock), 0, stream, g,
+                   win.kmax, static_cast<const unsigned long long*>(w.usable),
+                   static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
+                   static_cast<const float*>(w.node_d), w.owner));
+  }
   VHX_TRY(launch("raster_min", raster_min, dim3(edge_blocks), dim3(kBlock), 0, stream, g,
                  prm.length2d, win.kmax, static_cast<const unsigned long long*>(w.usable),
                  static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
                  static_cast<const float*>(w.node_d), static_cast<const unsigned*>(w.pos),
                  static_cast<const unsigned long long*>(keys), w.owner));
-  // 5. the pixels the edges won, then the outcome (resolve_owners' last
-  // block writes the caller's where the stream can write it, else it is
-  // copied).
-  cuda::Outcome* const publish = outcome_alias(outcome);
-  VHX_TRY(launch("resolve_owners", resolve_owners, dim3(owner_blocks), dim3(kBlock), 0, stream, g,
-                 prm.length2d, win.kmax, static_cast<const unsigned long long*>(w.usable),
+  // 5. the output and the outcome: resolve_owners' or finalize's last block
+  // writes the caller's outcome where the stream can write it and finalize's
+  // grid is small (a frame: each block takes a ticket on one word, which on
+  // a 256-frame batch's 466,000 blocks made the call 12% slower, H200,
+  // 2026-12-17); else it is copied.
+  if (edge_tail) {
+    cuda::Outcome* const publish = outcome_alias(outcome);
+    VHX_TRY(launch("resolve_owners", resolve_owners, dim3(owner_blocks), dim3(kBlock), 0, stream, g,
+                   prm.length2d, win.kmax, static_cast<const unsigned long long*>(w.usable),
+                   static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
+                   static_cast<const float*>(w.node_d),
+                   static_cast<const unsigned long long*>(keys),
+                   static_cast<const unsigned long long*>(w.owner), out_dev, w.outcome, publish));
+    return publish != nullptr ? Status::Ok() : publish_outcome(w, outcome, hints.frames, stream);
+  }
+  const unsigned pixel_blocks =
+      static_cast<unsigned>((static_cast<std::uint64_t>(g.P) + kBlock - 1) / kBlock);
+  cuda::Outcome* const publish = pixel_blocks <= kPublishBlocks ? outcome_alias(outcome) : nullptr;
+  VHX_TRY(launch("finalize", finalize, dim3(pixel_blocks), dim3(kBlock), 0, stream, g, in,
+                 reinterpret_cast<char*>(out.data), out.pitch, out.stride(),
                  static_cast<const uint2*>(w.edges), static_cast<const unsigned*>(w.node_pix),
                  static_cast<const float*>(w.node_d), static_cast<const unsigned long long*>(keys),
-                 static_cast<const unsigned long long*>(w.owner), out_dev, w.outcome, publish));
+                 static_cast<const unsigned long long*>(w.owner), w.outcome, publish));
   return publish != nullptr ? Status::Ok() : publish_outcome(w, outcome, hints.frames, stream);
 }
 

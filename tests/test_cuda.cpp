@@ -13,6 +13,7 @@
 #include <random>
 #include <thread>
 
+#include "kernels/graph_tail.h"
 #include "test_util.h"
 #include "vhx/cuda.h"
 #include "vhx/cuda_stereo.h"
@@ -213,48 +214,79 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream,
   }
 }
 
-// Runs body(pipeline) for both graph pipelines, each under a trace naming
-// it, and stops at the first fatal failure.
+// The staged pipeline's tail (kernels/graph_tail.h) for a scope: the edge
+// tail above `pixels` (0: always; kNoEdgeTail: never), the default after.
+constexpr std::uint64_t kNoEdgeTail = ~std::uint64_t{0};
+struct EdgeTailAbove {
+  explicit EdgeTailAbove(std::uint64_t pixels) { vhx::detail::set_edge_tail_pixels(pixels); }
+  ~EdgeTailAbove() { vhx::detail::set_edge_tail_pixels(vhx::detail::kEdgeTailPixels); }
+  EdgeTailAbove(const EdgeTailAbove&) = delete;
+  EdgeTailAbove& operator=(const EdgeTailAbove&) = delete;
+};
+
+// Runs body(pipeline) for every graph pipeline, the staged one with each of
+// its tails, each under a trace naming it, and stops at the first fatal
+// failure.
 template <class Body>
 void for_each_pipeline(Body body) {
-  for (vhx::cuda::GraphPipeline pipe :
-       {vhx::cuda::GraphPipeline::kStaged, vhx::cuda::GraphPipeline::kFused,
-        vhx::cuda::GraphPipeline::kFusedSparse}) {
-    SCOPED_TRACE(pipe == vhx::cuda::GraphPipeline::kFused         ? "fused"
-                 : pipe == vhx::cuda::GraphPipeline::kFusedSparse ? "fused, sparse"
-                                                                  : "staged");
+  for (int run = 0; run < 4; ++run) {
+    const vhx::cuda::GraphPipeline pipe = run < 2    ? vhx::cuda::GraphPipeline::kStaged
+                                          : run == 2 ? vhx::cuda::GraphPipeline::kFused
+                                                     : vhx::cuda::GraphPipeline::kFusedSparse;
+    SCOPED_TRACE(run == 0   ? "staged, per-pixel tail"
+                 : run == 1 ? "staged, edge tail"
+                 : run == 2 ? "fused"
+                            : "fused, sparse");
+    EdgeTailAbove tail(run == 1 ? 0 : kNoEdgeTail);
     body(pipe);
     if (testing::Test::HasFatalFailure()) return;
   }
 }
 
-TEST_F(CudaTest, GraphEqualsCpuOnRandomInputs) {
-  std::mt19937 rng(2024);
-  vhx::cuda::Workspace ws;  // one workspace for all: it grows as frames get bigger
-  for (const Case& c : random_cases(vhx_test::cases(400), 1)) {
-    check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
-    if (HasFatalFailure()) return;
+// Runs body() with each tail of the staged pipeline (which batches take).
+template <class Body>
+void for_each_tail(Body body) {
+  for (const std::uint64_t above : {kNoEdgeTail, std::uint64_t{0}}) {
+    SCOPED_TRACE(above == 0 ? "edge tail" : "per-pixel tail");
+    EdgeTailAbove tail(above);
+    body();
+    if (testing::Test::HasFatalFailure()) return;
   }
+}
+
+TEST_F(CudaTest, GraphEqualsCpuOnRandomInputs) {
+  for_each_tail([&] {
+    std::mt19937 rng(2024);
+    vhx::cuda::Workspace ws;  // one workspace for all: it grows as frames get bigger
+    for (const Case& c : random_cases(vhx_test::cases(400), 1)) {
+      check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
+      if (HasFatalFailure()) return;
+    }
+  });
 }
 
 TEST_F(CudaTest, ThrustSortedRanksGiveTheSameOutput) {
-  std::mt19937 rng(99);
-  vhx::cuda::Workspace ws;
-  for (const Case& c : random_cases(vhx_test::cases(120), 2)) {
-    check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kSort);
-    if (HasFatalFailure()) return;
-  }
+  for_each_tail([&] {
+    std::mt19937 rng(99);
+    vhx::cuda::Workspace ws;
+    for (const Case& c : random_cases(vhx_test::cases(120), 2)) {
+      check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kSort);
+      if (HasFatalFailure()) return;
+    }
+  });
 }
 
 TEST_F(CudaTest, DenseMapsAndLargeRadii) {
-  std::mt19937 rng(5);
-  vhx::cuda::Workspace ws;
-  for (const Case& c : {Case{64, 96, 1, 1.0, 3.f, 3, vhx::EdgeOrder::kLength3d, 0, 0},
-                        Case{40, 200, 2, 0.5, 40.f, 0, vhx::EdgeOrder::kLength2d, 1, 1},
-                        Case{120, 160, 1, 0.05, 60.f, 1, vhx::EdgeOrder::kLength3d, 2, 0}}) {
-    check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
-    if (HasFatalFailure()) return;
-  }
+  for_each_tail([&] {
+    std::mt19937 rng(5);
+    vhx::cuda::Workspace ws;
+    for (const Case& c : {Case{64, 96, 1, 1.0, 3.f, 3, vhx::EdgeOrder::kLength3d, 0, 0},
+                          Case{40, 200, 2, 0.5, 40.f, 0, vhx::EdgeOrder::kLength2d, 1, 1},
+                          Case{120, 160, 1, 0.05, 60.f, 1, vhx::EdgeOrder::kLength3d, 2, 0}}) {
+      check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
+      if (HasFatalFailure()) return;
+    }
+  });
 }
 
 // The node numbering and the edge-offset scan each have two paths: few row
@@ -520,6 +552,33 @@ TEST_F(CudaTest, InPlaceAndGrowingFrames) {
     const HintMap got = d.download(0);
     EXPECT_TRUE(vhx_test::SameBits(got.view(), want.view())) << size;
   }
+  // A batch in place, padded rows and frame gaps, a colour gate: the staged
+  // pipeline's edge tail writes the sanitised output where it read the input.
+  for_each_tail([&] {
+    const int rows = 33, cols = 70, frames = 3;
+    std::vector<HintMap> in;
+    std::vector<vhx::Image> img;
+    for (int f = 0; f < frames; ++f) {
+      in.push_back(vhx_test::random_hints(rng, rows, cols, f == 1 ? 0.4 : 0.05));
+      img.push_back(vhx_test::random_image(rng, rows, cols, 3));
+    }
+    GraphOptions o;
+    o.radius = 9.f;
+    DevMaps d(rows, cols, frames, 2, 3);
+    for (int f = 0; f < frames; ++f) d.upload(f, in[f]);
+    DevImage d_img(img, 7);
+    ASSERT_TRUE(vhx::cuda::graph_expand(ws, d.view(), &d_img.view, d.view(), o, stream_).ok());
+    CUDA_OK(cudaStreamSynchronize(stream_));
+    ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
+    for (int f = 0; f < frames; ++f) {
+      HintMap want(rows, cols);
+      ExpandStats st;
+      const vhx::ImageView iv = img[f].view();
+      ASSERT_TRUE(vhx::graph_expand(in[f].view(), &iv, want.view(), o, &st).ok());
+      EXPECT_TRUE(vhx_test::SameBits(d.download(f).view(), want.view())) << "frame " << f;
+      EXPECT_EQ(ws.stats(f), st) << "frame " << f;
+    }
+  });
 }
 
 // Host views packed in pinned memory (vhx::PinnedHostMemory) go straight to
@@ -637,23 +696,27 @@ TEST_F(CudaTest, PinnedHostViewsAreCopiedDirectlyAndEqualTheCpu) {
   EXPECT_TRUE(moved.pin(in.data(), 64).ok());  // pinnable again
 }
 
-TEST_F(CudaTest, EmptyAndHintFreeFrames) {
+static void empty_and_hint_free_frames(cudaStream_t stream) {
   vhx::cuda::Workspace ws;
   HintMap none(7, 9);
   DevMaps d(7, 9, 2, 1, 1), o(7, 9, 2, 0, 0);
   d.upload(0, none);
   d.upload(1, none);
   ASSERT_TRUE(
-      vhx::cuda::graph_expand(ws, d.view(), nullptr, o.view(), GraphOptions{}, stream_).ok());
-  ASSERT_TRUE(vhx::cuda::linear_expand(ws, d.view(), o.view(), LinearOptions{}, stream_).ok());
-  CUDA_OK(cudaStreamSynchronize(stream_));
+      vhx::cuda::graph_expand(ws, d.view(), nullptr, o.view(), GraphOptions{}, stream).ok());
+  ASSERT_TRUE(vhx::cuda::linear_expand(ws, d.view(), o.view(), LinearOptions{}, stream).ok());
+  CUDA_OK(cudaStreamSynchronize(stream));
   EXPECT_EQ(ws.stats(), (ExpandStats{0, 0, 0}));
   const HintMap frame1 = o.download(1);
   for (float v : frame1.values()) EXPECT_EQ(v, 0.f);
   vhx::HintMapView zero{nullptr, 0, 0, 0};
-  ASSERT_TRUE(vhx::cuda::graph_expand(ws, zero, nullptr, zero, GraphOptions{}, stream_).ok());
-  CUDA_OK(cudaStreamSynchronize(stream_));
+  ASSERT_TRUE(vhx::cuda::graph_expand(ws, zero, nullptr, zero, GraphOptions{}, stream).ok());
+  CUDA_OK(cudaStreamSynchronize(stream));
   EXPECT_TRUE(ws.result().ok());
+}
+
+TEST_F(CudaTest, EmptyAndHintFreeFrames) {
+  for_each_tail([&] { empty_and_hint_free_frames(stream_); });
 }
 
 // ---- linear expansion ------------------------------------------------------------
@@ -1079,38 +1142,40 @@ TEST_F(CudaTest, TheChainCannotSwallowAnOverflowEvenInAReplayedGraph) {
 
 // Frames that fit are expanded even when a later frame of the batch does not.
 TEST_F(CudaTest, FramesBeforeTheOverflowAreExpanded) {
-  const int rows = 40, cols = 50;
-  std::mt19937 rng(77);
-  std::vector<HintMap> in{vhx_test::random_hints(rng, rows, cols, 0.02),
-                          vhx_test::random_hints(rng, rows, cols, 0.6),
-                          vhx_test::random_hints(rng, rows, cols, 0.02)};
-  std::vector<ExpandStats> st(3);
-  std::vector<HintMap> want;
-  for (int f = 0; f < 3; ++f) {
-    want.emplace_back(rows, cols);
+  for_each_tail([&] {
+    const int rows = 40, cols = 50;
+    std::mt19937 rng(77);
+    std::vector<HintMap> in{vhx_test::random_hints(rng, rows, cols, 0.02),
+                            vhx_test::random_hints(rng, rows, cols, 0.6),
+                            vhx_test::random_hints(rng, rows, cols, 0.02)};
+    std::vector<ExpandStats> st(3);
+    std::vector<HintMap> want;
+    for (int f = 0; f < 3; ++f) {
+      want.emplace_back(rows, cols);
+      ASSERT_TRUE(
+          vhx::graph_expand(in[f].view(), nullptr, want[f].view(), GraphOptions{}, &st[f]).ok());
+    }
+    vhx::cuda::Workspace ws;
+    ASSERT_TRUE(ws.reserve(rows, cols, 3, st[0].edges + st[1].edges / 2).ok());
+    DevMaps d_in(rows, cols, 3, 0, 0), d_out(rows, cols, 3, 0, 0);
+    for (int f = 0; f < 3; ++f) d_in.upload(f, in[f]);
     ASSERT_TRUE(
-        vhx::graph_expand(in[f].view(), nullptr, want[f].view(), GraphOptions{}, &st[f]).ok());
-  }
-  vhx::cuda::Workspace ws;
-  ASSERT_TRUE(ws.reserve(rows, cols, 3, st[0].edges + st[1].edges / 2).ok());
-  DevMaps d_in(rows, cols, 3, 0, 0), d_out(rows, cols, 3, 0, 0);
-  for (int f = 0; f < 3; ++f) d_in.upload(f, in[f]);
-  ASSERT_TRUE(
-      vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_)
-          .ok());
-  CUDA_OK(cudaStreamSynchronize(stream_));
-  const vhx::cuda::Outcome& oc = ws.graph_outcome();
-  EXPECT_EQ(oc.frames_failed, 2u);
-  EXPECT_EQ(oc.edges_needed, st[0].edges + st[1].edges + st[2].edges);
-  EXPECT_EQ(oc.frame(0).code, 0);
-  EXPECT_EQ(oc.frame(1).code, static_cast<int>(vhx::Code::kCapacityExceeded));
-  EXPECT_EQ(oc.frame(2).code, static_cast<int>(vhx::Code::kCapacityExceeded));
-  EXPECT_EQ(oc.frame(0).stats, st[0]);
-  EXPECT_EQ(oc.frame(1).stats.edges, st[1].edges);
-  EXPECT_EQ(oc.frame(1).stats.filled, 0u);
-  EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), want[0].view()));
-  EXPECT_TRUE(vhx_test::SameBits(d_out.download(1).view(), sanitized(in[1]).view()));
-  EXPECT_TRUE(vhx_test::SameBits(d_out.download(2).view(), sanitized(in[2]).view()));
+        vhx::cuda::graph_expand(ws, d_in.view(), nullptr, d_out.view(), GraphOptions{}, stream_)
+            .ok());
+    CUDA_OK(cudaStreamSynchronize(stream_));
+    const vhx::cuda::Outcome& oc = ws.graph_outcome();
+    EXPECT_EQ(oc.frames_failed, 2u);
+    EXPECT_EQ(oc.edges_needed, st[0].edges + st[1].edges + st[2].edges);
+    EXPECT_EQ(oc.frame(0).code, 0);
+    EXPECT_EQ(oc.frame(1).code, static_cast<int>(vhx::Code::kCapacityExceeded));
+    EXPECT_EQ(oc.frame(2).code, static_cast<int>(vhx::Code::kCapacityExceeded));
+    EXPECT_EQ(oc.frame(0).stats, st[0]);
+    EXPECT_EQ(oc.frame(1).stats.edges, st[1].edges);
+    EXPECT_EQ(oc.frame(1).stats.filled, 0u);
+    EXPECT_TRUE(vhx_test::SameBits(d_out.download(0).view(), want[0].view()));
+    EXPECT_TRUE(vhx_test::SameBits(d_out.download(1).view(), sanitized(in[1]).view()));
+    EXPECT_TRUE(vhx_test::SameBits(d_out.download(2).view(), sanitized(in[2]).view()));
+  });
 }
 
 // An error the application left pending is neither cleared nor taken for

@@ -1,0 +1,28 @@
+// The staged graph pipeline's two tails (kernels/graph_expand.cu), chosen
+// by the call's pixels:
+//  - per pixel, up to kEdgeTailPixels: scatter_nodes sets every owner idle
+//    and finalize makes one pass over every pixel (36 bytes of traffic a
+//    pixel, one launch fewer);
+//  - along the edges, above: scatter_nodes writes the sanitised output,
+//    clear_owners and resolve_owners touch only the pixels the edges cross
+//    (by pixels where the edges' steps outnumber a quarter of the pixels),
+//    16 bytes a pixel on sparse frames.
+// Both give the same bits. Measured on an H100 (bench/README.md,
+// twenty-seventh session): the edge tail took a 256-frame batch of VIO-like
+// KITTI frames from 2354 to 1451 us and made single frames 3-6 us slower
+// (its extra launch), so it starts at about two KITTI frames.
+#pragma once
+
+#include <cstdint>
+
+namespace vhx {
+namespace detail {
+
+inline constexpr std::uint64_t kEdgeTailPixels = std::uint64_t{1} << 20;
+
+// For the tests: the staged pipeline takes the edge tail above `pixels`
+// (kEdgeTailPixels by default; 0: always; UINT64_MAX: never).
+void set_edge_tail_pixels(std::uint64_t pixels) noexcept;
+
+}  // namespace detail
+}  // namespace vhx
