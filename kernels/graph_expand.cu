@@ -127,16 +127,32 @@ struct Segments {
   unsigned long long count;  // frames * rows * per_row
 };
 
-// The values of segment s (0 beyond the row), lane-strided.
-__device__ __forceinline__ void load_segment(const Geometry& g, const PlaneDev& in,
-                                             const Segments& sg, unsigned long long s,
-                                             unsigned lane, unsigned* f, unsigned* r, unsigned* c0,
-                                             float (&v)[kPerLane]) {
+// A pitched float plane stack in device memory, written.
+struct OutDev {
+  char* base;
+  std::size_t pitch, stride;
+  __device__ float* row(unsigned f, unsigned r) const {
+    return reinterpret_cast<float*>(base + f * stride + r * pitch);
+  }
+};
+
+// Where segment s lies: frame, row, first column.
+__device__ __forceinline__ void segment_at(const Geometry& g, const Segments& sg,
+                                           unsigned long long s, unsigned* f, unsigned* r,
+                                           unsigned* c0) {
   const unsigned long long line = s / sg.per_row;
   const unsigned j = static_cast<unsigned>(s - line * sg.per_row);
   *f = static_cast<unsigned>(line / static_cast<unsigned>(g.rows));
   *r = static_cast<unsigned>(line - static_cast<unsigned long long>(*f) * g.rows);
   *c0 = j * kSegCols;
+}
+
+// The values of segment s (0 beyond the row), lane-strided.
+__device__ __forceinline__ void load_segment(const Geometry& g, const PlaneDev& in,
+                                             const Segments& sg, unsigned long long s,
+                                             unsigned lane, unsigned* f, unsigned* r, unsigned* c0,
+                                             float (&v)[kPerLane]) {
+  segment_at(g, sg, s, f, r, c0);
   const float* row = in.at(*f, *r, 0);
 #pragma unroll
   for (unsigned k = 0; k < kPerLane; ++k) {
@@ -145,8 +161,14 @@ __device__ __forceinline__ void load_segment(const Geometry& g, const PlaneDev& 
   }
 }
 
-// cnt[s] = the hints of segment s; cnt[count] = 0 (the scan's total).
-__global__ void segment_counts(Geometry g, PlaneDev in, Segments sg, unsigned* cnt) {
+// cnt[s] = the hints of segment s; cnt[count] = 0 (the scan's total). The
+// edge tail also passes out.base: every pixel's sanitised value into the
+// output (in place, after its warp read it), and mask where it fits: the
+// segment's hints as kPerLane words (word k: columns c0 + 32k .. + 31), so
+// that scatter_nodes reads those words and the hints' values, not every
+// value again.
+__global__ void segment_counts(Geometry g, PlaneDev in, Segments sg, unsigned* cnt, OutDev out,
+                               unsigned* mask) {
   const unsigned lane = threadIdx.x & 31u;
   const unsigned long long warps = (static_cast<unsigned long long>(gridDim.x) * blockDim.x) >> 5;
   for (unsigned long long s =
@@ -155,13 +177,45 @@ __global__ void segment_counts(Geometry g, PlaneDev in, Segments sg, unsigned* c
     unsigned f, r, c0;
     float v[kPerLane];
     load_segment(g, in, sg, s, lane, &f, &r, &c0, v);
-    unsigned k = 0;
+    unsigned k = 0, word = 0;
 #pragma unroll
-    for (unsigned i = 0; i < kPerLane; ++i) k += is_hint(v[i]) ? 1u : 0u;
+    for (unsigned i = 0; i < kPerLane; ++i) {
+      const bool h = is_hint(v[i]);
+      k += h ? 1u : 0u;
+      if (mask != nullptr) {  // launch-uniform
+        const unsigned bits = __ballot_sync(0xffffffffu, h);
+        if (lane == i) word = bits;
+      }
+    }
+    if (out.base != nullptr) {
+      float* const row = out.row(f, r);
+#pragma unroll
+      for (unsigned i = 0; i < kPerLane; ++i) {
+        const unsigned c = c0 + i * 32 + lane;
+        if (c < static_cast<unsigned>(g.cols)) row[c] = is_hint(v[i]) ? v[i] : 0.f;
+      }
+    }
+    if (mask != nullptr && lane < kPerLane) mask[s * kPerLane + lane] = word;
     k = warp_sum(k);
     if (lane == 0) cnt[s] = k;
   }
   if (blockIdx.x == 0 && threadIdx.x == 0) cnt[sg.count] = 0;
+}
+
+// Segment s's values where segment_counts' mask has hints (0 elsewhere),
+// lane-strided as load_segment: the same hints, the same values.
+__device__ __forceinline__ void load_hints(const Geometry& g, const PlaneDev& in,
+                                           const Segments& sg, const unsigned* mask,
+                                           unsigned long long s, unsigned lane, unsigned* f,
+                                           unsigned* r, unsigned* c0, float (&v)[kPerLane]) {
+  segment_at(g, sg, s, f, r, c0);
+  const unsigned word = lane < kPerLane ? mask[s * kPerLane + lane] : 0u;
+  const float* row = in.at(*f, *r, 0);
+#pragma unroll
+  for (unsigned k = 0; k < kPerLane; ++k) {
+    const unsigned bits = __shfl_sync(0xffffffffu, word, k);
+    v[k] = (bits >> lane) & 1u ? row[*c0 + k * 32 + lane] : 0.f;
+  }
 }
 
 // Segment (f, r, c0), values v, by its warp: every pixel's owner idle and
@@ -219,25 +273,16 @@ __device__ __forceinline__ unsigned place_segment(const Geometry& g, const Image
   return base;
 }
 
-// A pitched float plane stack in device memory, written.
-struct OutDev {
-  char* base;
-  std::size_t pitch, stride;
-  __device__ float* row(unsigned f, unsigned r) const {
-    return reinterpret_cast<float*>(base + f * stride + r * pitch);
-  }
-};
-
 // A warp per segment: pos[p] for every pixel of the segment (and pos[P] =
-// the total), the segment's nodes into the compact arrays, and either every
-// pixel's owner set idle (owner, the per-pixel tail) or every pixel's
-// sanitised value in the output (out.base, the edge tail; in place, after
-// its warp read it). `off` = the scanned segment counts, or null: the block
-// sums cnt[0 .. its first segment) itself.
+// the total), the segment's nodes into the compact arrays and, with owner
+// (the per-pixel tail), every pixel's owner set idle. With mask (the edge
+// tail, segment_counts' hint words) it reads only the hints' values. `off`
+// = the scanned segment counts, or null: the block sums cnt[0 .. its first
+// segment) itself.
 __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg,
                               const unsigned* cnt, const unsigned* off, unsigned* pos,
                               unsigned* node_pix, float* node_d, unsigned* node_rgb,
-                              unsigned long long* owner, OutDev out) {
+                              unsigned long long* owner, const unsigned* mask) {
   __shared__ unsigned part[kSegsPerBlock];
   const unsigned warp = threadIdx.x >> 5, lane = threadIdx.x & 31u;
   for (unsigned long long b = blockIdx.x; b * kSegsPerBlock < sg.count; b += gridDim.x) {
@@ -247,7 +292,13 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
     // sums the counts before it.
     unsigned f = 0, r = 0, c0 = 0;
     float v[kPerLane];
-    if (s < sg.count) load_segment(g, in, sg, s, lane, &f, &r, &c0, v);
+    if (s < sg.count) {
+      if (mask != nullptr) {
+        load_hints(g, in, sg, mask, s, lane, &f, &r, &c0, v);
+      } else {
+        load_segment(g, in, sg, s, lane, &f, &r, &c0, v);
+      }
+    }
     unsigned base = 0;
     if (off != nullptr) {
       if (s < sg.count) base = off[s];
@@ -263,7 +314,7 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
     }
     if (s >= sg.count) continue;
     base = place_segment(g, img, f, r, c0, v, lane, base, pos, node_pix, node_d, node_rgb, owner,
-                         out.base != nullptr ? out.row(f, r) : nullptr);
+                         nullptr);
     if (s == sg.count - 1 && lane == 0) pos[g.P] = base;
   }
 }
@@ -1784,24 +1835,30 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   // 3: 2 * (count + 1) <= 2 * (P + 1) unsigned.
   unsigned* seg_cnt = reinterpret_cast<unsigned*>(w.eoff);
   unsigned* seg_off = seg_cnt + sg.count + 1;
+  // The tail (kernels/graph_tail.h): along the edges for large calls. Its
+  // segment_counts writes the sanitised output and, in the owners (unused
+  // until clear_owners) where they hold them, the hint words.
+  const bool edge_tail = g.P > edge_tail_pixels.load(std::memory_order_relaxed);
+  const OutDev out_dev{edge_tail ? reinterpret_cast<char*>(out.data) : nullptr, out.pitch,
+                       out.stride()};
+  unsigned* const seg_mask = edge_tail && kPerLane * sg.count <= 2ull * g.P
+                                 ? reinterpret_cast<unsigned*>(w.owner)
+                                 : nullptr;
   VHX_TRY(launch("segment_counts", segment_counts, dim3(grid_for(32ull * sg.count, sms)),
-                 dim3(kBlock), 0, stream, g, in, sg, seg_cnt));
+                 dim3(kBlock), 0, stream, g, in, sg, seg_cnt, out_dev, seg_mask));
   const bool direct = sg.count <= kDirectSegs;
   unsigned long long* tile_sums = static_cast<unsigned long long*>(w.scan_temp);
   if (!direct) {
     VHX_TRY(count_scan(CountSource{seg_cnt, nullptr, sg.count}, tile_sums, seg_off, sms, stream));
   }
-  // The tail (kernels/graph_tail.h): along the edges for large calls.
-  const bool edge_tail = g.P > edge_tail_pixels.load(std::memory_order_relaxed);
-  const OutDev out_dev{edge_tail ? reinterpret_cast<char*>(out.data) : nullptr, out.pitch,
-                       out.stride()};
   const unsigned scatter_grid = static_cast<unsigned>(
       std::min<unsigned long long>((sg.count + kSegsPerBlock - 1) / kSegsPerBlock, 0x7fffffffull));
   VHX_TRY(
       launch("scatter_nodes", scatter_nodes, dim3(scatter_grid), dim3(kBlock), 0, stream, g, in,
              img, sg, static_cast<const unsigned*>(seg_cnt),
              direct ? static_cast<const unsigned*>(nullptr) : static_cast<const unsigned*>(seg_off),
-             w.pos, w.node_pix, w.node_d, w.node_rgb, edge_tail ? nullptr : w.owner, out_dev));
+             w.pos, w.node_pix, w.node_d, w.node_rgb, edge_tail ? nullptr : w.owner,
+             static_cast<const unsigned*>(seg_mask)));
   // 3. edges: count, scan, which frames fit, write
   const unsigned node_blocks = grid_for(32ull * g.P, sms);  // a warp per node
   VHX_TRY(launch("count_edges", count_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
