@@ -7,10 +7,12 @@
 //     index: the nodes of row r between columns a and b are numbers
 //     pos[r*cols + a] .. pos[r*cols + b + 1] - 1, a uniform grid over the
 //     image plane with one cell per pixel, each cell's node found in O(1)
-//     (a collision-free spatial hash of the nodes).
+//     (a collision-free spatial hash of the nodes). The edge tail's counts
+//     also write every pixel's sanitised input to the output and each
+//     segment's hints as bit words.
 //  2. scatter the nodes (pixel, disparity, colour) into compact arrays, and
-//     set every pixel's owner to idle (the per-pixel tail) or write every
-//     pixel's sanitised input to the output (the edge tail).
+//     (the per-pixel tail) set every pixel's owner to idle; the edge tail
+//     reads only the hints' values, where the bit words say.
 //  3. count, per node i, the pairs (i, j > i) within the radius window that
 //     pass the spec's exact test; exclusive scan = edge positions in (i, j)
 //     order; decide which frames fit the edge limit (a prefix of the
@@ -24,11 +26,11 @@
 //     value, else 0; a frame that did not fit gets its sanitised input. The
 //     edge tail: every pixel an edge won gets that edge's value, found along
 //     the edges again (or, as in 4, by pixels); the rest keeps the sanitised
-//     input of 2. The outcome is written to the caller's memory last.
+//     input of 1. The outcome is written to the caller's memory last.
 // The tails (kernels/graph_tail.h) give the same bits; calls of up to
 // kEdgeTailPixels pixels take the per-pixel one (a launch fewer), larger
-// ones the edge tail: 16 bytes of pixel traffic a pixel on sparse frames
-// against 36, which bounds a batch of VIO frames.
+// ones the edge tail: about 12 bytes of pixel traffic a pixel on sparse
+// frames against 36, which bounds a batch of VIO frames.
 // The scans are vhx's own (one block for small inputs, three launches for
 // large ones), not CUB's: CUB's error checks call cudaGetLastError, which
 // would clear an error the application left pending. Only RankMode::kSort

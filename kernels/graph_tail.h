@@ -3,14 +3,16 @@
 //  - per pixel, up to kEdgeTailPixels: scatter_nodes sets every owner idle
 //    and finalize makes one pass over every pixel (36 bytes of traffic a
 //    pixel, one launch fewer);
-//  - along the edges, above: scatter_nodes writes the sanitised output,
-//    clear_owners and resolve_owners touch only the pixels the edges cross
-//    (by pixels where the edges' steps outnumber a quarter of the pixels),
-//    16 bytes a pixel on sparse frames.
+//  - along the edges, above: segment_counts writes the sanitised output
+//    (and the segments' hint words, which scatter_nodes reads instead of
+//    every value), clear_owners and resolve_owners touch only the pixels
+//    the edges cross (by pixels where the edges' steps outnumber a quarter
+//    of the pixels): about 12 bytes a pixel on sparse frames.
 // Both give the same bits. Measured on an H100 (bench/README.md,
-// twenty-seventh session): the edge tail took a 256-frame batch of VIO-like
-// KITTI frames from 2354 to 1451 us and made single frames 3-6 us slower
-// (its extra launch), so it starts at about two KITTI frames.
+// twenty-seventh session): the edge tail (with segment_counts' hint words)
+// took a 256-frame batch of VIO-like KITTI frames from 2343 to 1357 us and
+// made single frames 3-6 us slower (its extra launch), so it starts at
+// about two KITTI frames.
 #pragma once
 
 #include <cstdint>

@@ -67,8 +67,11 @@ enum class RankMode {
 
 // How graph_expand runs a call.
 enum class GraphPipeline {
-  // Seven ordinary launches (more for large calls), every frame of a batch
-  // in the same launches.
+  // Seven ordinary launches (eight above 2^20 pixels a call, more for
+  // large calls), every frame of a batch in the same launches. Above 2^20
+  // pixels the owners are cleared and resolved along the edges, not over
+  // every pixel: a 256-frame batch of VIO-like KITTI frames took 1.36 ms
+  // on an H100 against 2.34 before (bench/README.md).
   kStaged,
   // A call of one frame with RankMode::kKey runs in one cooperative launch
   // (cudaLaunchCooperativeKernel: all its blocks resident at once, up to
