@@ -321,6 +321,40 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
   }
 }
 
+struct EdgeGeom {
+  int ra, ca, dr, dc, n;
+  unsigned fbase;  // first pixel of the frame
+  float da, dd;
+};
+
+__device__ __forceinline__ EdgeGeom edge_geometry(const Geometry& g, const uint2 ij,
+                                                  const unsigned* node_pix, const float* node_d) {
+  unsigned f, ra, ca, fb, rb, cb;
+  split(g, node_pix[ij.x], &f, &ra, &ca);
+  split(g, node_pix[ij.y], &fb, &rb, &cb);
+  EdgeGeom e;
+  e.ra = static_cast<int>(ra);
+  e.ca = static_cast<int>(ca);
+  e.dr = static_cast<int>(rb) - e.ra;
+  e.dc = static_cast<int>(cb) - e.ca;
+  e.n = max(abs(e.dr), abs(e.dc));
+  e.fbase = f * g.rc;
+  e.da = node_d[ij.x];
+  e.dd = fsub(node_d[ij.y], e.da);
+  return e;
+}
+
+// Whether the usable edges take more steps (at most kmax - 1 each) than a
+// quarter of the pixels (LiDAR-like frames): then the owners are cleared
+// and resolved by pixels, where walking every edge again would cost more
+// than a pass over the frames; else along the edges. Grid-uniform, from
+// the same total in every kernel that asks.
+__device__ __forceinline__ bool owners_by_pixels(const Geometry& g, int kmax,
+                                                 unsigned long long edges) {
+  const unsigned long long steps = edges * static_cast<unsigned long long>(kmax > 1 ? kmax - 1 : 1);
+  return steps > g.P / 4;
+}
+
 // One node's view of the radius query: where it is and what the exact test
 // needs to know about it.
 struct Query {
@@ -462,17 +496,85 @@ __device__ __forceinline__ void write_node_edges(const Geometry& g, const EdgePa
   }
 }
 
+// Where the window rows' edges of each node start (32 words a round of 32
+// rows a node), kept past eoff's nodes + 1 words where they fit: then a
+// node's edges are written in one walk of its window, not two.
+__device__ __forceinline__ unsigned long long row_words(const Window& w) {
+  return 32ull * static_cast<unsigned>((w.kmax + 32) / 32);
+}
+__device__ __forceinline__ bool rows_fit(const Geometry& g, const Window& w, unsigned nodes) {
+  return static_cast<unsigned long long>(nodes) * row_words(w) <=
+         2ull * (static_cast<unsigned long long>(g.P) - nodes);
+}
+// The staged pipeline keeps them only where the nodes are dense enough for
+// most window rows to hold edges (nodes * 10 * kmax > pixels: LiDAR-like
+// frames): on sparse ones (VIO), write_node_edges' second walk visits only
+// the few rows with edges.
+__device__ __forceinline__ bool keep_rows(const Geometry& g, const Window& w, unsigned nodes) {
+  const unsigned long long k = static_cast<unsigned long long>(w.kmax > 1 ? w.kmax : 1);
+  return rows_fit(g, w, nodes) && static_cast<unsigned long long>(nodes) * 10ull * k > g.P;
+}
+
+// Node t's edge count (every lane gets it), and where each of its window
+// rows' edges start among them, into row_off[round * 32 + lane] (the rows
+// dr = round * 32 + lane <= last).
+__device__ __forceinline__ unsigned count_node_rows(const Geometry& g, const EdgeParams& prm,
+                                                    const Window& w, const unsigned* pos,
+                                                    const unsigned* node_pix, const float* node_d,
+                                                    const unsigned* node_rgb, unsigned t,
+                                                    unsigned lane, unsigned* row_off) {
+  const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
+  const int last = last_row(g, w, q);
+  unsigned run = 0;
+  for (int d0 = 0; d0 <= last; d0 += 32) {
+    const int dr = d0 + static_cast<int>(lane);
+    const unsigned k = dr <= last ? row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
+                                              [](unsigned, const EdgeTest&) {})
+                                  : 0u;
+    const unsigned incl = warp_inclusive_scan(k, lane);
+    if (dr <= last) row_off[dr] = run + incl - k;
+    run += __shfl_sync(0xffffffffu, incl, 31);
+  }
+  return run;
+}
+
+// Node t's edges from position e0 on, one walk of its window (the rows'
+// starts from count_node_rows); keys as write_node_edges.
+__device__ __forceinline__ void write_node_rows(const Geometry& g, const EdgeParams& prm,
+                                                const Window& w, const unsigned* pos,
+                                                const unsigned* node_pix, const float* node_d,
+                                                const unsigned* node_rgb, unsigned t, unsigned lane,
+                                                unsigned long long e0, const unsigned* row_off,
+                                                uint2* edges, unsigned long long* keys) {
+  const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
+  const int last = last_row(g, w, q);
+  for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
+    unsigned long long e = e0 + __ldcg(row_off + dr);
+    row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
+              [&](unsigned j, const EdgeTest& te) {
+                edges[e] = make_uint2(t, j);
+                if (keys != nullptr)
+                  keys[e] = edge_key(te, static_cast<std::uint32_t>(e), prm.length2d);
+                ++e;
+              });
+  }
+}
+
 // One warp per node: lane l takes the window rows dr = l, l + 32, ...; the
 // node's count is the warp's sum. (One thread per node would walk up to
 // 2R + 1 rows of dependent loads alone.)
 __global__ void count_edges(Geometry g, EdgeParams prm, Window w, const unsigned* pos,
                             const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
-                            unsigned* cnt) {
+                            unsigned* cnt, unsigned long long* eoff) {
   const unsigned lane = threadIdx.x & 31u;
   const unsigned warps = (gridDim.x * blockDim.x) >> 5;
   const unsigned n = pos[g.P];
+  const bool keep = keep_rows(g, w, n);  // grid-uniform
+  unsigned* const rows_base = reinterpret_cast<unsigned*>(eoff + n + 1);
   for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
-    const unsigned k = node_edge_count(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane);
+    const unsigned k = keep ? count_node_rows(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane,
+                                              rows_base + t * row_words(w))
+                            : node_edge_count(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane);
     if (lane == 0) cnt[t] = k;
   }
 }
@@ -731,36 +833,20 @@ __global__ void write_edges(Geometry g, EdgeParams prm, Window w, const unsigned
   const unsigned lane = threadIdx.x & 31u;
   const unsigned warps = (gridDim.x * blockDim.x) >> 5;
   const unsigned n = pos[g.P];
+  const bool keep = keep_rows(g, w, n);  // as count_edges decided
+  const unsigned* const rows_base = reinterpret_cast<const unsigned*>(eoff + n + 1);
   for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
     const unsigned long long base = eoff[t];
     // Nodes are in frame order: from the first node whose edges start at or
     // past the limit on, no frame fits.
     if (base >= fit) break;
-    write_node_edges(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane, base, edges, keys);
+    if (keep) {
+      write_node_rows(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane, base,
+                      rows_base + t * row_words(w), edges, keys);
+    } else {
+      write_node_edges(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane, base, edges, keys);
+    }
   }
-}
-
-struct EdgeGeom {
-  int ra, ca, dr, dc, n;
-  unsigned fbase;  // first pixel of the frame
-  float da, dd;
-};
-
-__device__ __forceinline__ EdgeGeom edge_geometry(const Geometry& g, const uint2 ij,
-                                                  const unsigned* node_pix, const float* node_d) {
-  unsigned f, ra, ca, fb, rb, cb;
-  split(g, node_pix[ij.x], &f, &ra, &ca);
-  split(g, node_pix[ij.y], &fb, &rb, &cb);
-  EdgeGeom e;
-  e.ra = static_cast<int>(ra);
-  e.ca = static_cast<int>(ca);
-  e.dr = static_cast<int>(rb) - e.ra;
-  e.dc = static_cast<int>(cb) - e.ca;
-  e.n = max(abs(e.dr), abs(e.dc));
-  e.fbase = f * g.rc;
-  e.da = node_d[ij.x];
-  e.dd = fsub(node_d[ij.y], e.da);
-  return e;
 }
 
 // The value edge eg writes at pixel (r, c) of its digital line: its step m
@@ -939,17 +1025,6 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
   if (!last) return;
   __threadfence();
   copy_outcome(oc, publish, static_cast<int>(g.frames));
-}
-
-// Whether the usable edges take more steps (at most kmax - 1 each) than a
-// quarter of the pixels (LiDAR-like frames): then the owners are cleared
-// and resolved by pixels, where walking every edge again would cost more
-// than a pass over the frames; else along the edges. Grid-uniform, from
-// the same total in every kernel that asks.
-__device__ __forceinline__ bool owners_by_pixels(const Geometry& g, int kmax,
-                                                 unsigned long long edges) {
-  const unsigned long long steps = edges * static_cast<unsigned long long>(kmax > 1 ? kmax - 1 : 1);
-  return steps > g.P / 4;
 }
 
 // Before raster_min: idle owners wherever an edge can write (every pixel,
@@ -1278,39 +1353,6 @@ __device__ __forceinline__ void write_frame_outcome(cuda::Outcome* o, unsigned l
   o->total.filled = filled;
 }
 
-// Stage C with the rows kept: node t's edge count (every lane gets it),
-// and where each of its window rows' edges start among them, into
-// row_off[round * 32 + lane] (the rows dr = round * 32 + lane <= last).
-__device__ __forceinline__ unsigned count_node_rows(const FusedArgs& a, unsigned t, unsigned lane,
-                                                    unsigned* row_off) {
-  const Query q = load_query(a.g, a.prm, t, a.node_pix, a.node_d, a.node_rgb);
-  const int last = last_row(a.g, a.w, q);
-  unsigned run = 0;
-  for (int d0 = 0; d0 <= last; d0 += 32) {
-    const int dr = d0 + static_cast<int>(lane);
-    const unsigned k = dr <= last ? row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
-                                              a.node_rgb, q, dr, [](unsigned, const EdgeTest&) {})
-                                  : 0u;
-    const unsigned incl = warp_inclusive_scan(k, lane);
-    if (dr <= last) row_off[dr] = run + incl - k;
-    run += __shfl_sync(0xffffffffu, incl, 31);
-  }
-  return run;
-}
-
-// Stage D with the rows kept: node t's edges from position e0 on, one walk
-// of its window (the rows' starts from count_node_rows).
-__device__ __forceinline__ void write_node_rows(const FusedArgs& a, unsigned t, unsigned lane,
-                                                unsigned long long e0, const unsigned* row_off) {
-  const Query q = load_query(a.g, a.prm, t, a.node_pix, a.node_d, a.node_rgb);
-  const int last = last_row(a.g, a.w, q);
-  for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
-    unsigned long long e = e0 + __ldcg(row_off + dr);
-    row_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, q, dr,
-              [&](unsigned j, const EdgeTest&) { a.edges[e++] = make_uint2(t, j); });
-  }
-}
-
 // ---- VIO frames: each block draws its own edges ---------------------------
 // Where every block has a node a warp at most and the windows at most 32
 // rows (grid-uniform: kmax <= 31 and nodes <= 16 a block; a VIO frame's few
@@ -1545,16 +1587,16 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
       }
     }
   } else {
-    // Where the window rows' edges start, kept for stage D (32 words a round
-    // of 32 rows a node) in eoff past its nodes + 1 words, where they fit
-    // (grid-uniform): then stage D walks each window once, not twice.
-    const unsigned long long row_words = 32ull * static_cast<unsigned>((a.w.kmax + 32) / 32);
-    const bool keep_rows = static_cast<unsigned long long>(nodes) * row_words <=
-                           2ull * (static_cast<unsigned long long>(a.g.P) - nodes);
+    // Where the window rows' edges start, kept for stage D where they fit
+    // (rows_fit, grid-uniform): then stage D walks each window once, not
+    // twice.
+    const unsigned long long rw = row_words(a.w);
+    const bool keep_rows = rows_fit(a.g, a.w, nodes);
     unsigned* const rows_base = reinterpret_cast<unsigned*>(a.eoff + nodes + 1);
     unsigned long long mine = 0;
     for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
-      const unsigned kc = keep_rows ? count_node_rows(a, t, lane, rows_base + t * row_words)
+      const unsigned kc = keep_rows ? count_node_rows(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
+                                                      a.node_rgb, t, lane, rows_base + t * rw)
                                     : node_edge_count(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
                                                       a.node_rgb, t, lane);
       if (lane == 0) {
@@ -1583,7 +1625,8 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
       __syncthreads();  // the block's offsets, for its warps
       for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
         if (keep_rows) {
-          write_node_rows(a, t, lane, a.eoff[t], rows_base + t * row_words);
+          write_node_rows(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane,
+                          a.eoff[t], rows_base + t * rw, a.edges, nullptr);
         } else {
           write_node_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane,
                            a.eoff[t], a.edges, nullptr);
@@ -1864,7 +1907,7 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   // 3. edges: count, scan, which frames fit, write
   const unsigned node_blocks = grid_for(32ull * g.P, sms);  // a warp per node
   VHX_TRY(launch("count_edges", count_edges, dim3(node_blocks), dim3(kBlock), 0, stream, g, prm,
-                 win, w.pos, w.node_pix, w.node_d, w.node_rgb, w.cnt));
+                 win, w.pos, w.node_pix, w.node_d, w.node_rgb, w.cnt, w.eoff));
   // Few pixels: plan_frames scans the node counts in its one block; many:
   // count_scan scans them, over the nodes only (their number, pos[P], is
   // known only on the device; the grids are sized for every pixel a node).
