@@ -268,7 +268,11 @@ std::uint64_t find_edges_kdtree(const std::vector<NodeRef>& nodes, const EdgePar
     points[3 * k + 2] = nodes[k].d;
   }
   PointCloud cloud{points.data(), n};
-  KdTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  // Leaves of 24 points: against 16, KITTI 1% LiDAR at R = 8 4.5% faster,
+  // at R = 20 and 5% at R = 8 1-1.5%, teddy unchanged (build VM,
+  // twenty-seventh session; 32 made teddy 1-3% slower). The search is exact
+  // and its candidates sorted, so the leaf size changes no result.
+  KdTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(24));
 #if NANOFLANN_VERSION < 0x150
   tree.buildIndex();
 #endif
