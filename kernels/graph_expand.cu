@@ -465,6 +465,25 @@ __device__ __forceinline__ unsigned node_edge_count(const Geometry& g, const Edg
   return warp_sum(k);
 }
 
+// The edges (t, j > t) on window row dr of query q (0 past the last row).
+__device__ __forceinline__ unsigned row_count(const Geometry& g, const EdgeParams& prm,
+                                              const Window& w, const unsigned* pos,
+                                              const unsigned* node_pix, const float* node_d,
+                                              const unsigned* node_rgb, const Query& q, int dr,
+                                              int last) {
+  return dr <= last ? row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
+                                [](unsigned, const EdgeTest&) {})
+                    : 0u;
+}
+
+// Edge (t, j) at position e (and its rank key, where keys is not null).
+__device__ __forceinline__ void put_edge(uint2* edges, unsigned long long* keys,
+                                         const EdgeParams& prm, unsigned long long e, unsigned t,
+                                         unsigned j, const EdgeTest& te) {
+  edges[e] = make_uint2(t, j);
+  if (keys != nullptr) keys[e] = edge_key(te, static_cast<std::uint32_t>(e), prm.length2d);
+}
+
 // Node t's edges, by its warp, in (i, j) order from position e0 on (keys:
 // null, or their rank keys too): a warp scan over the rows gives each lane
 // where its row's edges start.
@@ -478,19 +497,12 @@ __device__ __forceinline__ void write_node_edges(const Geometry& g, const EdgePa
   const int last = last_row(g, w, q);
   for (int d0 = 0; d0 <= last; d0 += 32) {
     const int dr = d0 + static_cast<int>(lane);
-    const unsigned k = dr <= last ? row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
-                                              [](unsigned, const EdgeTest&) {})
-                                  : 0u;
+    const unsigned k = row_count(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr, last);
     const unsigned incl = warp_inclusive_scan(k, lane);
     unsigned long long e = e0 + (incl - k);
     if (k > 0) {
       row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
-                [&](unsigned j, const EdgeTest& te) {
-                  edges[e] = make_uint2(t, j);
-                  if (keys != nullptr)
-                    keys[e] = edge_key(te, static_cast<std::uint32_t>(e), prm.length2d);
-                  ++e;
-                });
+                [&](unsigned j, const EdgeTest& te) { put_edge(edges, keys, prm, e++, t, j, te); });
     }
     e0 += __shfl_sync(0xffffffffu, incl, 31);
   }
@@ -528,9 +540,7 @@ __device__ __forceinline__ unsigned count_node_rows(const Geometry& g, const Edg
   unsigned run = 0;
   for (int d0 = 0; d0 <= last; d0 += 32) {
     const int dr = d0 + static_cast<int>(lane);
-    const unsigned k = dr <= last ? row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
-                                              [](unsigned, const EdgeTest&) {})
-                                  : 0u;
+    const unsigned k = row_count(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr, last);
     const unsigned incl = warp_inclusive_scan(k, lane);
     if (dr <= last) row_off[dr] = run + incl - k;
     run += __shfl_sync(0xffffffffu, incl, 31);
@@ -551,12 +561,7 @@ __device__ __forceinline__ void write_node_rows(const Geometry& g, const EdgePar
   for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
     unsigned long long e = e0 + __ldcg(row_off + dr);
     row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
-              [&](unsigned j, const EdgeTest& te) {
-                edges[e] = make_uint2(t, j);
-                if (keys != nullptr)
-                  keys[e] = edge_key(te, static_cast<std::uint32_t>(e), prm.length2d);
-                ++e;
-              });
+              [&](unsigned j, const EdgeTest& te) { put_edge(edges, keys, prm, e++, t, j, te); });
   }
 }
 
