@@ -10,6 +10,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/detail/thread_slot.h"
@@ -90,6 +91,22 @@ vhx::HintMapView map_view(const Desc& d, const char* name) {
   v.frame_stride = batch && v.frames > 1 ? static_cast<std::size_t>(d.strides[0]) : 0;
   return v;
 }
+
+#if VHX_PY_WITH_CUDA
+// Whether two maps' byte ranges (first pixel to last pixel) overlap.
+bool overlaps(const vhx::HintMapView& a, const vhx::HintMapView& b) {
+  auto span = [](const vhx::HintMapView& v) {
+    const auto lo = reinterpret_cast<std::uintptr_t>(v.data);
+    if (v.rows <= 0 || v.cols <= 0 || v.frames <= 0) return std::make_pair(lo, lo);
+    const std::uintptr_t hi = lo + static_cast<std::uintptr_t>(v.frames - 1) * v.stride() +
+                              static_cast<std::uintptr_t>(v.rows - 1) * v.pitch +
+                              static_cast<std::uintptr_t>(v.cols) * sizeof(float);
+    return std::make_pair(lo, hi);
+  };
+  const auto x = span(a), y = span(b);
+  return x.first < x.second && y.first < y.second && x.first < y.second && y.first < x.second;
+}
+#endif
 
 // (H, W), (H, W, C) or (N, H, W, C) uint8, interleaved channels.
 vhx::ImageView image_view(const Desc& d, int frames) {
@@ -188,6 +205,14 @@ py::dict graph_expand(const py::dict& hints_d, const py::object& image_d, const 
     return stats_dict(st);
   }
 #if VHX_PY_WITH_CUDA
+  // The run again below starts from the hints, which an output in their
+  // memory would already have overwritten (the frames that fit are
+  // expanded even when others overflow): refused, not answered wrongly.
+  if (overlaps(hv, ov)) {
+    throw py::value_error(
+        "graph_expand on the GPU: out shares memory with hints; pass another out (a call "
+        "whose edges outgrow the workspace runs again from the hints)");
+  }
   vhx::Status s;
   {
     py::gil_scoped_release nogil;

@@ -211,6 +211,25 @@ def test_torch_cuda_tensors_equal_the_cpu_bit_for_bit_without_copies():
         assert np.array_equal(lin.cpu().numpy().view(np.uint32), vhx.linear_expand(h).view(np.uint32))
 
 
+def test_an_out_in_the_hints_memory_on_the_gpu_is_refused_and_nothing_is_written():
+    # The GPU call runs again from the hints when its edges outgrow the
+    # workspace; by then an out in the hints' memory would have overwritten
+    # them, so it is refused before anything runs.
+    torch = torch_cuda()
+    rng = np.random.default_rng(11)
+    h = random_hints(rng, (2, 50, 70), 0.3)
+    th = torch.from_numpy(h).cuda()
+    with pytest.raises(ValueError, match="shares memory with hints"):
+        vhx.graph_expand(th, radius=20.0, out=th)
+    with pytest.raises(ValueError, match="shares memory with hints"):
+        vhx.graph_expand(th, radius=20.0, out=th[1:])  # overlapping, not the same start
+    assert np.array_equal(th.cpu().numpy().view(np.uint32), h.view(np.uint32))
+    # Separate memory is fine.
+    other = torch.empty_like(th)
+    assert np.array_equal(vhx.graph_expand(th, radius=20.0, out=other).cpu().numpy(),
+                          vhx.graph_expand(h, radius=20.0))
+
+
 def test_pinned_host_arrays_on_the_cuda_backend_equal_the_cpu():
     # NumPy views of pin_memory() tensors are packed pinned memory: the CUDA
     # backend copies them straight to and from the GPU (no staging).

@@ -144,7 +144,8 @@ def graph_expand(hints, image=None, *, radius=8.0, tau=0.9, order="3d", backend=
     """3D radius-graph expansion. Returns ``out`` (and the stats dict
     ``{"nodes", "edges", "filled"}`` with ``return_stats=True``). On the GPU
     the call waits for its stream to learn whether the edges fit (it grows
-    its workspace and runs again when they do not)."""
+    its workspace and runs again from the hints when they do not), so there
+    ``out`` must not share memory with ``hints`` (ValueError)."""
     out = _prepare_out(hints, out)
     sv = _stream_value(stream, hints) if _is_device(hints) else 0
     hd, hk = _desc(hints, "hints", sv or None)
