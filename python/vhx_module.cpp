@@ -486,13 +486,24 @@ py::dict stereo(const py::dict& left_d, const py::dict& right_d, const py::objec
       cache->oc = nullptr;
       cache->frames = 0;
       if (cudaHostAlloc(reinterpret_cast<void**>(&cache->oc), vhx::cuda::outcome_bytes(lv.frames),
-                        cudaHostAllocMapped) == cudaSuccess)
+                        cudaHostAllocMapped) == cudaSuccess) {
         cache->frames = lv.frames;
+      } else {
+        cache->oc = nullptr;
+        s = vhx::Status(vhx::Code::kOutOfMemory, "stereo: cannot allocate the pinned outcome of " +
+                                                     std::to_string(lv.frames) + " frame(s)");
+      }
     }
     if (s.ok())
       s = vhx::cuda::stereo_match(plan, {cache->p, cache->bytes}, lv, rv,
                                   has_hints ? &chv : nullptr, ov, o, cache->oc, as_stream(stream));
-    if (s.ok() && cudaStreamSynchronize(as_stream(stream)) == cudaSuccess && cache->oc != nullptr) {
+    if (s.ok()) {
+      const cudaError_t e = cudaStreamSynchronize(as_stream(stream));
+      if (e != cudaSuccess)
+        s = vhx::Status(vhx::Code::kCudaError,
+                        std::string("stereo: cudaStreamSynchronize: ") + cudaGetErrorString(e));
+    }
+    if (s.ok()) {
       st.pixels = static_cast<std::uint64_t>(lv.frames) * lv.rows * lv.cols;
       st.valid = cache->oc->total.filled;
       st.guided = cache->oc->total.nodes;
