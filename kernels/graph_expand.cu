@@ -862,6 +862,16 @@ __device__ __forceinline__ float value_at(const EdgeGeom& eg, unsigned r, unsign
   return line_value(eg.da, eg.dd, m, eg.n);
 }
 
+// The value at pixel (r, c) of the edge whose rank w owns it (w not idle):
+// its key's edge index, or (sorted: RankMode::kSort) its sorted position.
+__device__ __forceinline__ float owned_value(const Geometry& g, const uint2* edges,
+                                             const unsigned* node_pix, const float* node_d,
+                                             const unsigned long long* sorted, unsigned long long w,
+                                             unsigned r, unsigned c) {
+  const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
+  return value_at(edge_geometry(g, edges[e], node_pix, node_d), r, c);
+}
+
 // Edge e's rank key (RankMode::kKey), from its geometry.
 __device__ __forceinline__ unsigned long long edge_rank(const EdgeGeom& eg, unsigned long long e,
                                                         bool length2d) {
@@ -883,6 +893,20 @@ __device__ __forceinline__ unsigned long long edge_rank(const EdgeGeom& eg, unsi
 // minimum: the same for any grouping.
 constexpr unsigned kGroup = 8;
 
+// Step m of edge eg's digital line: its row, column and pixel index (the
+// spec's floor((2md + n) / 2n) on each axis).
+struct LinePixel {
+  int r, c;
+  unsigned p;
+};
+__device__ __forceinline__ LinePixel line_pixel(const Geometry& g, const EdgeGeom& eg, int m) {
+  LinePixel q;
+  q.r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
+  q.c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
+  q.p = eg.fbase + static_cast<unsigned>(q.r) * g.cols + static_cast<unsigned>(q.c);
+  return q;
+}
+
 // One edge's share of the rasterisation for lane `lane` of its G: every
 // G-th step of its digital line takes the atomic minimum of `rank` there.
 template <unsigned G>
@@ -890,9 +914,7 @@ __device__ __forceinline__ void raster_steps(const Geometry& g, const EdgeGeom& 
                                              unsigned long long rank, unsigned lane,
                                              const unsigned* pos, unsigned long long* owner) {
   for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
-    const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
-    const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
-    const unsigned p = eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c);
+    const unsigned p = line_pixel(g, eg, m).p;
     if (pos[p + 1] != pos[p]) continue;  // an input hint is never written
     // Owner values only decrease, so a read (even a stale one) at or below
     // our rank means the atomic cannot win: skip it. Exact, and it spares
@@ -980,8 +1002,7 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
       o = v;
     } else if (code == 0) {
       if (w != kIdle) {
-        const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
-        o = value_at(edge_geometry(g, edges[e], node_pix, node_d), r, c);
+        o = owned_value(g, edges, node_pix, node_d, sorted, w, r, c);
         filled = true;
       }
     }
@@ -1049,12 +1070,29 @@ __global__ void clear_owners(Geometry g, int kmax, const unsigned long long* usa
   const unsigned lane = static_cast<unsigned>(gid % kGroup);
   for (unsigned long long e = gid / kGroup; e < total; e += threads / kGroup) {
     const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
-    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(kGroup)) {
-      const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
-      const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
-      owner[eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c)] = kIdle;
-    }
+    for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(kGroup))
+      owner[line_pixel(g, eg, m).p] = kIdle;
   }
+}
+
+// One edge's share of the winners' values for lane `lane` of its G (both
+// pipelines): each pixel of every G-th step whose owner is `rank` (an input
+// hint's owner stays idle, which is no edge's rank) gets the edge's value
+// there, in row r of frame f of out; returns the pixels written. L2 reads:
+// the fused kernel's other blocks wrote the owners before its barrier.
+template <unsigned G>
+__device__ __forceinline__ unsigned resolve_steps(const Geometry& g, const EdgeGeom& eg,
+                                                  unsigned long long rank, unsigned lane,
+                                                  const unsigned long long* owner,
+                                                  const OutDev& out, unsigned f) {
+  unsigned won = 0;
+  for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
+    const LinePixel q = line_pixel(g, eg, m);
+    if (__ldcg(owner + q.p) != rank) continue;
+    out.row(f, static_cast<unsigned>(q.r))[q.c] = line_value(eg.da, eg.dd, m, eg.n);
+    ++won;
+  }
+  return won;
 }
 
 // Adds each lane's `won` pixels to its frame's count: one atomic a warp
@@ -1097,14 +1135,7 @@ __device__ __forceinline__ void resolve_along(const Geometry& g, bool length2d,
       const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
       const unsigned long long rank = sorted != nullptr ? k : edge_rank(eg, e, length2d);
       f = eg.fbase / g.rc;
-      for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
-        const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
-        const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
-        const unsigned p = eg.fbase + static_cast<unsigned>(r) * g.cols + static_cast<unsigned>(c);
-        if (owner[p] != rank) continue;
-        out.row(f, static_cast<unsigned>(r))[c] = line_value(eg.da, eg.dd, m, eg.n);
-        ++won;
-      }
+      won = resolve_steps<G>(g, eg, rank, lane, owner, out, f);
     }
     // Lanes past the end take lane 0's frame (lane 0 is always inside).
     const unsigned f0 = __shfl_sync(0xffffffffu, f, 0);
@@ -1136,8 +1167,7 @@ __global__ void resolve_owners(Geometry g, bool length2d, int kmax,
         split(g, static_cast<unsigned>(p), &f, &r, &c);
         const unsigned long long w = owner[p];
         if (w != kIdle) {
-          const unsigned long long e = sorted != nullptr ? (sorted[w] & kLow32) : (w & kLow32);
-          out.row(f, r)[c] = value_at(edge_geometry(g, edges[e], node_pix, node_d), r, c);
+          out.row(f, r)[c] = owned_value(g, edges, node_pix, node_d, sorted, w, r, c);
           won = 1;
         }
       }
@@ -1229,6 +1259,11 @@ struct FusedArgs {
   cuda::Outcome* publish;  // the caller's outcome where the kernel can write it, else null
 };
 
+// The fused kernel's output (one frame) as an OutDev.
+__device__ __forceinline__ OutDev frame_out(const FusedArgs& a) {
+  return OutDev{a.out, a.out_pitch, 0};
+}
+
 // The block's sum of v, in every thread (red: one word a warp, shared).
 __device__ __forceinline__ unsigned long long block_sum(unsigned long long v,
                                                         unsigned long long* red) {
@@ -1275,27 +1310,6 @@ __device__ __forceinline__ void blocks_before(const T* per_block, unsigned long 
   *all = block_sum(t, red);
 }
 
-// One edge's share of stage F for lane `lane` of its G: each pixel of every
-// G-th step whose owner is `rank` gets the edge's value there; returns the
-// pixels written.
-template <unsigned G>
-__device__ __forceinline__ unsigned resolve_steps(const FusedArgs& a, const EdgeGeom& eg,
-                                                  unsigned long long rank, unsigned lane) {
-  unsigned won = 0;
-  for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
-    const int r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
-    const int c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
-    const unsigned p = eg.fbase + static_cast<unsigned>(r) * a.g.cols + static_cast<unsigned>(c);
-    // (An input hint's owner stays idle, which is no edge's key.)
-    if (__ldcg(a.owner + p) != rank) continue;
-    *reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch +
-                              static_cast<std::size_t>(c) * sizeof(float)) =
-        line_value(eg.da, eg.dd, m, eg.n);
-    ++won;
-  }
-  return won;
-}
-
 // Stage F for G lanes an edge: each pixel whose owner is this edge's key
 // gets the edge's value; returns the pixels this thread wrote.
 template <unsigned G>
@@ -1307,7 +1321,8 @@ __device__ __forceinline__ unsigned resolve_edges(const FusedArgs& a, unsigned l
   unsigned won = 0;
   for (unsigned long long e = gid / G; e < total; e += groups) {
     const EdgeGeom eg = edge_geometry(a.g, a.edges[e], a.node_pix, a.node_d);
-    won += resolve_steps<G>(a, eg, edge_rank(eg, e, a.prm.length2d), lane);
+    won += resolve_steps<G>(a.g, eg, edge_rank(eg, e, a.prm.length2d), lane, a.owner, frame_out(a),
+                            0u);
   }
   return won;
 }
@@ -1327,9 +1342,7 @@ __device__ __forceinline__ unsigned resolve_pixels(const FusedArgs& a) {
     if (w == kIdle) continue;
     unsigned f = 0, r = 0, c = 0;
     split(a.g, static_cast<unsigned>(p), &f, &r, &c);
-    *reinterpret_cast<float*>(a.out + static_cast<std::size_t>(r) * a.out_pitch +
-                              static_cast<std::size_t>(c) * sizeof(float)) =
-        value_at(edge_geometry(a.g, a.edges[w & kLow32], a.node_pix, a.node_d), r, c);
+    frame_out(a).row(0, r)[c] = owned_value(a.g, a.edges, a.node_pix, a.node_d, nullptr, w, r, c);
     ++won;
   }
   return won;
@@ -1478,7 +1491,8 @@ __device__ __forceinline__ unsigned own_resolve(const FusedArgs& a, const OwnLis
     const uint2 ij = list.ij[k];
     const EdgeGeom eg =
         list.geo != nullptr ? list.geo[k] : edge_geometry(a.g, ij, a.node_pix, a.node_d);
-    won += resolve_steps<G>(a, eg, own_rank(eg, ij, nodes, a.prm.length2d), lane);
+    won += resolve_steps<G>(a.g, eg, own_rank(eg, ij, nodes, a.prm.length2d), lane, a.owner,
+                            frame_out(a), 0u);
   }
   return won;
 }
