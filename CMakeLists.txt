@@ -299,6 +299,7 @@ endif()
 if(VHX_CUDA_ENABLED)
   add_executable(vhx_soak tools/vhx_soak.cpp)
   target_link_libraries(vhx_soak PRIVATE vhx)
+  target_include_directories(vhx_soak PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # kernels/graph_tail.h
   vhx_set_compile_flags(vhx_soak)
 endif()
 

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "bench/inputs.h"
+#include "kernels/graph_tail.h"
 #include "vhx/cuda.h"
 
 namespace {
@@ -81,8 +82,18 @@ void set_counters(benchmark::State& st, const Input& in, const vhx::ExpandStats&
                        in.hints.cols());
 }
 
-// The workspace's graph pipeline in a case: the library's default, or one named.
-enum Pipe { kDefault, kFused, kFusedSparse, kStaged };
+// The workspace's graph pipeline in a case: the library's default, or one
+// named; kBlocks: the default with every batch a block a frame (fewer
+// frames than the device's multiprocessors too).
+enum Pipe { kDefault, kFused, kFusedSparse, kStaged, kBlocks };
+
+// Batches from `frames` frames on run a block a frame, for a case's scope.
+struct FrameBlocksFrom {
+  explicit FrameBlocksFrom(std::uint64_t frames) { vhx::detail::set_frame_blocks_min(frames); }
+  ~FrameBlocksFrom() { vhx::detail::set_frame_blocks_min(vhx::detail::kFrameBlocksAuto); }
+  FrameBlocksFrom(const FrameBlocksFrom&) = delete;
+  FrameBlocksFrom& operator=(const FrameBlocksFrom&) = delete;
+};
 
 void graph_cuda(benchmark::State& st, std::string set, std::string scene, float radius, int frames,
                 vhx::cuda::RankMode mode, bool use_graph, Pipe pipe) {
@@ -98,6 +109,7 @@ void graph_cuda(benchmark::State& st, std::string set, std::string scene, float 
   BENCH_CUDA(cudaStreamCreateWithFlags(&stream, cudaStreamNonBlocking));
   vhx::GraphOptions o;
   o.radius = radius;
+  FrameBlocksFrom blocks(pipe == kBlocks ? 2 : vhx::detail::kFrameBlocksAuto);
   vhx::cuda::Workspace ws;
   if (pipe == kFused) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kFused);
   if (pipe == kStaged) ws.set_graph_pipeline(vhx::cuda::GraphPipeline::kStaged);
@@ -239,11 +251,24 @@ void register_cuda_benchmarks() {
                    {"kp600", kKitti, 20.f, 1, RankMode::kSort, false},
                    {"lidar5", kKitti, 8.f, 1, RankMode::kSort, false},
                    {"lidar5", kKitti, 20.f, 1, RankMode::kSort, false},
-                   // batched VIO-like frames
+                   // batched VIO-like frames (a block a frame from as many frames as
+                   // multiprocessors on) and LiDAR-like ones, in each batch path
                    {"kp560", kTeddy, 8.f, 64, RankMode::kKey, false},
                    {"kp600", kKitti, 20.f, 16, RankMode::kKey, false},
+                   {"kp600", kKitti, 20.f, 32, RankMode::kKey, false},
                    {"kp600", kKitti, 20.f, 64, RankMode::kKey, false},
                    {"kp600", kKitti, 20.f, 256, RankMode::kKey, false},
+                   {"kp560", kTeddy, 8.f, 64, RankMode::kKey, false, kStaged},
+                   {"kp600", kKitti, 20.f, 16, RankMode::kKey, false, kBlocks},
+                   {"kp600", kKitti, 20.f, 32, RankMode::kKey, false, kStaged},
+                   {"kp600", kKitti, 20.f, 64, RankMode::kKey, false, kStaged},
+                   {"kp600", kKitti, 20.f, 256, RankMode::kKey, false, kStaged},
+                   {"lidar5", kKitti, 8.f, 16, RankMode::kKey, false, kStaged},
+                   {"lidar5", kKitti, 8.f, 16, RankMode::kKey, false, kBlocks},
+                   {"lidar5", kKitti, 8.f, 64, RankMode::kKey, false, kStaged},
+                   {"lidar5", kKitti, 8.f, 64, RankMode::kKey, false},
+                   {"lidar1", kKitti, 8.f, 64, RankMode::kKey, false, kStaged},
+                   {"lidar1", kKitti, 8.f, 64, RankMode::kKey, false},
                    // sweeps: density (R = 8), radius (5%), image size (5%, R = 8)
                    {"lidar1", kKitti, 8.f, 1, RankMode::kKey, false},
                    {"lidar2", kKitti, 8.f, 1, RankMode::kKey, false},
@@ -262,7 +287,10 @@ void register_cuda_benchmarks() {
     if (g.mode == RankMode::kSort) name += "/thrust-sort";
     if (g.graph) name += "/cuda-graph";
     if (g.pipe != kDefault) {
-      name += g.pipe == kFused ? "/fused" : g.pipe == kFusedSparse ? "/fused-sparse" : "/staged";
+      name += g.pipe == kFused         ? "/fused"
+              : g.pipe == kFusedSparse ? "/fused-sparse"
+              : g.pipe == kBlocks      ? "/blocks"
+                                       : "/staged";
     }
     benchmark::RegisterBenchmark(name.c_str(), graph_cuda, std::string(g.set), std::string(g.scene),
                                  g.radius, g.frames, g.mode, g.graph, g.pipe)

@@ -67,7 +67,14 @@ struct Geometry {
   int rows, cols, frames;
   unsigned rc;  // rows * cols
   unsigned P;   // frames * rows * cols (< 2^32 - 1)
+  // Null, or (after a block-a-frame call's frame_plan) its `dense` word:
+  // then the staged kernels run only where it is set (staged_idle).
+  const unsigned* run_if;
 };
+
+__device__ __forceinline__ bool staged_idle(const unsigned* run_if) {
+  return run_if != nullptr && *run_if == 0;
+}
 
 struct PlaneDev {  // a pitched float plane stack in device memory
   const char* base;
@@ -149,18 +156,26 @@ __device__ __forceinline__ void segment_at(const Geometry& g, const Segments& sg
   *c0 = j * kSegCols;
 }
 
-// The values of segment s (0 beyond the row), lane-strided.
+// The values of the segment of row r of frame f from column c0 on (0
+// beyond the row), lane-strided.
+__device__ __forceinline__ void load_row_segment(const Geometry& g, const PlaneDev& in, unsigned f,
+                                                 unsigned r, unsigned c0, unsigned lane,
+                                                 float (&v)[kPerLane]) {
+  const float* row = in.at(f, r, 0);
+#pragma unroll
+  for (unsigned k = 0; k < kPerLane; ++k) {
+    const unsigned c = c0 + k * 32 + lane;
+    v[k] = c < static_cast<unsigned>(g.cols) ? row[c] : 0.f;
+  }
+}
+
+// The values of segment s, lane-strided.
 __device__ __forceinline__ void load_segment(const Geometry& g, const PlaneDev& in,
                                              const Segments& sg, unsigned long long s,
                                              unsigned lane, unsigned* f, unsigned* r, unsigned* c0,
                                              float (&v)[kPerLane]) {
   segment_at(g, sg, s, f, r, c0);
-  const float* row = in.at(*f, *r, 0);
-#pragma unroll
-  for (unsigned k = 0; k < kPerLane; ++k) {
-    const unsigned c = *c0 + k * 32 + lane;
-    v[k] = c < static_cast<unsigned>(g.cols) ? row[c] : 0.f;
-  }
+  load_row_segment(g, in, *f, *r, *c0, lane, v);
 }
 
 // cnt[s] = the hints of segment s; cnt[count] = 0 (the scan's total). The
@@ -171,6 +186,7 @@ __device__ __forceinline__ void load_segment(const Geometry& g, const PlaneDev& 
 // value again.
 __global__ void segment_counts(Geometry g, PlaneDev in, Segments sg, unsigned* cnt, OutDev out,
                                unsigned* mask) {
+  if (staged_idle(g.run_if)) return;
   const unsigned lane = threadIdx.x & 31u;
   const unsigned long long warps = (static_cast<unsigned long long>(gridDim.x) * blockDim.x) >> 5;
   for (unsigned long long s =
@@ -285,6 +301,7 @@ __global__ void scatter_nodes(Geometry g, PlaneDev in, ImageDev img, Segments sg
                               const unsigned* cnt, const unsigned* off, unsigned* pos,
                               unsigned* node_pix, float* node_d, unsigned* node_rgb,
                               unsigned long long* owner, const unsigned* mask) {
+  if (staged_idle(g.run_if)) return;
   __shared__ unsigned part[kSegsPerBlock];
   const unsigned warp = threadIdx.x >> 5, lane = threadIdx.x & 31u;
   for (unsigned long long b = blockIdx.x; b * kSegsPerBlock < sg.count; b += gridDim.x) {
@@ -397,7 +414,46 @@ struct RowSpan {
   int r2;            // the row
 };
 
-__device__ __forceinline__ RowSpan row_span(const Geometry& g, const Window& w, const unsigned* pos,
+// The nodes before column c of row r (its first pixel rowbase; c <= cols),
+// the window rows' lookup (`Look`): pos (every pixel's node number, one
+// load), or a frame's sorted node pixels (a binary search; the
+// block-a-frame batch pipeline, which writes no pos), within the row where
+// the frame's row starts are kept.
+__device__ __forceinline__ unsigned nodes_before(const unsigned* pos, unsigned rowbase, int,
+                                                 unsigned c) {
+  return pos[rowbase + c];
+}
+
+struct SortedNodes {
+  const unsigned* pix;        // the frame's node pixels, increasing
+  unsigned n;                 // their number
+  const unsigned* row_start;  // the nodes before each row (rows + 1), or null
+};
+
+// The first of pix[lo .. hi) at or past key (hi where none is).
+__device__ __forceinline__ unsigned lower_node(const unsigned* pix, unsigned lo, unsigned hi,
+                                               unsigned key) {
+  unsigned len = hi - lo;
+  while (len > 0) {
+    const unsigned half = len >> 1;
+    if (pix[lo + half] < key) {
+      lo += half + 1;
+      len -= half + 1;
+    } else {
+      len = half;
+    }
+  }
+  return lo;
+}
+
+__device__ __forceinline__ unsigned nodes_before(const SortedNodes& s, unsigned rowbase, int r,
+                                                 unsigned c) {
+  if (s.row_start == nullptr) return lower_node(s.pix, 0, s.n, rowbase + c);
+  return lower_node(s.pix, s.row_start[r], s.row_start[r + 1], rowbase + c);
+}
+
+template <class Look>
+__device__ __forceinline__ RowSpan row_span(const Geometry& g, const Window& w, const Look& pos,
                                             const Query& q, int dr) {
   RowSpan sp{0u, 0u, 0u, q.a.r + dr};
   const unsigned long long dr2 = static_cast<unsigned long long>(dr) * dr;
@@ -407,8 +463,8 @@ __device__ __forceinline__ RowSpan row_span(const Geometry& g, const Window& w, 
   if (c_lo > c_hi) return sp;
   sp.rowbase = (q.f * static_cast<unsigned>(g.rows) + static_cast<unsigned>(sp.r2)) *
                static_cast<unsigned>(g.cols);
-  sp.jb = pos[sp.rowbase + static_cast<unsigned>(c_lo)];
-  sp.je = pos[sp.rowbase + static_cast<unsigned>(c_hi) + 1];
+  sp.jb = nodes_before(pos, sp.rowbase, sp.r2, static_cast<unsigned>(c_lo));
+  sp.je = nodes_before(pos, sp.rowbase, sp.r2, static_cast<unsigned>(c_hi) + 1);
   return sp;
 }
 
@@ -431,9 +487,9 @@ __device__ __forceinline__ unsigned row_walk(const EdgeParams& prm, const unsign
 }
 
 // row_walk of row r + dr of node t's window.
-template <class Emit>
+template <class Look, class Emit>
 __device__ __forceinline__ unsigned row_edges(const Geometry& g, const EdgeParams& prm,
-                                              const Window& w, const unsigned* pos,
+                                              const Window& w, const Look& pos,
                                               const unsigned* node_pix, const float* node_d,
                                               const unsigned* node_rgb, const Query& q, int dr,
                                               Emit emit) {
@@ -450,8 +506,9 @@ __device__ __forceinline__ unsigned warp_inclusive_scan(unsigned v, unsigned lan
 
 // The edges (t, j > t) of node t, by its warp (every lane gets the count):
 // lane l takes the window rows dr = l, l + 32, ...
+template <class Look>
 __device__ __forceinline__ unsigned node_edge_count(const Geometry& g, const EdgeParams& prm,
-                                                    const Window& w, const unsigned* pos,
+                                                    const Window& w, const Look& pos,
                                                     const unsigned* node_pix, const float* node_d,
                                                     const unsigned* node_rgb, unsigned t,
                                                     unsigned lane) {
@@ -466,8 +523,9 @@ __device__ __forceinline__ unsigned node_edge_count(const Geometry& g, const Edg
 }
 
 // The edges (t, j > t) on window row dr of query q (0 past the last row).
+template <class Look>
 __device__ __forceinline__ unsigned row_count(const Geometry& g, const EdgeParams& prm,
-                                              const Window& w, const unsigned* pos,
+                                              const Window& w, const Look& pos,
                                               const unsigned* node_pix, const float* node_d,
                                               const unsigned* node_rgb, const Query& q, int dr,
                                               int last) {
@@ -487,8 +545,9 @@ __device__ __forceinline__ void put_edge(uint2* edges, unsigned long long* keys,
 // Node t's edges, by its warp, in (i, j) order from position e0 on (keys:
 // null, or their rank keys too): a warp scan over the rows gives each lane
 // where its row's edges start.
+template <class Look>
 __device__ __forceinline__ void write_node_edges(const Geometry& g, const EdgeParams& prm,
-                                                 const Window& w, const unsigned* pos,
+                                                 const Window& w, const Look& pos,
                                                  const unsigned* node_pix, const float* node_d,
                                                  const unsigned* node_rgb, unsigned t,
                                                  unsigned lane, unsigned long long e0, uint2* edges,
@@ -530,8 +589,9 @@ __device__ __forceinline__ bool keep_rows(const Geometry& g, const Window& w, un
 // Node t's edge count (every lane gets it), and where each of its window
 // rows' edges start among them, into row_off[round * 32 + lane] (the rows
 // dr = round * 32 + lane <= last).
+template <class Look>
 __device__ __forceinline__ unsigned count_node_rows(const Geometry& g, const EdgeParams& prm,
-                                                    const Window& w, const unsigned* pos,
+                                                    const Window& w, const Look& pos,
                                                     const unsigned* node_pix, const float* node_d,
                                                     const unsigned* node_rgb, unsigned t,
                                                     unsigned lane, unsigned* row_off) {
@@ -550,8 +610,9 @@ __device__ __forceinline__ unsigned count_node_rows(const Geometry& g, const Edg
 
 // Node t's edges from position e0 on, one walk of its window (the rows'
 // starts from count_node_rows); keys as write_node_edges.
+template <class Look>
 __device__ __forceinline__ void write_node_rows(const Geometry& g, const EdgeParams& prm,
-                                                const Window& w, const unsigned* pos,
+                                                const Window& w, const Look& pos,
                                                 const unsigned* node_pix, const float* node_d,
                                                 const unsigned* node_rgb, unsigned t, unsigned lane,
                                                 unsigned long long e0, const unsigned* row_off,
@@ -571,6 +632,7 @@ __device__ __forceinline__ void write_node_rows(const Geometry& g, const EdgePar
 __global__ void count_edges(Geometry g, EdgeParams prm, Window w, const unsigned* pos,
                             const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
                             unsigned* cnt, unsigned long long* eoff) {
+  if (staged_idle(g.run_if)) return;
   const unsigned lane = threadIdx.x & 31u;
   const unsigned warps = (gridDim.x * blockDim.x) >> 5;
   const unsigned n = pos[g.P];
@@ -704,12 +766,14 @@ struct CountSource {
   const unsigned* cnt;
   const unsigned* count;
   unsigned long long max;
+  const unsigned* run_if;  // as Geometry's
   __device__ unsigned long long n() const {
     return count == nullptr ? max : min(static_cast<unsigned long long>(*count), max);
   }
 };
 
 __global__ void scan_tile_sums(CountSource src, unsigned long long* sums) {
+  if (staged_idle(src.run_if)) return;
   __shared__ unsigned long long part[kBlock / 32];
   const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
   const unsigned long long n = src.n();
@@ -734,6 +798,7 @@ __global__ void scan_tile_sums(CountSource src, unsigned long long* sums) {
 // The tile sums scanned in place; out[n] = the total.
 template <class Out>
 __global__ void scan_sums(CountSource src, unsigned long long* sums, Out* out) {
+  if (staged_idle(src.run_if)) return;
   const unsigned long long n = src.n();
   const unsigned long long tiles = (n + kScanTile - 1) / kScanTile;
   block_scan<4>(sums, tiles, sums);
@@ -742,6 +807,7 @@ __global__ void scan_sums(CountSource src, unsigned long long* sums, Out* out) {
 
 template <class Out>
 __global__ void scan_tiles(CountSource src, const unsigned long long* sums, Out* out) {
+  if (staged_idle(src.run_if)) return;
   __shared__ unsigned long long warp_excl[kBlock / 32];
   const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
   const unsigned long long n = src.n();
@@ -782,6 +848,7 @@ __global__ void __launch_bounds__(1024)
     plan_frames(Geometry g, const unsigned* pos, const unsigned* cnt, unsigned long long* eoff,
                 unsigned long long limit, unsigned long long capacity, unsigned long long max_edges,
                 cuda::Outcome* oc, unsigned long long* usable) {
+  if (staged_idle(g.run_if)) return;
   __shared__ unsigned long long fit_end;
   __shared__ unsigned failed;
   const unsigned nodes = pos[g.P];
@@ -834,6 +901,7 @@ __global__ void write_edges(Geometry g, EdgeParams prm, Window w, const unsigned
                             const unsigned* node_pix, const float* node_d, const unsigned* node_rgb,
                             const unsigned long long* eoff, const unsigned long long* usable,
                             uint2* edges, unsigned long long* keys) {
+  if (staged_idle(g.run_if)) return;
   const unsigned long long fit = *usable;
   const unsigned lane = threadIdx.x & 31u;
   const unsigned warps = (gridDim.x * blockDim.x) >> 5;
@@ -915,7 +983,9 @@ __device__ __forceinline__ void raster_steps(const Geometry& g, const EdgeGeom& 
                                              const unsigned* pos, unsigned long long* owner) {
   for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
     const unsigned p = line_pixel(g, eg, m).p;
-    if (pos[p + 1] != pos[p]) continue;  // an input hint is never written
+    // An input hint is never written (without pos, the block-a-frame
+    // pipeline: its owner is 0, below every rank).
+    if (pos != nullptr && pos[p + 1] != pos[p]) continue;
     // Owner values only decrease, so a read (even a stale one) at or below
     // our rank means the atomic cannot win: skip it. Exact, and it spares
     // most of the contended atomics when many edges cross a pixel.
@@ -965,6 +1035,7 @@ __global__ void raster_min(Geometry g, bool length2d, int kmax, const unsigned l
                            const uint2* edges, const unsigned* node_pix, const float* node_d,
                            const unsigned* pos, const unsigned long long* sorted,
                            unsigned long long* owner) {
+  if (staged_idle(g.run_if)) return;
   const unsigned long long total = *usable;
   const unsigned lanes = raster_group(kmax, total);
   if (lanes == 32) {
@@ -984,6 +1055,7 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
                          const float* node_d, const unsigned long long* sorted,
                          const unsigned long long* owner, cuda::Outcome* oc,
                          cuda::Outcome* publish) {
+  if (staged_idle(g.run_if)) return;
   const std::uint64_t p64 = pixel_index();
   const bool inside = p64 < g.P;
   const unsigned p = inside ? static_cast<unsigned>(p64) : g.P - 1;
@@ -1059,6 +1131,7 @@ __global__ void finalize(Geometry g, PlaneDev in, char* out_base, std::size_t ou
 __global__ void clear_owners(Geometry g, int kmax, const unsigned long long* usable,
                              const uint2* edges, const unsigned* node_pix, const float* node_d,
                              unsigned long long* owner) {
+  if (staged_idle(g.run_if)) return;
   const unsigned long long total = *usable;
   const unsigned long long gid =
       static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x;
@@ -1152,6 +1225,7 @@ __global__ void resolve_owners(Geometry g, bool length2d, int kmax,
                                const unsigned* node_pix, const float* node_d,
                                const unsigned long long* sorted, const unsigned long long* owner,
                                OutDev out, cuda::Outcome* oc, cuda::Outcome* publish) {
+  if (staged_idle(g.run_if)) return;
   const unsigned long long total = *usable;
   auto* fo = reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
   if (owners_by_pixels(g, kmax, total)) {
@@ -1698,6 +1772,355 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
   }
 }
 
+// ---- batches: a block a frame -------------------------------------------------
+// A batch of many sparse frames (as many as the device has multiprocessors,
+// at least kFrameBlocksMin; RankMode::kKey, not kStaged) runs three
+// launches, the first and last a block a frame, so that no stage waits for
+// the whole batch and no pixel is touched twice:
+//  1. frame_nodes: the block streams its frame's segments in order (16 a
+//     round, a warp each, the next round's values loaded before this
+//     round's nodes are numbered, one barrier a round), writes the
+//     sanitised output and numbers the hints itself (no scan of the batch,
+//     no pos: the window rows find their nodes by a binary search of the
+//     frame's sorted node pixels, within the row, whose starts it keeps).
+//     Its nodes go to the node arrays from the frame's first pixel on and
+//     to shared memory; then it counts each node's edges, a warp a node,
+//     into cnt, and the frame's into its outcome.
+//  2. frame_plan (one block): the frames' edge offsets, which frames fit (a
+//     prefix, as the staged pipeline decides), the call's totals.
+//  3. frame_draw: a frame that fits finds its edges again; where they fit
+//     shared memory they stay there (any order: the key's low word is
+//     t * nodes + j, which orders them as (t, j) does), else they are
+//     written to the edge list at the frame's offset in (t, j) order (the
+//     key's low word their position). Then, with barriers of the block
+//     only: the owners of the edges' steps are set idle, then the hints'
+//     owners 0, which no rank beats (so the rasterisation needs no hint
+//     test), the atomic minimum, and each pixel an edge won gets its value. The last
+//     block totals the frames' filled pixels and publishes the outcome.
+// A frame with more nodes than shared memory holds (LiDAR-like) would keep
+// one block busy for milliseconds (H200: 16 frames of 5% KITTI LiDAR took
+// 26.6 ms against the staged pipeline's 1.9): then frame_plan sets the
+// call's `dense` word, frame_draw does nothing and the staged pipeline's
+// kernels, launched after it and idle unless that word is set, expand the
+// batch. Same arithmetic as both other pipelines (the same test, lines and
+// keys).
+constexpr unsigned kFrameThreads = 512;
+constexpr unsigned kFrameWarps = kFrameThreads / 32;
+constexpr unsigned kFrameNodes = 2048;  // a frame's nodes in shared memory
+constexpr unsigned kFrameEdges = 4096;  // and its edges, (t, j) 16 bits each
+constexpr unsigned kFrameRows = 1024;   // row starts kept for frames of fewer rows
+
+struct FrameArgs {
+  Geometry g;  // the batch
+  PlaneDev in;
+  ImageDev img;
+  EdgeParams prm;
+  Window w;
+  Segments sg;
+  OutDev out;
+  unsigned* node_pix;  // frame f's nodes from f * rc on
+  float* node_d;
+  unsigned* node_rgb;
+  unsigned* cnt;             // frame f's node t's edges at f * rc + t
+  unsigned* loff;            // frame f's nodes' edge offsets from f * (rc + 1) (eoff's words)
+  unsigned long long* foff;  // [frames + 1] the frames' edges, then their offsets (pos's words)
+  unsigned* dense;           // set by frame_plan: a frame has more than kFrameNodes nodes
+  unsigned long long* owner;
+  uint2* edges;
+  unsigned long long limit, capacity, max_edges;
+  cuda::Outcome* oc;
+  cuda::Outcome* publish;  // the caller's outcome where the kernel can write it, else null
+};
+
+// A frame's nodes in shared memory, and where its rows start among them.
+struct FrameNodes {
+  unsigned pix[kFrameNodes];
+  float d[kFrameNodes];
+  unsigned rgb[kFrameNodes];
+  unsigned row_start[kFrameRows];
+};
+
+__device__ __forceinline__ SortedNodes frame_look(const Geometry& g, const FrameNodes& s,
+                                                  unsigned n) {
+  return SortedNodes{s.pix, n, g.rows < static_cast<int>(kFrameRows) ? s.row_start : nullptr};
+}
+
+__device__ __forceinline__ cuda::FrameOutcome* frame_outcomes(cuda::Outcome* oc) {
+  return reinterpret_cast<cuda::FrameOutcome*>(oc + 1);
+}
+
+__global__ void __launch_bounds__(kFrameThreads, 2) frame_nodes(FrameArgs a) {
+  __shared__ FrameNodes sn;
+  __shared__ unsigned warp_cnt[2][kFrameWarps];
+  __shared__ unsigned long long red[kFrameWarps];
+  const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  const unsigned lt = (1u << lane) - 1u;
+  const unsigned f = blockIdx.x;
+  const unsigned o = f * a.g.rc;  // the frame's first pixel, and its nodes' first slot
+  const bool rows_kept = a.g.rows < static_cast<int>(kFrameRows);
+  const unsigned per_row = a.sg.per_row;
+  const unsigned long long segs = static_cast<unsigned long long>(a.g.rows) * per_row;
+  // The warp's segment s, at row r, column c0 = j * kSegCols, moved on
+  // kFrameWarps segments a round (no 64-bit division a segment).
+  unsigned long long s = warp;
+  unsigned r = warp / per_row, j = warp - r * per_row, c0 = j * kSegCols;
+  float v[kPerLane] = {};
+  if (s < segs) load_row_segment(a.g, a.in, f, r, c0, lane, v);
+  unsigned base = 0;
+  for (unsigned round = 0; static_cast<unsigned long long>(round) * kFrameWarps < segs; ++round) {
+    const bool mine = s < segs;  // warp-uniform
+    unsigned masks[kPerLane];
+    unsigned k = 0;
+#pragma unroll
+    for (unsigned i = 0; i < kPerLane; ++i) {
+      const unsigned c = c0 + i * 32 + lane;
+      const bool inside = mine && c < static_cast<unsigned>(a.g.cols);
+      const bool hint = inside && is_hint(v[i]);
+      masks[i] = __ballot_sync(0xffffffffu, hint);
+      k += __popc(masks[i]);
+      if (inside) a.out.row(f, r)[c] = hint ? v[i] : 0.f;  // in place: after the warp read it
+    }
+    if (lane == 0) warp_cnt[round & 1u][warp] = k;
+    // The next round's values, in flight over the barrier.
+    const unsigned long long s_next = s + kFrameWarps;
+    const unsigned j_run = j + kFrameWarps;
+    const unsigned r_next = r + j_run / per_row, j_next = j_run % per_row;
+    const unsigned c0_next = j_next * kSegCols;
+    float v_next[kPerLane] = {};
+    if (s_next < segs) load_row_segment(a.g, a.in, f, r_next, c0_next, lane, v_next);
+    // One barrier a round: a warp writes this round's counts into the other
+    // half of warp_cnt from the last round's, which every warp read before
+    // it reached this barrier.
+    __syncthreads();
+    unsigned n = base, total = 0;
+    for (unsigned w = 0; w < kFrameWarps; ++w) {
+      const unsigned x = warp_cnt[round & 1u][w];
+      if (w < warp) n += x;
+      total += x;
+    }
+    if (mine) {
+      if (rows_kept && c0 == 0 && lane == 0) sn.row_start[r] = n;
+#pragma unroll
+      for (unsigned i = 0; i < kPerLane; ++i) {
+        const unsigned c = c0 + i * 32 + lane;
+        if ((masks[i] >> lane) & 1u) {
+          const unsigned t = n + __popc(masks[i] & lt);
+          const unsigned p = o + r * static_cast<unsigned>(a.g.cols) + c;
+          const unsigned rgb = a.img.gate ? a.img.colour(f, r, c) : 0u;
+          a.node_pix[o + t] = p;
+          a.node_d[o + t] = v[i];
+          a.node_rgb[o + t] = rgb;
+          if (t < kFrameNodes) {
+            sn.pix[t] = p;
+            sn.d[t] = v[i];
+            sn.rgb[t] = rgb;
+          }
+        }
+        n += __popc(masks[i]);
+      }
+    }
+    base += total;
+    s = s_next;
+    r = r_next;
+    j = j_next;
+    c0 = c0_next;
+#pragma unroll
+    for (unsigned i = 0; i < kPerLane; ++i) v[i] = v_next[i];
+  }
+  const unsigned nodes = base;
+  if (rows_kept && threadIdx.x == 0) sn.row_start[a.g.rows] = nodes;
+  __syncthreads();  // the frame's nodes and row starts, for every warp
+  unsigned long long counted = 0;
+  if (nodes <= kFrameNodes) {  // block-uniform; else the staged pipeline counts
+    const SortedNodes look = frame_look(a.g, sn, nodes);
+    for (unsigned t = warp; t < nodes; t += kFrameWarps) {
+      const unsigned kc = node_edge_count(a.g, a.prm, a.w, look, sn.pix, sn.d, sn.rgb, t, lane);
+      if (lane == 0) {
+        a.cnt[o + t] = kc;
+        counted += kc;
+      }
+    }
+  }
+  const unsigned long long edges = block_sum(counted, red);
+  if (threadIdx.x == 0) {
+    cuda::FrameOutcome* const fo = frame_outcomes(a.oc) + f;
+    fo->code = 0;
+    fo->reserved = 0;  // frame 0's: frame_draw's ticket
+    fo->stats.nodes = nodes;
+    fo->stats.edges = edges;
+    fo->stats.filled = 0;
+    a.foff[f] = edges;
+  }
+}
+
+// The frames' edge offsets (foff in place, foff[frames] = all), which fit
+// (foff[f + 1] <= limit: a prefix, as plan_frames decides), the call's
+// totals, and whether a frame has too many nodes for a block (then only
+// `dense`: the staged pipeline writes the outcome). One block.
+__global__ void __launch_bounds__(1024)
+    frame_plan(Geometry g, unsigned long long* foff, unsigned long long limit,
+               unsigned long long capacity, unsigned long long max_edges, cuda::Outcome* oc,
+               unsigned* dense) {
+  __shared__ unsigned long long red[32];
+  cuda::FrameOutcome* const fo = frame_outcomes(oc);
+  unsigned long long big = 0;
+  for (int f = static_cast<int>(threadIdx.x); f < g.frames; f += static_cast<int>(blockDim.x))
+    big += fo[f].stats.nodes > kFrameNodes ? 1u : 0u;
+  big = block_sum(big, red);
+  if (threadIdx.x == 0) *dense = big > 0 ? 1u : 0u;
+  if (big > 0) return;  // block-uniform
+  block_scan<4>(foff, static_cast<unsigned long long>(g.frames), foff);
+  unsigned long long nodes = 0, failed = 0;
+  for (int f = static_cast<int>(threadIdx.x); f < g.frames; f += static_cast<int>(blockDim.x)) {
+    if (foff[f + 1] > limit) {
+      fo[f].code = kOverflow;
+      ++failed;
+    }
+    nodes += fo[f].stats.nodes;
+  }
+  nodes = block_sum(nodes, red);
+  failed = block_sum(failed, red);
+  if (threadIdx.x == 0) {
+    const unsigned long long all = foff[g.frames];
+    oc->code = failed > 0 ? kOverflow : 0;
+    oc->frames = static_cast<unsigned>(g.frames);
+    oc->frames_failed = static_cast<unsigned>(failed);
+    oc->kind = 1;
+    oc->edges_needed = all;
+    oc->edge_capacity = capacity;
+    oc->max_edges = max_edges;
+    oc->total.nodes = nodes;
+    oc->total.edges = all;
+    oc->total.filled = 0;
+  }
+}
+
+// An edge of frame_draw's list: (t, j) in shared memory (16 bits each) or
+// in the edge list from the frame's offset on.
+__device__ __forceinline__ uint2 frame_edge(bool own, const unsigned* sedge, const uint2* gedge,
+                                            unsigned long long k) {
+  if (!own) return gedge[k];
+  const unsigned x = sedge[k];
+  return make_uint2(x >> 16, x & 0xffffu);
+}
+
+__global__ void __launch_bounds__(kFrameThreads, 2) frame_draw(FrameArgs a) {
+  if (*a.dense != 0) return;  // grid-uniform: the staged pipeline runs instead
+  __shared__ FrameNodes sn;
+  __shared__ unsigned sedge[kFrameEdges];
+  __shared__ unsigned long long red[kFrameWarps];
+  __shared__ unsigned claimed;
+  const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;
+  const unsigned f = blockIdx.x;
+  const unsigned o = f * a.g.rc;
+  cuda::FrameOutcome* const fo = frame_outcomes(a.oc);
+  const unsigned nodes = static_cast<unsigned>(fo[f].stats.nodes);  // <= kFrameNodes
+  const unsigned long long edges = fo[f].stats.edges;
+  unsigned won = 0;
+  if (fo[f].code == 0 && edges > 0) {  // block-uniform
+    for (unsigned t = threadIdx.x; t < nodes; t += kFrameThreads) {
+      sn.pix[t] = a.node_pix[o + t];
+      sn.d[t] = a.node_d[o + t];
+      sn.rgb[t] = a.node_rgb[o + t];
+    }
+    if (threadIdx.x == 0) claimed = 0;
+    __syncthreads();
+    const bool rows_kept = a.g.rows < static_cast<int>(kFrameRows);
+    if (rows_kept) {
+      for (int r = static_cast<int>(threadIdx.x); r <= a.g.rows; r += kFrameThreads)
+        sn.row_start[r] = lower_node(sn.pix, 0, nodes, o + static_cast<unsigned>(r) * a.g.cols);
+    }
+    __syncthreads();
+    const SortedNodes look = frame_look(a.g, sn, nodes);
+    // Own: every edge in shared memory, keyed by t * nodes + j (< 2^22).
+    const bool own = edges <= kFrameEdges;
+    uint2* const gedge = a.edges + a.foff[f];
+    if (own) {
+      for (unsigned t = warp; t < nodes; t += kFrameWarps) {
+        const Query q = load_query(a.g, a.prm, t, sn.pix, sn.d, sn.rgb);
+        const int last = last_row(a.g, a.w, q);
+        for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
+          row_edges(
+              a.g, a.prm, a.w, look, sn.pix, sn.d, sn.rgb, q, dr,
+              [&](unsigned j, const EdgeTest&) { sedge[atomicAdd(&claimed, 1u)] = t << 16 | j; });
+        }
+      }
+    } else {
+      unsigned* const loff = a.loff + static_cast<std::size_t>(f) * (a.g.rc + 1ull);
+      block_scan<4>(a.cnt + o, nodes, loff);
+      for (unsigned t = warp; t < nodes; t += kFrameWarps) {
+        write_node_edges(a.g, a.prm, a.w, look, sn.pix, sn.d, sn.rgb, t, lane, loff[t], gedge,
+                         nullptr);
+      }
+    }
+    __syncthreads();  // the frame's edges
+    // Owners: along the edges, or over the frame's pixels where the edges'
+    // steps outnumber a quarter of them (only edges beyond shared memory).
+    const unsigned long long steps =
+        edges * static_cast<unsigned long long>(a.w.kmax > 1 ? a.w.kmax - 1 : 1);
+    const bool by_pixels = !own && steps > a.g.rc / 4;
+    const unsigned group_lane = threadIdx.x % kGroup;
+    constexpr unsigned kGroups = kFrameThreads / kGroup;
+    if (by_pixels) {
+      for (unsigned q = threadIdx.x; q < a.g.rc; q += kFrameThreads) a.owner[o + q] = kIdle;
+    } else {
+      for (unsigned long long k = threadIdx.x / kGroup; k < edges; k += kGroups) {
+        const EdgeGeom eg = edge_geometry(a.g, frame_edge(own, sedge, gedge, k), sn.pix, sn.d);
+        for (int m = 1 + static_cast<int>(group_lane); m < eg.n; m += static_cast<int>(kGroup))
+          a.owner[line_pixel(a.g, eg, m).p] = kIdle;
+      }
+    }
+    __syncthreads();  // then the hints' owners 0, wherever an edge crosses them
+    for (unsigned t = threadIdx.x; t < nodes; t += kFrameThreads) a.owner[sn.pix[t]] = 0;
+    __syncthreads();  // idle owners before the minimum
+    for (unsigned long long k = threadIdx.x / kGroup; k < edges; k += kGroups) {
+      const uint2 ij = frame_edge(own, sedge, gedge, k);
+      const EdgeGeom eg = edge_geometry(a.g, ij, sn.pix, sn.d);
+      const unsigned long long e = own ? ij.x * nodes + ij.y : k;
+      raster_steps<kGroup>(a.g, eg, edge_rank(eg, e, a.prm.length2d), group_lane, nullptr, a.owner);
+    }
+    __syncthreads();  // every minimum before the winners
+    if (by_pixels) {
+      for (unsigned q = threadIdx.x; q < a.g.rc; q += kFrameThreads) {
+        const unsigned long long w = __ldcg(a.owner + o + q);
+        if (w == kIdle || w == 0) continue;
+        const unsigned r = q / static_cast<unsigned>(a.g.cols);
+        const unsigned c = q - r * static_cast<unsigned>(a.g.cols);
+        a.out.row(f, r)[c] = owned_value(a.g, gedge, sn.pix, sn.d, nullptr, w, r, c);
+        ++won;
+      }
+    } else {
+      for (unsigned long long k = threadIdx.x / kGroup; k < edges; k += kGroups) {
+        const uint2 ij = frame_edge(own, sedge, gedge, k);
+        const EdgeGeom eg = edge_geometry(a.g, ij, sn.pix, sn.d);
+        const unsigned long long e = own ? ij.x * nodes + ij.y : k;
+        won += resolve_steps<kGroup>(a.g, eg, edge_rank(eg, e, a.prm.length2d), group_lane, a.owner,
+                                     a.out, f);
+      }
+    }
+  }
+  const unsigned long long frame_won = block_sum(won, red);
+  __shared__ bool last;
+  if (threadIdx.x == 0) fo[f].stats.filled = frame_won;
+  // The last block: the frames' total, then the caller's copy.
+  __threadfence();
+  __syncthreads();
+  if (threadIdx.x == 0) last = atomicAdd(&fo[0].reserved, 1u) == gridDim.x - 1;
+  __syncthreads();
+  if (!last) return;
+  __threadfence();
+  unsigned long long t = 0;
+  for (int k = static_cast<int>(threadIdx.x); k < a.g.frames; k += static_cast<int>(blockDim.x))
+    t += __ldcg(reinterpret_cast<const unsigned long long*>(&fo[k].stats.filled));
+  t = block_sum(t, red);
+  if (threadIdx.x == 0) {
+    a.oc->total.filled = t;
+    fo[0].reserved = 0;
+  }
+  __syncthreads();
+  if (a.publish != nullptr) copy_outcome(a.oc, a.publish, a.g.frames);
+}
+
 // The outcome of a call with no pixels.
 __global__ void empty_outcome(int frames, std::int32_t kind, unsigned long long capacity,
                               unsigned long long max_edges, cuda::Outcome* oc) {
@@ -1758,6 +2181,7 @@ Status fused_blocks(int device, int sms, int per_sm_cap, unsigned* blocks) {
 constexpr unsigned kPublishBlocks = 8192;
 
 std::atomic<std::uint64_t> edge_tail_pixels{kEdgeTailPixels};
+std::atomic<std::uint64_t> frame_blocks_min{kFrameBlocksAuto};
 
 unsigned grid_for(unsigned long long items, int sms) {
   const unsigned long long want = (items + kBlock - 1) / kBlock;
@@ -1790,6 +2214,10 @@ Status write_empty_outcome(cuda::Outcome* oc, int frames, int kind, std::uint64_
 
 void set_edge_tail_pixels(std::uint64_t pixels) noexcept {
   edge_tail_pixels.store(pixels, std::memory_order_relaxed);
+}
+
+void set_frame_blocks_min(std::uint64_t frames) noexcept {
+  frame_blocks_min.store(frames, std::memory_order_relaxed);
 }
 
 Status graph_scan_temp_bytes(std::uint64_t items, std::size_t* bytes) {
@@ -1836,6 +2264,7 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   g.frames = hints.frames;
   g.rc = static_cast<unsigned>(hints.rows) * static_cast<unsigned>(hints.cols);
   g.P = static_cast<unsigned>(pixels);
+  g.run_if = nullptr;
   const PlaneDev in{reinterpret_cast<const char*>(hints.data), hints.pitch, hints.stride()};
   EdgeParams prm = edge_params(options, image);
   ImageDev img{nullptr, 0, 0, 3, false};
@@ -1894,6 +2323,48 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
     }
   }
 
+  // A batch of many frames: a block a frame (the frames' pixel counts keep
+  // pos' words enough for the frame offsets). Where a frame has too many
+  // nodes for a block, frame_plan sets `dense` (the fused pipeline's
+  // ticket word, which batches do not use) and the staged kernels below,
+  // idle unless it is set, expand the batch instead.
+  std::uint64_t blocks_from = frame_blocks_min.load(std::memory_order_relaxed);
+  if (blocks_from == kFrameBlocksAuto) {
+    blocks_from = std::max<std::uint64_t>(kFrameBlocksMin, static_cast<std::uint64_t>(sms));
+  }
+  if (static_cast<std::uint64_t>(hints.frames) >= blocks_from && hints.frames > 1 && !sort &&
+      pipeline != cuda::GraphPipeline::kStaged && g.rc >= 64) {
+    FrameArgs a;
+    a.g = g;
+    a.in = in;
+    a.img = img;
+    a.prm = prm;
+    a.w = win;
+    a.sg = sg;
+    a.out = OutDev{reinterpret_cast<char*>(out.data), out.pitch, out.stride()};
+    a.node_pix = w.node_pix;
+    a.node_d = w.node_d;
+    a.node_rgb = w.node_rgb;
+    a.cnt = w.cnt;
+    a.loff = reinterpret_cast<unsigned*>(w.eoff);
+    a.foff = reinterpret_cast<unsigned long long*>(w.pos);
+    a.dense = w.fused.ticket;
+    a.owner = w.owner;
+    a.edges = w.edges;
+    a.limit = limit;
+    a.capacity = capacity;
+    a.max_edges = options.max_edges;
+    a.oc = w.outcome;
+    a.publish = outcome_alias(outcome);
+    const dim3 grid(static_cast<unsigned>(hints.frames));
+    VHX_TRY(launch("frame_nodes", frame_nodes, grid, dim3(kFrameThreads), 0, stream, a));
+    VHX_TRY(launch("frame_plan", frame_plan, dim3(1), dim3(1024), 0, stream, g, a.foff, limit,
+                   static_cast<unsigned long long>(capacity),
+                   static_cast<unsigned long long>(options.max_edges), w.outcome, a.dense));
+    VHX_TRY(launch("frame_draw", frame_draw, grid, dim3(kFrameThreads), 0, stream, a));
+    g.run_if = a.dense;
+  }
+
   // 1-2. node numbers by segment, then the nodes
   // The segment counts and their scan live in eoff, which is free until step
   // 3: 2 * (count + 1) <= 2 * (P + 1) unsigned.
@@ -1913,10 +2384,14 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   const bool direct = sg.count <= kDirectSegs;
   unsigned long long* tile_sums = static_cast<unsigned long long*>(w.scan_temp);
   if (!direct) {
-    VHX_TRY(count_scan(CountSource{seg_cnt, nullptr, sg.count}, tile_sums, seg_off, sms, stream));
+    VHX_TRY(count_scan(CountSource{seg_cnt, nullptr, sg.count, g.run_if}, tile_sums, seg_off, sms,
+                       stream));
   }
+  // (Gated, a grid of at most 16 blocks a multiprocessor: its blocks loop,
+  // and an idle launch of a whole batch's blocks would cost microseconds.)
   const unsigned scatter_grid = static_cast<unsigned>(
-      std::min<unsigned long long>((sg.count + kSegsPerBlock - 1) / kSegsPerBlock, 0x7fffffffull));
+      std::min<unsigned long long>((sg.count + kSegsPerBlock - 1) / kSegsPerBlock,
+                                   g.run_if != nullptr ? 16ull * sms : 0x7fffffffull));
   VHX_TRY(
       launch("scatter_nodes", scatter_nodes, dim3(scatter_grid), dim3(kBlock), 0, stream, g, in,
              img, sg, static_cast<const unsigned*>(seg_cnt),
@@ -1932,7 +2407,8 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   // known only on the device; the grids are sized for every pixel a node).
   const bool one_block = g.P <= kBlockScanPixels;
   if (!one_block) {
-    VHX_TRY(count_scan(CountSource{w.cnt, w.pos + g.P, g.P}, tile_sums, w.eoff, sms, stream));
+    VHX_TRY(
+        count_scan(CountSource{w.cnt, w.pos + g.P, g.P, g.run_if}, tile_sums, w.eoff, sms, stream));
   }
   VHX_TRY(launch("plan_frames", plan_frames, dim3(1), dim3(one_block ? 1024 : 256), 0, stream, g,
                  static_cast<const unsigned*>(w.pos),

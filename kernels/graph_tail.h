@@ -26,5 +26,21 @@ inline constexpr std::uint64_t kEdgeTailPixels = std::uint64_t{1} << 20;
 // (kEdgeTailPixels by default; 0: always; UINT64_MAX: never).
 void set_edge_tail_pixels(std::uint64_t pixels) noexcept;
 
+// Batches of at least max(kFrameBlocksMin, the device's multiprocessors)
+// frames (RankMode::kKey, not kStaged, frames of 64 pixels or more) run a
+// block a frame (kernels/graph_expand.cu, "batches: a block a frame");
+// smaller ones the staged pipeline, whose launches spread a few frames over
+// every multiprocessor. Measured on an H100 (bench/README.md,
+// twenty-eighth session): a block a frame took about 560 us for 16 to 64
+// VIO-like KITTI frames (a block's own time) and 1015 us for 256, against
+// the staged pipeline's 163, 407 and 1375 us.
+inline constexpr std::uint64_t kFrameBlocksMin = 32;
+inline constexpr std::uint64_t kFrameBlocksAuto = 0;
+
+// For the tests: batches of at least `frames` frames run a block a frame
+// (kFrameBlocksAuto, the default: the rule above; 2: every batch;
+// UINT64_MAX: none).
+void set_frame_blocks_min(std::uint64_t frames) noexcept;
+
 }  // namespace detail
 }  // namespace vhx

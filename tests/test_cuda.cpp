@@ -215,8 +215,8 @@ void check_graph_case(const Case& c, std::mt19937& rng, cudaStream_t stream,
 }
 
 // The staged pipeline's tail (kernels/graph_tail.h) for a scope: the edge
-// tail above `pixels` (0: always; kNoEdgeTail: never), the default after.
-constexpr std::uint64_t kNoEdgeTail = ~std::uint64_t{0};
+// tail above `pixels` (0: always; kNever: never), the default after.
+constexpr std::uint64_t kNever = ~std::uint64_t{0};
 struct EdgeTailAbove {
   explicit EdgeTailAbove(std::uint64_t pixels) { vhx::detail::set_edge_tail_pixels(pixels); }
   ~EdgeTailAbove() { vhx::detail::set_edge_tail_pixels(vhx::detail::kEdgeTailPixels); }
@@ -224,9 +224,19 @@ struct EdgeTailAbove {
   EdgeTailAbove& operator=(const EdgeTailAbove&) = delete;
 };
 
+// Batches of at least `frames` frames run a block a frame (2: every batch
+// the pipeline allows, kNever: none) for a scope, the default after.
+struct FrameBlocksFrom {
+  explicit FrameBlocksFrom(std::uint64_t frames) { vhx::detail::set_frame_blocks_min(frames); }
+  ~FrameBlocksFrom() { vhx::detail::set_frame_blocks_min(vhx::detail::kFrameBlocksAuto); }
+  FrameBlocksFrom(const FrameBlocksFrom&) = delete;
+  FrameBlocksFrom& operator=(const FrameBlocksFrom&) = delete;
+};
+
 // Runs body(pipeline) for every graph pipeline, the staged one with each of
 // its tails, each under a trace naming it, and stops at the first fatal
-// failure.
+// failure. Batches take the staged pipeline, except under kFused, where
+// every batch runs a block a frame.
 template <class Body>
 void for_each_pipeline(Body body) {
   for (int run = 0; run < 4; ++run) {
@@ -235,20 +245,23 @@ void for_each_pipeline(Body body) {
                                                      : vhx::cuda::GraphPipeline::kFusedSparse;
     SCOPED_TRACE(run == 0   ? "staged, per-pixel tail"
                  : run == 1 ? "staged, edge tail"
-                 : run == 2 ? "fused"
-                            : "fused, sparse");
-    EdgeTailAbove tail(run == 1 ? 0 : kNoEdgeTail);
+                 : run == 2 ? "fused, batches a block a frame"
+                            : "fused, sparse; batches staged");
+    EdgeTailAbove tail(run == 1 ? 0 : kNever);
+    FrameBlocksFrom blocks(run == 2 ? 2 : kNever);
     body(pipe);
     if (testing::Test::HasFatalFailure()) return;
   }
 }
 
-// Runs body() with each tail of the staged pipeline (which batches take).
+// Runs body() with each path a batch can take under the default pipeline:
+// the staged pipeline with each of its tails, and a block a frame.
 template <class Body>
 void for_each_tail(Body body) {
-  for (const std::uint64_t above : {kNoEdgeTail, std::uint64_t{0}}) {
-    SCOPED_TRACE(above == 0 ? "edge tail" : "per-pixel tail");
-    EdgeTailAbove tail(above);
+  for (int run = 0; run < 3; ++run) {
+    SCOPED_TRACE(run == 0 ? "per-pixel tail" : run == 1 ? "edge tail" : "a block a frame");
+    EdgeTailAbove tail(run == 1 ? 0 : kNever);
+    FrameBlocksFrom blocks(run == 2 ? 2 : kNever);
     body();
     if (testing::Test::HasFatalFailure()) return;
   }
@@ -1178,6 +1191,208 @@ TEST_F(CudaTest, FramesBeforeTheOverflowAreExpanded) {
   });
 }
 
+// A batch's frames against the CPU, with the frames' statistics.
+struct BatchCase {
+  std::vector<HintMap> in, want;
+  std::vector<vhx::Image> img;
+  std::vector<ExpandStats> st;
+  GraphOptions o;
+  std::uint64_t edges = 0;
+  void add(HintMap h, std::mt19937& rng) {
+    img.push_back(vhx_test::random_image(rng, h.rows(), h.cols(), 3));
+    want.emplace_back(h.rows(), h.cols());
+    st.emplace_back();
+    const vhx::ImageView iv = img.back().view();
+    ASSERT_TRUE(vhx::graph_expand(h.view(), &iv, want.back().view(), o, &st.back()).ok());
+    edges += st.back().edges;
+    in.push_back(std::move(h));
+  }
+  int frames() const { return static_cast<int>(in.size()); }
+};
+
+// Expands bc in one call, out of place and then in place, and compares every
+// frame and statistic with the CPU.
+void check_batch(const BatchCase& bc, cudaStream_t stream) {
+  const int rows = bc.in[0].rows(), cols = bc.in[0].cols(), frames = bc.frames();
+  DevMaps d_in(rows, cols, frames, 1, 2), d_out(rows, cols, frames, 2, 1);
+  for (int f = 0; f < frames; ++f) d_in.upload(f, bc.in[f]);
+  DevImage d_img(bc.img, 5);
+  vhx::cuda::Workspace ws;
+  ASSERT_TRUE(ws.reserve(rows, cols, frames, bc.edges).ok());
+  auto check = [&](const DevMaps& d, const char* what) {
+    SCOPED_TRACE(what);
+    ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
+    ExpandStats total;
+    for (int f = 0; f < frames; ++f) {
+      ASSERT_TRUE(vhx_test::SameBits(d.download(f).view(), bc.want[f].view())) << "frame " << f;
+      ASSERT_EQ(ws.stats(f), bc.st[f]) << "frame " << f;
+      total += bc.st[f];
+    }
+    ASSERT_EQ(ws.stats(), total);
+  };
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(ws, d_in.view(), &d_img.view, d_out.view(), bc.o, stream).ok());
+  CUDA_OK(cudaStreamSynchronize(stream));
+  check(d_out, "out of place");
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(ws, d_in.view(), &d_img.view, d_in.view(), bc.o, stream).ok());
+  CUDA_OK(cudaStreamSynchronize(stream));
+  check(d_in, "in place");
+}
+
+// A batch run a block a frame takes each of its paths in one call, against
+// the CPU (kernels/graph_expand.cu: kFrameNodes = 2048, kFrameEdges = 4096,
+// kFrameRows = 1024): frames whose edges stay in shared memory; frames with
+// more edges, their owners along the edges or (more steps than a quarter of
+// the pixels) over the frame's pixels; empty frames; frames of 1,024 rows or
+// more (no row starts kept). A batch with a frame of more than 2,048 nodes
+// runs the staged pipeline's kernels after the block-a-frame ones; it too is
+// checked, and with too few edges, where a prefix of the frames fits and the
+// rest keep their sanitised input.
+TEST_F(CudaTest, ABatchABlockAFrameEqualsTheCpuOnEveryPath) {
+  FrameBlocksFrom blocks(2);
+  std::mt19937 rng(4242);
+  {
+    SCOPED_TRACE("a block a frame");
+    BatchCase bc;
+    bc.o.radius = 5.f;
+    bc.o.tau = 0.f;  // no colour gate: the lattices' pairs all pass
+    const int rows = 640, cols = 640;
+    bool shared = false, along = false, by_pixels = false;
+    for (int f = 0; f < 35; ++f) {
+      HintMap h(rows, cols);
+      switch (f % 5) {
+        case 0:
+          h = vhx_test::random_hints(rng, rows, cols, 0.001);
+          break;
+        case 1:
+          break;  // empty
+        case 2:   // a 45 x 45 lattice of spacing 2: about 20,000 edges
+          for (int r = 0; r < 90; r += 2)
+            for (int c = 0; c < 90; c += 2) h.at(100 + r, 200 + c) = 10.f + 0.01f * (r + c + f);
+          break;
+        case 3:
+          h = vhx_test::random_hints(rng, rows, cols, 0.004);
+          break;
+        case 4:  // a 45 x 45 block with holes: 70,000 edges, 4 steps each
+          for (int r = 0; r < 45; ++r)
+            for (int c = 0; c < 45; ++c)
+              if ((r * 45 + c) % 7 != 3) h.at(300 + r, 50 + c) = 20.f + 0.003f * (r * c % 11);
+          break;
+      }
+      bc.add(std::move(h), rng);
+      if (HasFatalFailure()) return;
+      const ExpandStats& st = bc.st.back();
+      ASSERT_LE(st.nodes, 2048u) << f;
+      const std::uint64_t steps = st.edges * 4;  // kmax - 1 at R = 5
+      shared = shared || (st.edges > 0 && st.edges <= 4096);
+      along = along || (st.edges > 4096 && steps <= rows * cols / 4);
+      by_pixels = by_pixels || (st.edges > 4096 && steps > rows * cols / 4);
+    }
+    ASSERT_TRUE(shared && along && by_pixels) << "the frames miss a path";
+    check_batch(bc, stream_);
+    if (HasFatalFailure()) return;
+  }
+  {
+    SCOPED_TRACE("1,100 rows");
+    BatchCase bc;
+    bc.o.radius = 8.f;
+    for (int f = 0; f < 32; ++f) {
+      bc.add(vhx_test::random_hints(rng, 1100, 40, 0.01), rng);
+      if (HasFatalFailure()) return;
+    }
+    check_batch(bc, stream_);
+    if (HasFatalFailure()) return;
+  }
+  SCOPED_TRACE("a frame of too many nodes: the staged kernels");
+  BatchCase bc;
+  bc.o.radius = 10.f;
+  bc.o.tau = 0.8f;
+  const double dens[] = {0.002, 0.02, 0.09, 0.3, 0.0, 1.0, 0.05, 0.15};
+  const int rows = 100, cols = 150, frames = 40;
+  for (int f = 0; f < frames; ++f) {
+    bc.add(vhx_test::random_hints(rng, rows, cols, dens[f % 8]), rng);
+    if (HasFatalFailure()) return;
+  }
+  check_batch(bc, stream_);
+  if (HasFatalFailure()) return;
+  // Edges for frames 0 .. 12 and half of frame 13's.
+  int fit = 13;
+  while (bc.st[fit].edges < 2) ++fit;
+  std::uint64_t cap = bc.st[fit].edges / 2;
+  for (int f = 0; f < fit; ++f) cap += bc.st[f].edges;
+  vhx::cuda::Workspace small;
+  ASSERT_TRUE(small.reserve(rows, cols, frames, cap).ok());
+  DevMaps d_in(rows, cols, frames, 0, 0), d_out(rows, cols, frames, 1, 0);
+  for (int f = 0; f < frames; ++f) d_in.upload(f, bc.in[f]);
+  DevImage d_img(bc.img, 0);
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(small, d_in.view(), &d_img.view, d_out.view(), bc.o, stream_).ok());
+  CUDA_OK(cudaStreamSynchronize(stream_));
+  const vhx::cuda::Outcome& oc = small.graph_outcome();
+  EXPECT_EQ(small.result().code(), vhx::Code::kCapacityExceeded);
+  EXPECT_EQ(oc.frames_failed, static_cast<unsigned>(frames - fit));
+  EXPECT_EQ(oc.edges_needed, bc.edges);
+  std::uint64_t filled = 0;
+  for (int f = 0; f < frames; ++f) {
+    const bool fits = f < fit;
+    EXPECT_EQ(oc.frame(f).code, fits ? 0 : static_cast<int>(vhx::Code::kCapacityExceeded)) << f;
+    EXPECT_EQ(oc.frame(f).stats.nodes, bc.st[f].nodes) << f;
+    EXPECT_EQ(oc.frame(f).stats.edges, bc.st[f].edges) << f;
+    EXPECT_EQ(oc.frame(f).stats.filled, fits ? bc.st[f].filled : 0u) << f;
+    EXPECT_TRUE(vhx_test::SameBits(d_out.download(f).view(),
+                                   fits ? bc.want[f].view() : sanitized(bc.in[f]).view()))
+        << "frame " << f;
+    if (fits) filled += bc.st[f].filled;
+  }
+  EXPECT_EQ(oc.total.filled, filled);
+}
+
+// The same overflow in a batch of sparse frames, which a block a frame
+// expands: the frames before it fit, the rest keep their sanitised input.
+TEST_F(CudaTest, ABatchABlockAFrameExpandsTheFramesBeforeTheOverflow) {
+  FrameBlocksFrom blocks(2);
+  std::mt19937 rng(515);
+  BatchCase bc;
+  bc.o.radius = 20.f;
+  const int rows = 120, cols = 300, frames = 34;
+  for (int f = 0; f < frames; ++f) {
+    bc.add(vhx_test::random_hints(rng, rows, cols, f % 3 == 0 ? 0.03 : 0.006), rng);
+    if (HasFatalFailure()) return;
+    ASSERT_LE(bc.st.back().nodes, 2048u);
+  }
+  const int fit = 20;
+  ASSERT_GE(bc.st[fit].edges, 2u);
+  std::uint64_t cap = bc.st[fit].edges - 1;
+  for (int f = 0; f < fit; ++f) cap += bc.st[f].edges;
+  vhx::cuda::Workspace small;
+  ASSERT_TRUE(small.reserve(rows, cols, frames, cap).ok());
+  DevMaps d_in(rows, cols, frames, 0, 1), d_out(rows, cols, frames, 0, 0);
+  for (int f = 0; f < frames; ++f) d_in.upload(f, bc.in[f]);
+  DevImage d_img(bc.img, 2);
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(small, d_in.view(), &d_img.view, d_out.view(), bc.o, stream_).ok());
+  CUDA_OK(cudaStreamSynchronize(stream_));
+  const vhx::cuda::Outcome& oc = small.graph_outcome();
+  EXPECT_EQ(oc.frames_failed, static_cast<unsigned>(frames - fit));
+  EXPECT_EQ(oc.edges_needed, bc.edges);
+  std::uint64_t filled = 0, nodes = 0;
+  for (int f = 0; f < frames; ++f) {
+    const bool fits = f < fit;
+    EXPECT_EQ(oc.frame(f).code, fits ? 0 : static_cast<int>(vhx::Code::kCapacityExceeded)) << f;
+    EXPECT_EQ(oc.frame(f).stats.edges, bc.st[f].edges) << f;
+    EXPECT_EQ(oc.frame(f).stats.filled, fits ? bc.st[f].filled : 0u) << f;
+    EXPECT_TRUE(vhx_test::SameBits(d_out.download(f).view(),
+                                   fits ? bc.want[f].view() : sanitized(bc.in[f]).view()))
+        << "frame " << f;
+    if (fits) filled += bc.st[f].filled;
+    nodes += bc.st[f].nodes;
+  }
+  EXPECT_EQ(oc.total.filled, filled);
+  EXPECT_EQ(oc.total.nodes, nodes);
+  EXPECT_EQ(oc.total.edges, bc.edges);
+}
+
 // An error the application left pending is neither cleared nor taken for
 // vhx's; vhx leaves none of its own behind.
 TEST_F(CudaTest, TheApplicationsPendingErrorIsLeftAlone) {
@@ -1330,12 +1545,24 @@ TEST_F(CudaTest, ABatchOfMoreThanTwoGigabytes) {
               cudaSuccess);
     return m;
   };
-  ASSERT_TRUE(vhx::cuda::graph_expand(ws, in, nullptr, out, go, stream_).ok());
-  CUDA_OK(cudaStreamSynchronize(stream_));
-  ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
-  for (int f : {0, 1, 2, 700, 1198, 1199}) {
-    EXPECT_TRUE(vhx_test::SameBits(download(f).view(), g[f % 3].view())) << "frame " << f;
-    EXPECT_EQ(ws.stats(f), gst[f % 3]) << "frame " << f;
+  // A block a frame (the default for this many frames), then staged; the
+  // output is overwritten with NaN bytes before each.
+  for (const std::uint64_t from : {vhx::detail::kFrameBlocksAuto, kNever}) {
+    SCOPED_TRACE(from == kNever ? "staged" : "a block a frame");
+    FrameBlocksFrom blocks(from);
+    CUDA_OK(cudaMemset(d_out, 0xff, frame_bytes * frames));
+    ASSERT_TRUE(vhx::cuda::graph_expand(ws, in, nullptr, out, go, stream_).ok());
+    CUDA_OK(cudaStreamSynchronize(stream_));
+    ASSERT_TRUE(ws.result().ok()) << ws.result().to_string();
+    for (int f : {0, 1, 2, 700, 1198, 1199}) {
+      EXPECT_TRUE(vhx_test::SameBits(download(f).view(), g[f % 3].view())) << "frame " << f;
+      EXPECT_EQ(ws.stats(f), gst[f % 3]) << "frame " << f;
+    }
+    EXPECT_EQ(ws.stats().filled, [&] {
+      std::uint64_t t = 0;
+      for (int f = 0; f < frames; ++f) t += gst[f % 3].filled;
+      return t;
+    }());
   }
   ASSERT_TRUE(vhx::cuda::linear_expand(ws, in, out, LinearOptions{}, stream_).ok());
   CUDA_OK(cudaStreamSynchronize(stream_));

@@ -6,7 +6,8 @@
 // Phase 1: N seeded random cases (default 10000): shapes from 1x1 to
 // max-side x max-side (log-uniform, default 2000), every density, radii,
 // colour gate or not, 1 to 4 frames, padded pitches and frame gaps, in place
-// or not, graph (both rank modes, all three pipelines) and Lin 3D (random
+// or not, graph (both rank modes, all three pipelines; batches a block a
+// frame under kFused and kFusedSparse) and Lin 3D (random
 // tilings). Each case's
 // GPU output and statistics must equal the CPU's bit for bit. CPU references
 // run on T threads (default: all cores).
@@ -35,6 +36,7 @@
 #include <thread>
 #include <vector>
 
+#include "kernels/graph_tail.h"
 #include "vhx/cuda.h"
 #include "vhx/graph.h"
 #include "vhx/linear.h"
@@ -546,6 +548,10 @@ static int soak(int argc, char** argv) {
 int main(int argc, char** argv) {
   // No exception (a failed allocation for a large --max-side, say) ends the
   // soak without a message.
+  // Batches under kFused and kFusedSparse run a block a frame from two
+  // frames on (the library starts at the device's multiprocessor count), kStaged's the staged
+  // pipeline: the soak's batches of 2 to 4 frames take both paths.
+  vhx::detail::set_frame_blocks_min(2);
   try {
     return soak(argc, argv);
   } catch (const std::exception& e) {
