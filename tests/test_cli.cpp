@@ -402,7 +402,9 @@ TEST_F(Cli, BatchedFolderEqualsPerFileFolder) {
 // and nothing says an exception escaped.
 // Before the out-of-memory Status was made without allocating, runs between
 // 250 and 450 MB aborted (std::bad_alloc thrown in a catch block) or
-// terminated (a thread that could not start while others ran).
+// terminated (a thread that could not start while others ran). Limits too
+// small for the tool to start at all (below `vhx --version`'s floor) are
+// skipped.
 TEST_F(Cli, RunningOutOfMemoryNeverAborts) {
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
   GTEST_SKIP() << "the sanitizers' shadow memory needs more address space than the limits give";
@@ -418,9 +420,28 @@ TEST_F(Cli, RunningOutOfMemoryNeverAborts) {
         vhx::write_hints((dir_ / "big" / ("f" + std::to_string(k) + ".pfm")).string(), h.view())
             .ok());
   }
+  // Below some limit the tool cannot start: the loader cannot map a
+  // library, or a library's static initialiser throws before vhx's main
+  // runs (Debian's libgdcmDICT, which OpenCV loads, terminates on
+  // std::bad_alloc in a band of a few MB just above the loader's failures:
+  // 198-200 MB for the CUDA build of 7b973da). That floor is where
+  // `vhx --version` starts to succeed (three limits in a row); the runs
+  // below it say nothing about vhx.
+  int floor_mb = 100;
+  for (int mb = 100, ok = 0; mb <= 700 && ok < 3; mb += 2) {
+    const std::string cmd = "ulimit -v " + std::to_string(mb * 1024) +
+                            " && '" VHX_CLI_PATH "' --version >/dev/null 2>&1";
+    const int status = std::system(cmd.c_str());
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+      if (ok++ == 0) floor_mb = mb;
+    } else {
+      ok = 0;
+    }
+  }
   int aborted = 0, ran = 0;
   for (const char* mode : {"", "--batch 4"}) {
     for (int mb = 100; mb <= 700; mb += 20) {
+      if (mb < floor_mb) continue;  // vhx never started
       fs::remove_all(dir_ / "out");
       const std::string cmd = "cd '" + dir_.string() + "' && ulimit -v " +
                               std::to_string(mb * 1024) +
