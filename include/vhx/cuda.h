@@ -68,7 +68,8 @@ enum class RankMode {
 // How graph_expand runs a call.
 enum class GraphPipeline {
   // Seven ordinary launches (eight above 2^20 pixels a call, more for
-  // large calls), every frame of a batch in the same launches. Above 2^20
+  // large calls), every frame of a batch in the same launches, whatever the
+  // batch's size. Above 2^20
   // pixels the owners are cleared and resolved along the edges, not over
   // every pixel: a 256-frame batch of VIO-like KITTI frames took 1.36 ms
   // on an H100 against 2.34 before (bench/README.md).
@@ -76,9 +77,16 @@ enum class GraphPipeline {
   // A call of one frame with RankMode::kKey runs in one cooperative launch
   // (cudaLaunchCooperativeKernel: all its blocks resident at once, up to
   // two a multiprocessor, with grid-wide barriers between the stages), which
-  // spares a VIO frame the fixed cost of six launches; batches, kSort,
-  // devices without cooperative launches and a launch refused as too large
-  // (MPS limits) take the staged pipeline. Same output, same outcome. A
+  // spares a VIO frame the fixed cost of six launches. A batch of at least
+  // as many frames as the device has multiprocessors (and at least 32) runs
+  // a block a frame in three ordinary launches: each pixel read and written
+  // once, each frame's graph drawn by its own block (a batch with a frame of
+  // more than 2,048 hints then runs the staged kernels instead, decided on
+  // the device). H100: 256 VIO-like KITTI frames 1.02 ms against the staged
+  // pipeline's 1.38 (252,000 frames/s); H200: 0.89 against 1.23 ms. Smaller
+  // batches, kSort, devices without cooperative launches and a launch
+  // refused as too large (MPS limits) take the staged pipeline. Same
+  // output, same outcome (bench/README.md, twenty-eighth session). A
   // cooperative kernel starts only when all its blocks fit on the device at
   // once, which an application running other kernels beside vhx's may not
   // want (it can ask for kStaged). Default. Measured on an H100: VIO-like
