@@ -646,6 +646,26 @@ __global__ void count_edges(Geometry g, EdgeParams prm, Window w, const unsigned
   }
 }
 
+// A graph call's outcome header (every pipeline's): its frames, how many
+// failed, its nodes, edges and filled pixels, its limits.
+__device__ __forceinline__ void write_call_outcome(cuda::Outcome* o, unsigned frames,
+                                                   unsigned failed, unsigned long long nodes,
+                                                   unsigned long long edges,
+                                                   unsigned long long filled,
+                                                   unsigned long long capacity,
+                                                   unsigned long long max_edges) {
+  o->code = failed > 0 ? kOverflow : 0;
+  o->frames = frames;
+  o->frames_failed = failed;
+  o->kind = 1;
+  o->edges_needed = edges;
+  o->edge_capacity = capacity;
+  o->max_edges = max_edges;
+  o->total.nodes = nodes;
+  o->total.edges = edges;
+  o->total.filled = filled;
+}
+
 // Which frames fit the edge limit, and the call's outcome as far as it is
 // known before rasterising. Frames fit as a prefix (edge positions grow with
 // the frame); `usable` = the edges of the frames that fit. One block.
@@ -882,16 +902,8 @@ __global__ void __launch_bounds__(1024)
   __syncthreads();
   if (threadIdx.x == 0) {
     *usable = fit_end;
-    oc->code = failed > 0 ? kOverflow : 0;
-    oc->frames = static_cast<unsigned>(g.frames);
-    oc->frames_failed = failed;
-    oc->kind = 1;
-    oc->edges_needed = eoff[nodes];
-    oc->edge_capacity = capacity;
-    oc->max_edges = max_edges;
-    oc->total.nodes = nodes;
-    oc->total.edges = eoff[nodes];
-    oc->total.filled = 0;
+    write_call_outcome(oc, static_cast<unsigned>(g.frames), failed, nodes, eoff[nodes], 0, capacity,
+                       max_edges);
   }
 }
 
@@ -1433,16 +1445,7 @@ __device__ __forceinline__ void write_frame_outcome(cuda::Outcome* o, unsigned l
   fo->stats.nodes = nodes;
   fo->stats.edges = edges;
   fo->stats.filled = filled;
-  o->code = fits ? 0 : kOverflow;
-  o->frames = 1;
-  o->frames_failed = fits ? 0 : 1;
-  o->kind = 1;
-  o->edges_needed = edges;
-  o->edge_capacity = capacity;
-  o->max_edges = max_edges;
-  o->total.nodes = nodes;
-  o->total.edges = edges;
-  o->total.filled = filled;
+  write_call_outcome(o, 1, fits ? 0 : 1, nodes, edges, filled, capacity, max_edges);
 }
 
 // ---- VIO frames: each block draws its own edges ---------------------------
@@ -1981,17 +1984,8 @@ __global__ void __launch_bounds__(1024)
   nodes = block_sum(nodes, red);
   failed = block_sum(failed, red);
   if (threadIdx.x == 0) {
-    const unsigned long long all = foff[g.frames];
-    oc->code = failed > 0 ? kOverflow : 0;
-    oc->frames = static_cast<unsigned>(g.frames);
-    oc->frames_failed = static_cast<unsigned>(failed);
-    oc->kind = 1;
-    oc->edges_needed = all;
-    oc->edge_capacity = capacity;
-    oc->max_edges = max_edges;
-    oc->total.nodes = nodes;
-    oc->total.edges = all;
-    oc->total.filled = 0;
+    write_call_outcome(oc, static_cast<unsigned>(g.frames), static_cast<unsigned>(failed), nodes,
+                       foff[g.frames], 0, capacity, max_edges);
   }
 }
 
@@ -2282,6 +2276,27 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   sg.per_row = (static_cast<unsigned>(hints.cols) + kSegCols - 1) / kSegCols;
   sg.count = static_cast<unsigned long long>(hints.frames) * hints.rows * sg.per_row;
 
+  // The arguments the one-launch and the block-a-frame kernels share.
+  auto fill_args = [&](auto* a) {
+    a->g = g;
+    a->in = in;
+    a->img = img;
+    a->prm = prm;
+    a->w = win;
+    a->sg = sg;
+    a->node_pix = w.node_pix;
+    a->node_d = w.node_d;
+    a->node_rgb = w.node_rgb;
+    a->cnt = w.cnt;
+    a->owner = w.owner;
+    a->edges = w.edges;
+    a->limit = limit;
+    a->capacity = capacity;
+    a->max_edges = options.max_edges;
+    a->oc = w.outcome;
+    a->publish = outcome_alias(outcome);
+  };
+
   // One frame: the one-launch pipeline, where the device can run it.
   if (hints.frames == 1 && !sort && pipeline != cuda::GraphPipeline::kStaged) {
     unsigned blocks = 0;
@@ -2289,28 +2304,12 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
         fused_blocks(device, sms, pipeline == cuda::GraphPipeline::kFusedSparse ? 1 : 2, &blocks));
     if (blocks > 0) {
       FusedArgs a;
-      a.g = g;
-      a.in = in;
-      a.img = img;
-      a.prm = prm;
-      a.w = win;
-      a.sg = sg;
+      fill_args(&a);
       a.out = reinterpret_cast<char*>(out.data);
       a.out_pitch = out.pitch;
       a.pos = w.pos;
-      a.node_pix = w.node_pix;
-      a.node_d = w.node_d;
-      a.node_rgb = w.node_rgb;
-      a.cnt = w.cnt;
       a.eoff = w.eoff;
-      a.owner = w.owner;
-      a.edges = w.edges;
       a.f = w.fused;
-      a.limit = limit;
-      a.capacity = capacity;
-      a.max_edges = options.max_edges;
-      a.oc = w.outcome;
-      a.publish = outcome_alias(outcome);
       const cudaError_t e =
           launch_kernel(true, graph_fused, dim3(blocks), dim3(kFusedThreads), 0, stream, a);
       if (e == cudaSuccess) {
@@ -2335,27 +2334,11 @@ Status graph_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstH
   if (static_cast<std::uint64_t>(hints.frames) >= blocks_from && hints.frames > 1 && !sort &&
       pipeline != cuda::GraphPipeline::kStaged && g.rc >= 64) {
     FrameArgs a;
-    a.g = g;
-    a.in = in;
-    a.img = img;
-    a.prm = prm;
-    a.w = win;
-    a.sg = sg;
+    fill_args(&a);
     a.out = OutDev{reinterpret_cast<char*>(out.data), out.pitch, out.stride()};
-    a.node_pix = w.node_pix;
-    a.node_d = w.node_d;
-    a.node_rgb = w.node_rgb;
-    a.cnt = w.cnt;
     a.loff = reinterpret_cast<unsigned*>(w.eoff);
     a.foff = reinterpret_cast<unsigned long long*>(w.pos);
     a.dense = w.fused.ticket;
-    a.owner = w.owner;
-    a.edges = w.edges;
-    a.limit = limit;
-    a.capacity = capacity;
-    a.max_edges = options.max_edges;
-    a.oc = w.outcome;
-    a.publish = outcome_alias(outcome);
     const dim3 grid(static_cast<unsigned>(hints.frames));
     VHX_TRY(launch("frame_nodes", frame_nodes, grid, dim3(kFrameThreads), 0, stream, a));
     VHX_TRY(launch("frame_plan", frame_plan, dim3(1), dim3(1024), 0, stream, g, a.foff, limit,

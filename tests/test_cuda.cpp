@@ -1240,6 +1240,42 @@ void check_batch(const BatchCase& bc, cudaStream_t stream) {
   check(d_in, "in place");
 }
 
+// Expands bc with edges for frames 0 .. fit - 1 only (capacity cap): those
+// frames equal the CPU, the rest keep their sanitised input and fail, and
+// the outcome counts every frame's nodes and edges.
+void check_prefix_fits(const BatchCase& bc, int fit, std::uint64_t cap, int pad, int gap,
+                       cudaStream_t stream) {
+  const int rows = bc.in[0].rows(), cols = bc.in[0].cols(), frames = bc.frames();
+  vhx::cuda::Workspace small;
+  ASSERT_TRUE(small.reserve(rows, cols, frames, cap).ok());
+  DevMaps d_in(rows, cols, frames, pad, gap), d_out(rows, cols, frames, pad + 1, 0);
+  for (int f = 0; f < frames; ++f) d_in.upload(f, bc.in[f]);
+  DevImage d_img(bc.img, 2 * pad);
+  ASSERT_TRUE(
+      vhx::cuda::graph_expand(small, d_in.view(), &d_img.view, d_out.view(), bc.o, stream).ok());
+  CUDA_OK(cudaStreamSynchronize(stream));
+  const vhx::cuda::Outcome& oc = small.graph_outcome();
+  EXPECT_EQ(small.result().code(), vhx::Code::kCapacityExceeded);
+  EXPECT_EQ(oc.frames_failed, static_cast<unsigned>(frames - fit));
+  EXPECT_EQ(oc.edges_needed, bc.edges);
+  std::uint64_t filled = 0, nodes = 0;
+  for (int f = 0; f < frames; ++f) {
+    const bool fits = f < fit;
+    EXPECT_EQ(oc.frame(f).code, fits ? 0 : static_cast<int>(vhx::Code::kCapacityExceeded)) << f;
+    EXPECT_EQ(oc.frame(f).stats.nodes, bc.st[f].nodes) << f;
+    EXPECT_EQ(oc.frame(f).stats.edges, bc.st[f].edges) << f;
+    EXPECT_EQ(oc.frame(f).stats.filled, fits ? bc.st[f].filled : 0u) << f;
+    EXPECT_TRUE(vhx_test::SameBits(d_out.download(f).view(),
+                                   fits ? bc.want[f].view() : sanitized(bc.in[f]).view()))
+        << "frame " << f;
+    if (fits) filled += bc.st[f].filled;
+    nodes += bc.st[f].nodes;
+  }
+  EXPECT_EQ(oc.total.filled, filled);
+  EXPECT_EQ(oc.total.nodes, nodes);
+  EXPECT_EQ(oc.total.edges, bc.edges);
+}
+
 // A batch run a block a frame takes each of its paths in one call, against
 // the CPU (kernels/graph_expand.cu: kFrameNodes = 2048, kFrameEdges = 4096,
 // kFrameRows = 1024): frames whose edges stay in shared memory; frames with
@@ -1321,31 +1357,7 @@ TEST_F(CudaTest, ABatchABlockAFrameEqualsTheCpuOnEveryPath) {
   while (bc.st[fit].edges < 2) ++fit;
   std::uint64_t cap = bc.st[fit].edges / 2;
   for (int f = 0; f < fit; ++f) cap += bc.st[f].edges;
-  vhx::cuda::Workspace small;
-  ASSERT_TRUE(small.reserve(rows, cols, frames, cap).ok());
-  DevMaps d_in(rows, cols, frames, 0, 0), d_out(rows, cols, frames, 1, 0);
-  for (int f = 0; f < frames; ++f) d_in.upload(f, bc.in[f]);
-  DevImage d_img(bc.img, 0);
-  ASSERT_TRUE(
-      vhx::cuda::graph_expand(small, d_in.view(), &d_img.view, d_out.view(), bc.o, stream_).ok());
-  CUDA_OK(cudaStreamSynchronize(stream_));
-  const vhx::cuda::Outcome& oc = small.graph_outcome();
-  EXPECT_EQ(small.result().code(), vhx::Code::kCapacityExceeded);
-  EXPECT_EQ(oc.frames_failed, static_cast<unsigned>(frames - fit));
-  EXPECT_EQ(oc.edges_needed, bc.edges);
-  std::uint64_t filled = 0;
-  for (int f = 0; f < frames; ++f) {
-    const bool fits = f < fit;
-    EXPECT_EQ(oc.frame(f).code, fits ? 0 : static_cast<int>(vhx::Code::kCapacityExceeded)) << f;
-    EXPECT_EQ(oc.frame(f).stats.nodes, bc.st[f].nodes) << f;
-    EXPECT_EQ(oc.frame(f).stats.edges, bc.st[f].edges) << f;
-    EXPECT_EQ(oc.frame(f).stats.filled, fits ? bc.st[f].filled : 0u) << f;
-    EXPECT_TRUE(vhx_test::SameBits(d_out.download(f).view(),
-                                   fits ? bc.want[f].view() : sanitized(bc.in[f]).view()))
-        << "frame " << f;
-    if (fits) filled += bc.st[f].filled;
-  }
-  EXPECT_EQ(oc.total.filled, filled);
+  check_prefix_fits(bc, fit, cap, 0, 0, stream_);
 }
 
 // The same overflow in a batch of sparse frames, which a block a frame
@@ -1365,32 +1377,7 @@ TEST_F(CudaTest, ABatchABlockAFrameExpandsTheFramesBeforeTheOverflow) {
   ASSERT_GE(bc.st[fit].edges, 2u);
   std::uint64_t cap = bc.st[fit].edges - 1;
   for (int f = 0; f < fit; ++f) cap += bc.st[f].edges;
-  vhx::cuda::Workspace small;
-  ASSERT_TRUE(small.reserve(rows, cols, frames, cap).ok());
-  DevMaps d_in(rows, cols, frames, 0, 1), d_out(rows, cols, frames, 0, 0);
-  for (int f = 0; f < frames; ++f) d_in.upload(f, bc.in[f]);
-  DevImage d_img(bc.img, 2);
-  ASSERT_TRUE(
-      vhx::cuda::graph_expand(small, d_in.view(), &d_img.view, d_out.view(), bc.o, stream_).ok());
-  CUDA_OK(cudaStreamSynchronize(stream_));
-  const vhx::cuda::Outcome& oc = small.graph_outcome();
-  EXPECT_EQ(oc.frames_failed, static_cast<unsigned>(frames - fit));
-  EXPECT_EQ(oc.edges_needed, bc.edges);
-  std::uint64_t filled = 0, nodes = 0;
-  for (int f = 0; f < frames; ++f) {
-    const bool fits = f < fit;
-    EXPECT_EQ(oc.frame(f).code, fits ? 0 : static_cast<int>(vhx::Code::kCapacityExceeded)) << f;
-    EXPECT_EQ(oc.frame(f).stats.edges, bc.st[f].edges) << f;
-    EXPECT_EQ(oc.frame(f).stats.filled, fits ? bc.st[f].filled : 0u) << f;
-    EXPECT_TRUE(vhx_test::SameBits(d_out.download(f).view(),
-                                   fits ? bc.want[f].view() : sanitized(bc.in[f]).view()))
-        << "frame " << f;
-    if (fits) filled += bc.st[f].filled;
-    nodes += bc.st[f].nodes;
-  }
-  EXPECT_EQ(oc.total.filled, filled);
-  EXPECT_EQ(oc.total.nodes, nodes);
-  EXPECT_EQ(oc.total.edges, bc.edges);
+  check_prefix_fits(bc, fit, cap, 1, 1, stream_);
 }
 
 // An error the application left pending is neither cleared nor taken for
