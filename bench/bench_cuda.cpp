@@ -10,6 +10,7 @@
 
 #include "bench/inputs.h"
 #include "kernels/graph_tail.h"
+#include "kernels/linear_kernels.h"
 #include "vhx/cuda.h"
 
 namespace {
@@ -164,7 +165,13 @@ void graph_cuda(benchmark::State& st, std::string set, std::string scene, float 
   cudaStreamDestroy(stream);
 }
 
-void linear_cuda(benchmark::State& st, std::string set, std::string scene, int frames) {
+// Lin 3D; warp false: without fused_warp (kernels/linear_kernels.h), the
+// kernels tilings of 8s and 16s took before it.
+void linear_cuda(benchmark::State& st, std::string set, std::string scene, int frames, bool warp) {
+  struct Scope {
+    explicit Scope(bool on) { vhx::detail::set_linear_warp_tiles(on); }
+    ~Scope() { vhx::detail::set_linear_warp_tiles(true); }
+  } scope(warp);
   std::string why;
   const Input* in = vhx_bench::input(set, scene, &why);
   if (in == nullptr) {
@@ -299,13 +306,17 @@ void register_cuda_benchmarks() {
   }
   for (const char* set : {"kp600", "lidar5"}) {
     for (int frames : {1, 64}) {
-      std::string name =
-          std::string("linear/cuda/") + short_scene(kKitti) + "/" + set + "/tiles8,16";
-      if (frames > 1) name += "/batch" + std::to_string(frames);
-      benchmark::RegisterBenchmark(name.c_str(), linear_cuda, std::string(set), std::string(kKitti),
-                                   frames)
-          ->UseManualTime()
-          ->Unit(benchmark::kMicrosecond);
+      for (bool warp : {true, false}) {
+        if (frames == 1 && !warp) continue;  // one frame runs fused_small either way
+        std::string name =
+            std::string("linear/cuda/") + short_scene(kKitti) + "/" + set + "/tiles8,16";
+        if (frames > 1) name += "/batch" + std::to_string(frames);
+        if (!warp) name += "/nowarp";
+        benchmark::RegisterBenchmark(name.c_str(), linear_cuda, std::string(set),
+                                     std::string(kKitti), frames, warp)
+            ->UseManualTime()
+            ->Unit(benchmark::kMicrosecond);
+      }
     }
   }
 }

@@ -5,11 +5,14 @@
 // a batch in the same launch. Each block writes its tile's counts to a slot
 // of its own; a reduction per frame turns them into the call's outcome.
 #include <algorithm>
+#include <atomic>
+#include <cstdint>
 #include <vector>
 
 #include "detail/expansion_math.h"
 #include "detail/validate.h"
 #include "kernels/cuda_util.h"
+#include "kernels/linear_kernels.h"
 #include "kernels/scratch.h"
 #include "vhx/cuda.h"
 
@@ -208,6 +211,7 @@ struct FusedPasses {
   unsigned long long slot0[kMaxFused];  // the pass's first slot in `slots`
   unsigned long long tiles;             // outer tiles * frames
   bool extrapolate, border_tiles;
+  int vec;  // fused_warp: src's and dst's rows (and frames) are aligned to vec floats (4, 2 or 1)
   uint2* slots;
   // fused_small on one frame: the kernel also totals the call into tally
   // (the scratch outcome, zeroed before it), its last block writing the
@@ -496,6 +500,168 @@ __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
   if (t.tally != nullptr) tally_frame(t, sums[0], sums[1]);  // after the last pass's barrier
 }
 
+// The fused passes of a batch with a tiling of 8- and 16-pixel tiles that
+// ends in 16 (the default {8, 16}; also {16, 16}, {8, 8, 16}, ...): a warp
+// per 16 x 16 outer tile, no block barrier. Lane l holds the 8 pixels of row
+// l / 2 from column 8 (l % 2) in registers, so an 8 x 8 inner tile is the 8
+// lanes that agree in bits 0 and 4 of the lane number, and its hints are a
+// sum over three shuffles. A pass in which no inner tile of the warp has 3
+// hints (most passes of sparse hints: 552 KITTI hints over 1,872 outer
+// tiles) is the counts alone; otherwise the tile goes to the warp's shared
+// rows and each step (rows, columns, rows, columns) interpolates the lane's
+// pixels with interp_at from the line's hint mask (a row's from two lanes, a
+// column's from a ballot), as fused_small does: the same lerp_hint of the
+// same two hints, so the values are fused_small's and the CPU's. Each inner
+// tile's first lane writes its slot.
+//
+// Measured on an H100 (bench/README.md, twenty-ninth session): 64 KITTI
+// frames in 173 us against fused_passes' 444 (kp600), 368 against 735
+// (lidar5). One frame stays with fused_small: there a dense tile's warp
+// works its 256 pixels alone, and the call took 20.4 us against 17.0
+// (kp600), 23.0 against 21.6 (lidar5); computing its 8 pixels without a
+// branch made every case slower.
+constexpr int kWarpTile = 16;
+constexpr int kWarpPitch = kWarpTile + 1;
+constexpr int kWarpTilesPerBlock = 4;
+
+// The sum of v over the lanes of the lane's inner tile of side s (8 or 16).
+__device__ __forceinline__ unsigned inner_tile_sum(unsigned v, int s) {
+  v += __shfl_xor_sync(0xffffffffu, v, 2);
+  v += __shfl_xor_sync(0xffffffffu, v, 4);
+  v += __shfl_xor_sync(0xffffffffu, v, 8);
+  if (s == kWarpTile) {
+    v += __shfl_xor_sync(0xffffffffu, v, 1);
+    v += __shfl_xor_sync(0xffffffffu, v, 16);
+  }
+  return v;
+}
+
+// The bits of b at lanes h, h + 2, h + 4, ... (h = 0 or 1), packed: bit u of
+// the result is lane 2u + h's, a column's hints by row.
+__device__ __forceinline__ unsigned lanes_of_parity(unsigned b, unsigned h) {
+  unsigned x = (b >> h) & 0x55555555u;
+  x = (x | (x >> 1)) & 0x33333333u;
+  x = (x | (x >> 2)) & 0x0f0f0f0fu;
+  x = (x | (x >> 4)) & 0x00ff00ffu;
+  return (x | (x >> 8)) & 0x0000ffffu;
+}
+
+__global__ void __launch_bounds__(32 * kWarpTilesPerBlock) fused_warp(FusedPasses t) {
+  __shared__ float tiles[kWarpTilesPerBlock][kWarpTile * kWarpPitch];
+  const unsigned lane = threadIdx.x & 31u, wib = threadIdx.x >> 5;
+  float* const tile = tiles[wib];
+  const int K = t.passes;
+  const unsigned otx = t.tiles_x[K - 1], oty = t.tiles_y[K - 1];
+  const int r = static_cast<int>(lane >> 1), c0 = static_cast<int>(lane & 1u) * 8;
+  for (unsigned long long b =
+           static_cast<unsigned long long>(blockIdx.x) * kWarpTilesPerBlock + wib;
+       b < t.tiles; b += static_cast<unsigned long long>(gridDim.x) * kWarpTilesPerBlock) {
+    unsigned bx, by, f;
+    outer_tile_place(b, t.tiles, otx, oty, &bx, &by, &f);
+    const int y0 = static_cast<int>(by) * kWarpTile, x0 = static_cast<int>(bx) * kWarpTile;
+    const int H = min(kWarpTile, t.m.rows - y0), W = min(kWarpTile, t.m.cols - x0);
+    // The lane's pixels: columns c0 .. c0 + n - 1 of row r.
+    const int n = r < H ? max(0, min(8, W - c0)) : 0;
+    float v[8];
+    const float* src = reinterpret_cast<const float*>(t.m.src_at(f, y0 + r, x0 + c0));
+    if (n == 8 && t.vec == 4) {
+      const float4 a = reinterpret_cast<const float4*>(src)[0];
+      const float4 c = reinterpret_cast<const float4*>(src)[1];
+      v[0] = a.x, v[1] = a.y, v[2] = a.z, v[3] = a.w, v[4] = c.x, v[5] = c.y, v[6] = c.z,
+      v[7] = c.w;
+    } else if (n == 8 && t.vec == 2) {
+#pragma unroll
+      for (int j = 0; j < 4; ++j) {
+        const float2 a = reinterpret_cast<const float2*>(src)[j];
+        v[2 * j] = a.x, v[2 * j + 1] = a.y;
+      }
+    } else {
+#pragma unroll
+      for (int j = 0; j < 8; ++j) v[j] = j < n ? src[j] : 0.f;
+    }
+    unsigned bits = 0;  // the lane's hints, bit j for column c0 + j
+#pragma unroll
+    for (int j = 0; j < 8; ++j) {
+      v[j] = sanitize(v[j]);
+      bits |= (v[j] > 0.f ? 1u : 0u) << j;
+    }
+    for (int k = 0; k < K; ++k) {
+      const int s = t.tile[k];
+      // The lane's inner tile: rows ty0 .. ty0 + th - 1, columns tx0 .. tx0 + tw - 1.
+      const int ty0 = s == kWarpTile ? 0 : (r & ~7), tx0 = s == kWarpTile ? 0 : c0;
+      const int th = min(s, H - ty0), tw = min(s, W - tx0);
+      const bool processed = t.border_tiles || (th == s && tw == s);
+      const unsigned before = inner_tile_sum(__popc(bits), s);
+      const bool run = n > 0 && processed && before >= 3;
+      unsigned after = before;
+      if (__any_sync(0xffffffffu, run)) {
+#pragma unroll
+        for (int j = 0; j < 8; ++j) tile[r * kWarpPitch + c0 + j] = v[j];
+        for (int step = 0; step < 4; ++step) {
+          const bool rows = (step & 1) == 0;
+          // The hint masks: the lane's row (both lanes' halves), or its columns.
+          const unsigned row_mask =
+              (bits << c0) | (__shfl_xor_sync(0xffffffffu, bits, 1) << (8 - c0));
+          unsigned col_mask[8];
+#pragma unroll
+          for (int j = 0; j < 8; ++j)
+            col_mask[j] =
+                rows ? 0u
+                     : lanes_of_parity(__ballot_sync(0xffffffffu, (bits >> j) & 1u), lane & 1u);
+          __syncwarp();  // the tile's writes of the last step are seen
+          float nv[8];
+#pragma unroll
+          for (int j = 0; j < 8; ++j) {
+            nv[j] = v[j];
+            if (!run || j >= n || v[j] > 0.f) continue;
+            const int c = c0 + j;
+            const unsigned seg =
+                rows ? segment_bits(row_mask, tx0, tw) : segment_bits(col_mask[j], ty0, th);
+            if (__popc(seg) < 2) continue;
+            nv[j] =
+                rows ? interp_at(seg, c - tx0, tile + r * kWarpPitch + tx0, 1, t.extrapolate, v[j])
+                     : interp_at(seg, r - ty0, tile + ty0 * kWarpPitch + c, kWarpPitch,
+                                 t.extrapolate, v[j]);
+          }
+          __syncwarp();  // every read of this step is done
+          bits = 0;
+#pragma unroll
+          for (int j = 0; j < 8; ++j) {
+            v[j] = nv[j];
+            tile[r * kWarpPitch + c0 + j] = v[j];
+            bits |= (v[j] > 0.f ? 1u : 0u) << j;
+          }
+        }
+        __syncwarp();  // the tile is rewritten by the next pass
+        after = inner_tile_sum(__popc(bits), s);
+      }
+      // The inner tile's first lane writes its slot, as fused_passes does.
+      const bool first = s == kWarpTile ? lane == 0u : (lane & 14u) == 0u;
+      if (first && ty0 < H && tx0 < W) {
+        const uint2 sv =
+            (k == 0 || processed) ? make_uint2(before, after - before) : make_uint2(0u, 0u);
+        const unsigned gy = static_cast<unsigned>((y0 + ty0) / s);
+        const unsigned gx = static_cast<unsigned>((x0 + tx0) / s);
+        t.slots[t.slot0[k] +
+                (static_cast<unsigned long long>(f) * t.tiles_y[k] + gy) * t.tiles_x[k] + gx] = sv;
+      }
+    }
+    float* dst = reinterpret_cast<float*>(t.m.dst_at(f, y0 + r, x0 + c0));
+    if (n == 8 && t.vec == 4) {
+      reinterpret_cast<float4*>(dst)[0] = make_float4(v[0], v[1], v[2], v[3]);
+      reinterpret_cast<float4*>(dst)[1] = make_float4(v[4], v[5], v[6], v[7]);
+    } else if (n == 8 && t.vec == 2) {
+#pragma unroll
+      for (int j = 0; j < 4; ++j)
+        reinterpret_cast<float2*>(dst)[j] = make_float2(v[2 * j], v[2 * j + 1]);
+    } else {
+#pragma unroll
+      for (int j = 0; j < 8; ++j)
+        if (j < n) dst[j] = v[j];
+    }
+  }
+}
+
 // Up to this many passes per reduction launch.
 constexpr int kPassesPerReduce = 8;
 struct PassTable {
@@ -589,7 +755,14 @@ __global__ void linear_header(int frames, cuda::Outcome* oc) {
   }
 }
 
+std::atomic<bool> g_linear_warp_tiles{true};
+bool linear_warp_tiles_enabled() { return g_linear_warp_tiles.load(std::memory_order_relaxed); }
+
 }  // namespace
+
+void set_linear_warp_tiles(bool on) noexcept {
+  g_linear_warp_tiles.store(on, std::memory_order_relaxed);
+}
 
 Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, ConstHintMapView hints,
                             HintMapView out, const LinearOptions& options, cuda::Outcome* outcome,
@@ -630,6 +803,7 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
     t.slots = w.slots;
     t.tally = nullptr;
     t.publish = nullptr;
+    t.vec = 1;
     for (std::size_t k = 0; k < tiles.size(); ++k) {
       t.tile[k] = tiles[k];
       t.recip[k] = small_recip(tiles[k]);
@@ -658,7 +832,28 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
     // fused_small's 637 us).
     int sms = 0;
     VHX_CUDA_TRY(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
-    if (outer <= kSmallOuter && t.tiles <= 32ull * static_cast<unsigned long long>(sms)) {
+    // fused_warp for batches with tilings of 8s and 16s that end in 16.
+    bool warp = hints.frames > 1 && outer == kWarpTile && linear_warp_tiles_enabled();
+    for (int s : tiles) warp = warp && (s == 8 || s == kWarpTile);
+    const bool small =
+        outer <= kSmallOuter && t.tiles <= 32ull * static_cast<unsigned long long>(sms);
+    if (warp) {
+      // Rows of 8 pixels at a multiple of 8 columns load as two float4s
+      // where the maps' rows and frames are 16-byte aligned, as four float2s
+      // where they are 8-byte aligned (tight KITTI rows, 4,968 bytes), else a
+      // float at a time.
+      auto aligned = [&](std::size_t a) {
+        return reinterpret_cast<std::uintptr_t>(hints.data) % a == 0 && hints.pitch % a == 0 &&
+               hints.stride() % a == 0 && reinterpret_cast<std::uintptr_t>(out.data) % a == 0 &&
+               out.pitch % a == 0 && out.stride() % a == 0;
+      };
+      t.vec = aligned(16) ? 4 : aligned(8) ? 2 : 1;
+      const unsigned long long blocks = (t.tiles + kWarpTilesPerBlock - 1) / kWarpTilesPerBlock;
+      VHX_TRY(
+          launch("fused_warp", fused_warp,
+                 dim3(static_cast<unsigned>(std::min<unsigned long long>(blocks, 0x7fffffffull))),
+                 dim3(32 * kWarpTilesPerBlock), 0, stream, t));
+    } else if (small) {
       // One frame: the kernel totals the call and writes the caller's
       // outcome where it can, so neither the reduction launch nor the copy
       // runs (a zeroing memset of the outcome instead).

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "kernels/graph_tail.h"
+#include "kernels/linear_kernels.h"
 #include "test_util.h"
 #include "vhx/cuda.h"
 #include "vhx/cuda_stereo.h"
@@ -739,9 +740,9 @@ TEST_F(CudaTest, LinearEqualsCpuOnRandomInputs) {
   vhx::cuda::Workspace ws;
   // Divisible tilings run fused in one launch ({1, 64}: too many inner tiles,
   // and {5, 7, 11}: not divisible, run a launch per size).
-  const std::vector<std::vector<int>> tilings = {{8, 16},  {3},     {5, 7, 11},     {1, 2}, {64},
-                                                 {},       {300},   {4, 8, 16, 32}, {3, 6}, {2, 2},
-                                                 {8, 128}, {1, 64}, {6, 12, 300}};
+  const std::vector<std::vector<int>> tilings = {
+      {8, 16}, {3},    {5, 7, 11}, {1, 2},  {64},         {},       {300},     {4, 8, 16, 32},
+      {3, 6},  {2, 2}, {8, 128},   {1, 64}, {6, 12, 300}, {16, 16}, {8, 8, 16}};
   for (int k = 0; k < vhx_test::cases(300); ++k) {
     const int rows = 1 + static_cast<int>(rng() % 100), cols = 1 + static_cast<int>(rng() % 140);
     const int frames = 1 + static_cast<int>(rng() % 3);
@@ -774,7 +775,8 @@ TEST_F(CudaTest, LinearEqualsCpuOnRandomInputs) {
 
 // A divisible tiling with an outer tile of at most 32 runs a thread per
 // pixel (fused_small) when its outer tiles are few, one warp per tile
-// (fused_passes) when they are many (more than 32 per SM): both equal the
+// (fused_passes) when they are many (more than 32 per SM), and {8, 16} a
+// warp per tile with its pixels in registers (fused_warp): all equal the
 // CPU. 6 frames of 300 x 700 have 5,016 tiles of 16 and 35,100 of 6; a
 // 40 x 60 frame has 12 of 16.
 TEST_F(CudaTest, LinearFusedKernelsEqualTheCpuOnFramesAndBatches) {
@@ -805,6 +807,74 @@ TEST_F(CudaTest, LinearFusedKernelsEqualTheCpuOnFramesAndBatches) {
       EXPECT_GT(st.filled, 0u);
     }
   }
+}
+
+// fused_warp (kernels/linear_kernels.h) for one scope: on (the default) or
+// off, when batches with tilings of 8s and 16s take fused_passes (or
+// fused_small, for a few tiles).
+struct LinearWarpTiles {
+  explicit LinearWarpTiles(bool on) { vhx::detail::set_linear_warp_tiles(on); }
+  ~LinearWarpTiles() { vhx::detail::set_linear_warp_tiles(true); }
+};
+
+// Batches with tilings of 8s and 16s that end in 16 run a warp per outer
+// tile, and with it off the kernels they took before; one frame runs
+// fused_small, whose tiles of fewer than 3 hints take one barrier and no
+// pass. All equal the CPU, bits and counts, over what the kernels tell
+// apart: partial border tiles, maps of fewer than 16 rows or columns, rows
+// aligned to 16 bytes (float4 loads), to 8 (float2, as tight KITTI rows)
+// and to 4 (a float at a time), in place, sparse hints (passes of counts
+// only) and dense ones (every step).
+TEST_F(CudaTest, LinearWarpTilesEqualTheCpu) {
+  std::mt19937 rng(47);
+  vhx::cuda::Workspace ws;
+  const std::vector<std::vector<int>> tilings = {{8, 16}, {16, 16}, {8, 8, 16}, {8, 16, 16}};
+  struct Shape {
+    int rows, cols, frames, pad;  // pad: floats after each row
+    bool in_place;
+  };
+  // 96 floats: 16-byte rows; 1242 (KITTI): 8-byte; 53 + 3 = 56: 16-byte, 53: 4-byte.
+  const Shape shapes[] = {{64, 96, 1, 0, false},    {64, 96, 3, 0, true},    {37, 53, 1, 3, false},
+                          {37, 53, 2, 0, false},    {9, 13, 1, 0, true},     {16, 16, 1, 2, false},
+                          {375, 1242, 1, 0, false}, {100, 200, 4, 1, false}, {23, 40, 2, 4, true}};
+  std::uint64_t filled = 0, frames_seen = 0;
+  int k = 0;
+  for (const Shape& sh : shapes) {
+    for (const std::vector<int>& tiles : tilings) {
+      LinearOptions o;
+      o.tiles = tiles;
+      o.extrapolate = k % 2 == 0;
+      o.border_tiles = (k / 2) % 2 == 0;
+      const double density = std::array<double, 4>{0.003, 0.02, 0.08, 0.3}[k % 4];
+      ++k;
+      std::vector<HintMap> in, want;
+      std::vector<ExpandStats> want_st(sh.frames);
+      for (int f = 0; f < sh.frames; ++f) {
+        in.push_back(vhx_test::random_hints(rng, sh.rows, sh.cols, density));
+        want.emplace_back(sh.rows, sh.cols);
+        ASSERT_TRUE(vhx::linear_expand(in[f].view(), want[f].view(), o, &want_st[f]).ok());
+        filled += want_st[f].filled;
+      }
+      for (int warp = 0; warp < 2; ++warp) {
+        LinearWarpTiles scope(warp == 1);
+        DevMaps d_in(sh.rows, sh.cols, sh.frames, sh.pad, 0),
+            d_out(sh.rows, sh.cols, sh.frames, sh.pad, 1);
+        for (int f = 0; f < sh.frames; ++f) d_in.upload(f, in[f]);
+        const DevMaps& o_maps = sh.in_place ? d_in : d_out;
+        ASSERT_TRUE(vhx::cuda::linear_expand(ws, d_in.view(), o_maps.view(), o, stream_).ok());
+        CUDA_OK(cudaStreamSynchronize(stream_));
+        for (int f = 0; f < sh.frames; ++f) {
+          ASSERT_TRUE(vhx_test::SameBits(o_maps.download(f).view(), want[f].view()))
+              << sh.rows << "x" << sh.cols << " frames " << sh.frames << " tiles " << tiles.size()
+              << " warp " << warp << " frame " << f;
+          ASSERT_EQ(ws.stats(f), want_st[f]) << sh.rows << "x" << sh.cols << " warp " << warp;
+          ++frames_seen;
+        }
+      }
+    }
+  }
+  EXPECT_EQ(frames_seen, 2u * 4u * 16u);
+  EXPECT_GT(filled, 10000u);  // the dense cases interpolate
 }
 
 TEST_F(CudaTest, LinearTilesBeyondSharedMemoryRunInGlobalMemory) {
