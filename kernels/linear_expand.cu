@@ -500,8 +500,8 @@ __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
   if (t.tally != nullptr) tally_frame(t, sums[0], sums[1]);  // after the last pass's barrier
 }
 
-// The fused passes of a batch with a tiling of 8- and 16-pixel tiles that
-// ends in 16 (the default {8, 16}; also {16, 16}, {8, 8, 16}, ...): a warp
+// The fused passes of a call of many tiles with a tiling of 8- and 16-pixel
+// tiles that ends in 16 (the default {8, 16}; also {16, 16}, {8, 8, 16}, ...): a warp
 // per 16 x 16 outer tile, no block barrier. Lane l holds the 8 pixels of row
 // l / 2 from column 8 (l % 2) in registers, so an 8 x 8 inner tile is the 8
 // lanes that agree in bits 0 and 4 of the lane number, and its hints are a
@@ -514,12 +514,13 @@ __global__ void __launch_bounds__(1024) fused_small(FusedPasses t) {
 // same two hints, so the values are fused_small's and the CPU's. Each inner
 // tile's first lane writes its slot.
 //
-// Measured on an H100 (bench/README.md, twenty-ninth session): 64 KITTI
-// frames in 173 us against fused_passes' 444 (kp600), 368 against 735
-// (lidar5). One frame stays with fused_small: there a dense tile's warp
-// works its 256 pixels alone, and the call took 20.4 us against 17.0
-// (kp600), 23.0 against 21.6 (lidar5); computing its 8 pixels without a
-// branch made every case slower.
+// It runs where fused_passes would (more than 32 outer tiles a
+// multiprocessor). Measured on an H100 (bench/README.md, twenty-ninth
+// session): 64 KITTI frames in 184 us against fused_passes' 445 (kp600),
+// 347 against 735 (lidar5). Calls of fewer tiles stay with fused_small:
+// there a dense tile's warp works its 256 pixels alone, and one KITTI
+// frame took 20.4 us against 17.0 (kp600), 23.0 against 21.6 (lidar5);
+// computing its 8 pixels without a branch made every case slower.
 constexpr int kWarpTile = 16;
 constexpr int kWarpPitch = kWarpTile + 1;
 constexpr int kWarpTilesPerBlock = 4;
@@ -832,11 +833,13 @@ Status linear_expand_carved(const cuda::Plan& plan, const ScratchCarve& w, Const
     // fused_small's 637 us).
     int sms = 0;
     VHX_CUDA_TRY(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, device));
-    // fused_warp for batches with tilings of 8s and 16s that end in 16.
-    bool warp = hints.frames > 1 && outer == kWarpTile && linear_warp_tiles_enabled();
-    for (int s : tiles) warp = warp && (s == 8 || s == kWarpTile);
+    // fused_small where the call's outer tiles are few (up to 32 a
+    // multiprocessor: one or two KITTI frames); above that fused_warp, in
+    // place of fused_passes, for tilings of 8s and 16s that end in 16.
     const bool small =
         outer <= kSmallOuter && t.tiles <= 32ull * static_cast<unsigned long long>(sms);
+    bool warp = !small && outer == kWarpTile && linear_warp_tiles_enabled();
+    for (int s : tiles) warp = warp && (s == 8 || s == kWarpTile);
     if (warp) {
       // Rows of 8 pixels at a multiple of 8 columns load as two float4s
       // where the maps' rows and frames are 16-byte aligned, as four float2s

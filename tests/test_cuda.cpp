@@ -810,21 +810,23 @@ TEST_F(CudaTest, LinearFusedKernelsEqualTheCpuOnFramesAndBatches) {
 }
 
 // fused_warp (kernels/linear_kernels.h) for one scope: on (the default) or
-// off, when batches with tilings of 8s and 16s take fused_passes (or
-// fused_small, for a few tiles).
+// off, when calls of many tiles with tilings of 8s and 16s take
+// fused_passes.
 struct LinearWarpTiles {
   explicit LinearWarpTiles(bool on) { vhx::detail::set_linear_warp_tiles(on); }
   ~LinearWarpTiles() { vhx::detail::set_linear_warp_tiles(true); }
 };
 
-// Batches with tilings of 8s and 16s that end in 16 run a warp per outer
-// tile, and with it off the kernels they took before; one frame runs
-// fused_small, whose tiles of fewer than 3 hints take one barrier and no
-// pass. All equal the CPU, bits and counts, over what the kernels tell
-// apart: partial border tiles, maps of fewer than 16 rows or columns, rows
-// aligned to 16 bytes (float4 loads), to 8 (float2, as tight KITTI rows)
-// and to 4 (a float at a time), in place, sparse hints (passes of counts
-// only) and dense ones (every step).
+// Calls of more than 32 outer tiles a multiprocessor with tilings of 8s and
+// 16s that end in 16 run a warp per outer tile (fused_warp), and with it off
+// fused_passes; calls of fewer run fused_small either way. All equal the
+// CPU, bits and counts, over what the kernels tell apart: partial border
+// tiles, maps of fewer than 16 rows or columns, rows aligned to 16 bytes
+// (float4 loads), to 8 (float2, as tight KITTI rows) and to 4 (a float at a
+// time), in place, sparse hints (passes of counts only) and dense ones
+// (every step), one large frame and batches (1100 x 1000 is 4,347 tiles of
+// 16, 6 frames of 400 x 640 are 6,000 and 3 KITTI frames 5,616: above the
+// 4,224 of a 132-SM GPU).
 TEST_F(CudaTest, LinearWarpTilesEqualTheCpu) {
   std::mt19937 rng(47);
   vhx::cuda::Workspace ws;
@@ -833,10 +835,14 @@ TEST_F(CudaTest, LinearWarpTilesEqualTheCpu) {
     int rows, cols, frames, pad;  // pad: floats after each row
     bool in_place;
   };
-  // 96 floats: 16-byte rows; 1242 (KITTI): 8-byte; 53 + 3 = 56: 16-byte, 53: 4-byte.
-  const Shape shapes[] = {{64, 96, 1, 0, false},    {64, 96, 3, 0, true},    {37, 53, 1, 3, false},
-                          {37, 53, 2, 0, false},    {9, 13, 1, 0, true},     {16, 16, 1, 2, false},
-                          {375, 1242, 1, 0, false}, {100, 200, 4, 1, false}, {23, 40, 2, 4, true}};
+  // 96, 640 and 1000 floats: 16-byte rows; 1242 (KITTI): 8-byte; 53 + 3 = 56:
+  // 16-byte, 53 and 641: 4-byte.
+  const Shape shapes[] = {
+      {64, 96, 1, 0, false},     {64, 96, 3, 0, true},    {37, 53, 1, 3, false},
+      {37, 53, 2, 0, false},     {9, 13, 1, 0, true},     {16, 16, 1, 2, false},
+      {375, 1242, 1, 0, false},  {100, 200, 4, 1, false}, {23, 40, 2, 4, true},
+      {1100, 1000, 1, 0, false}, {400, 640, 6, 1, true},  {400, 640, 6, 0, false},
+      {375, 1242, 3, 0, false}};
   std::uint64_t filled = 0, frames_seen = 0;
   int k = 0;
   for (const Shape& sh : shapes) {
@@ -873,7 +879,7 @@ TEST_F(CudaTest, LinearWarpTilesEqualTheCpu) {
       }
     }
   }
-  EXPECT_EQ(frames_seen, 2u * 4u * 16u);
+  EXPECT_EQ(frames_seen, 2u * 4u * 32u);
   EXPECT_GT(filled, 10000u);  // the dense cases interpolate
 }
 
