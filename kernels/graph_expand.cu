@@ -979,10 +979,18 @@ struct LinePixel {
   int r, c;
   unsigned p;
 };
+// The major axis (|d| = n) moves a pixel a step: its offset
+// floor((2mn + n) / 2n) is m (or -m for d = -n), so only the minor axis
+// divides (the division is most of a step's arithmetic; tests/test_math.cpp
+// checks the identity against the formula).
 __device__ __forceinline__ LinePixel line_pixel(const Geometry& g, const EdgeGeom& eg, int m) {
   LinePixel q;
-  q.r = eg.ra + line_offset_fast(eg.dr, eg.n, m);
-  q.c = eg.ca + line_offset_fast(eg.dc, eg.n, m);
+  const bool steep = abs(eg.dr) == eg.n;
+  const int minor = line_offset_fast(steep ? eg.dc : eg.dr, eg.n, m);
+  const int dr = steep ? (eg.dr > 0 ? m : -m) : minor;
+  const int dc = steep ? minor : (eg.dc > 0 ? m : -m);
+  q.r = eg.ra + dr;
+  q.c = eg.ca + dc;
   q.p = eg.fbase + static_cast<unsigned>(q.r) * g.cols + static_cast<unsigned>(q.c);
   return q;
 }
@@ -995,13 +1003,23 @@ __device__ __forceinline__ void raster_steps(const Geometry& g, const EdgeGeom& 
                                              const unsigned* pos, unsigned long long* owner) {
   for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
     const unsigned p = line_pixel(g, eg, m).p;
-    // An input hint is never written (without pos, the block-a-frame
-    // pipeline: its owner is 0, below every rank).
-    if (pos != nullptr && pos[p + 1] != pos[p]) continue;
     // Owner values only decrease, so a read (even a stale one) at or below
     // our rank means the atomic cannot win: skip it. Exact, and it spares
-    // most of the contended atomics when many edges cross a pixel.
-    if (__ldcg(owner + p) <= rank) continue;
+    // most of the contended atomics when many edges cross a pixel. Stale
+    // reads are fine, so it goes through L1 (ldca): the edges of nearby
+    // nodes run on the same multiprocessor and read the same pixels. (L1 is
+    // not coherent within a launch, but what it can hold is a value the
+    // owner had since it was set idle: every kernel that reads owners here
+    // set them idle in an earlier launch, or before a grid or block barrier
+    // that no read of them precedes, and after that they only decrease.)
+    if (__ldca(owner + p) <= rank) continue;
+    // An input hint is never written (without pos, the block-a-frame
+    // pipeline: its owner is 0, below every rank). Tested after the owner:
+    // on a LiDAR-like frame at R = 20 a pixel is on about 85 lines, and all
+    // but a few of its steps stop at the owner's read, so the two loads of
+    // pos (scattered, as every step's are) run only where the atomic might
+    // win (the step's memory requests bound this loop).
+    if (pos != nullptr && pos[p + 1] != pos[p]) continue;
     atomicMin(owner + p, rank);
   }
 }

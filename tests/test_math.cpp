@@ -75,6 +75,25 @@ TEST(Math, ThirtyTwoBitLineOffsetEqualsTheSpecFormula) {
   }
 }
 
+// The CUDA rasteriser steps the major axis (|d| = n) by m without the
+// division (kernels/graph_expand.cu, line_pixel): the formula must give
+// exactly m and -m there, for every step of every line length.
+TEST(Math, MajorAxisOffsetIsTheStep) {
+  for (int n = 1; n <= 4096; ++n) {
+    for (int m = 0; m < n; ++m) {
+      ASSERT_EQ(line_offset(n, n, m), m) << "n=" << n << " m=" << m;
+      ASSERT_EQ(line_offset(-n, n, m), -m) << "n=" << n << " m=" << m;
+    }
+  }
+  for (int n : {32767, 32768, 65535, 65536, 1 << 20}) {
+    for (int m : {1, 2, n / 2, n - 2, n - 1}) {
+      ASSERT_EQ(line_offset(n, n, m), m) << "n=" << n << " m=" << m;
+      ASSERT_EQ(line_offset(-n, n, m), -m) << "n=" << n << " m=" << m;
+      ASSERT_EQ(line_offset_fast(n, n, m), m) << "n=" << n << " m=" << m;
+    }
+  }
+}
+
 TEST(Math, DigitalLineStaysOnItsSegment) {
   for (int n = 2; n <= 60; ++n) {
     for (int d = -n; d <= n; ++d) {
