@@ -1001,6 +1001,43 @@ template <unsigned G>
 __device__ __forceinline__ void raster_steps(const Geometry& g, const EdgeGeom& eg,
                                              unsigned long long rank, unsigned lane,
                                              const unsigned* pos, unsigned long long* owner) {
+  if constexpr (G == 1) {
+    // A lane walks the whole line (many edges: raster_lanes), the minor
+    // axis without a division: its numerator 2md + n is q 2n + rem with
+    // 0 <= rem < 2n, and each step adds 2d (|2d| <= 2n), which moves q by
+    // at most one; the major axis moves a pixel a step. So q is
+    // floor((2md + n) / 2n) exactly (tests: every CPU = CUDA case).
+    const bool steep = abs(eg.dr) == eg.n;
+    const int n2 = 2 * eg.n, inc = 2 * (steep ? eg.dc : eg.dr);
+    const bool forward = (steep ? eg.dr : eg.dc) > 0;
+    const unsigned major = steep ? (forward ? g.cols : 0u - g.cols) : (forward ? 1u : ~0u);
+    const unsigned minor = steep ? 1u : g.cols;
+    unsigned p = eg.fbase + static_cast<unsigned>(eg.ra) * g.cols + static_cast<unsigned>(eg.ca);
+    int rem = eg.n;  // m = 0: n = 0 * 2n + n
+    // Four steps at a time: their owners read together (a read before an
+    // earlier step's atomic is only staler, which the test allows).
+    constexpr int kAhead = 4;
+    for (int m0 = 1; m0 < eg.n; m0 += kAhead) {
+      unsigned at[kAhead];
+      unsigned long long seen[kAhead];
+#pragma unroll
+      for (int k = 0; k < kAhead; ++k) {
+        rem += inc;
+        const int dq = rem >= n2 ? 1 : (rem < 0 ? -1 : 0);
+        rem -= dq * n2;
+        p += major + static_cast<unsigned>(dq) * minor;
+        at[k] = p;
+        seen[k] = m0 + k < eg.n ? __ldca(owner + p) : 0ull;  // 0: past the end
+      }
+#pragma unroll
+      for (int k = 0; k < kAhead; ++k) {
+        if (seen[k] <= rank) continue;  // as below
+        if (pos != nullptr && pos[at[k] + 1] != pos[at[k]]) continue;
+        atomicMin(owner + at[k], rank);
+      }
+    }
+    return;
+  }
   for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
     const unsigned p = line_pixel(g, eg, m).p;
     // Owner values only decrease, so a read (even a stale one) at or below
@@ -1061,14 +1098,24 @@ __device__ __forceinline__ unsigned raster_group(int kmax, unsigned long long to
   return kGroup;
 }
 
+// The rasterisation's lanes an edge: raster_group's, or one where the edges
+// are at least the grid's threads (LiDAR-like frames), so that each edge's
+// geometry is loaded and computed once instead of once a lane.
+__device__ __forceinline__ unsigned raster_lanes(int kmax, unsigned long long total) {
+  const unsigned long long threads = static_cast<unsigned long long>(gridDim.x) * blockDim.x;
+  return total >= threads ? 1u : raster_group(kmax, total);
+}
+
 __global__ void raster_min(Geometry g, bool length2d, int kmax, const unsigned long long* usable,
                            const uint2* edges, const unsigned* node_pix, const float* node_d,
                            const unsigned* pos, const unsigned long long* sorted,
                            unsigned long long* owner) {
   if (staged_idle(g.run_if)) return;
   const unsigned long long total = *usable;
-  const unsigned lanes = raster_group(kmax, total);
-  if (lanes == 32) {
+  const unsigned lanes = raster_lanes(kmax, total);
+  if (lanes == 1) {
+    raster_edges<1>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
+  } else if (lanes == 32) {
     raster_edges<32>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
   } else if (lanes == 16) {
     raster_edges<16>(g, length2d, total, edges, node_pix, node_d, pos, sorted, owner);
@@ -1750,7 +1797,10 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
 
       // E. every pixel's minimum key
       const unsigned lanes = raster_group(a.w.kmax, edges);
-      if (lanes == 32) {
+      if (raster_lanes(a.w.kmax, edges) == 1) {
+        raster_edges<1>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
+                        a.owner);
+      } else if (lanes == 32) {
         raster_edges<32>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
                          a.owner);
       } else if (lanes == 16) {
