@@ -626,6 +626,76 @@ __device__ __forceinline__ void write_node_rows(const Geometry& g, const EdgePar
   }
 }
 
+// Small windows (kmax + 1 <= 16 rows: R < 16) leave most of a node's warp
+// idle in the kept-rows walks (9 rows at R = 8: 9 lanes of 32), so a warp
+// takes several nodes at once there: node t0 + l / S and window row l % S
+// for lane l, S = kmax + 1 lanes a node, 32 / S nodes a warp (3 at R = 8).
+__device__ __forceinline__ unsigned nodes_a_warp(const Window& w) {
+  const unsigned s = static_cast<unsigned>(w.kmax) + 1u;
+  return s <= 16u ? 32u / s : 1u;
+}
+
+// count_node_rows for the nodes t0 .. min(t0 + P, t_end) - 1 at once (P =
+// nodes_a_warp(w) >= 2): each row's start among its node's edges into
+// row_off (rows_base + t * row_words), by a warp scan segmented by node.
+// Returns the node's count to the first lane of its segment (`leader`),
+// 0 elsewhere; `t` gets the lane's node.
+template <class Look>
+__device__ __forceinline__ unsigned count_packed_rows(const Geometry& g, const EdgeParams& prm,
+                                                      const Window& w, const Look& pos,
+                                                      const unsigned* node_pix, const float* node_d,
+                                                      const unsigned* node_rgb, unsigned t0,
+                                                      unsigned t_end, unsigned lane,
+                                                      unsigned* rows_base, bool* leader,
+                                                      unsigned* t) {
+  const unsigned S = static_cast<unsigned>(w.kmax) + 1u, P = 32u / S;
+  const unsigned seg = lane / S;
+  const int dr = static_cast<int>(lane - seg * S);
+  *t = t0 + seg;
+  const bool active = seg < P && *t < t_end;
+  unsigned k = 0;
+  int last = -1;
+  if (active) {
+    const Query q = load_query(g, prm, *t, node_pix, node_d, node_rgb);
+    last = last_row(g, w, q);
+    k = row_count(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr, last);
+  }
+  const unsigned incl = warp_inclusive_scan(k, lane);
+  const unsigned first = min(seg * S, 31u), end = min(seg * S + S - 1u, 31u);
+  const unsigned before = __shfl_sync(0xffffffffu, incl, first > 0 ? first - 1u : 0u);
+  const unsigned at_end = __shfl_sync(0xffffffffu, incl, end);
+  const unsigned base = first > 0 ? before : 0u;
+  if (active && dr <= last) rows_base[*t * row_words(w) + dr] = incl - k - base;
+  *leader = active && dr == 0;
+  return *leader ? at_end - base : 0u;
+}
+
+// write_node_rows for the nodes t0 .. min(t0 + P, t_end) - 1 at once (as
+// count_packed_rows), each node's edges from eoff[t] on; nodes whose edges
+// start at or past `fit` write none.
+template <class Look>
+__device__ __forceinline__ void write_packed_rows(const Geometry& g, const EdgeParams& prm,
+                                                  const Window& w, const Look& pos,
+                                                  const unsigned* node_pix, const float* node_d,
+                                                  const unsigned* node_rgb, unsigned t0,
+                                                  unsigned t_end, unsigned lane,
+                                                  const unsigned long long* eoff,
+                                                  unsigned long long fit, const unsigned* rows_base,
+                                                  uint2* edges, unsigned long long* keys) {
+  const unsigned S = static_cast<unsigned>(w.kmax) + 1u, P = 32u / S;
+  const unsigned seg = lane / S;
+  const int dr = static_cast<int>(lane - seg * S);
+  const unsigned t = t0 + seg;
+  if (seg >= P || t >= t_end) return;
+  const unsigned long long base = eoff[t];
+  if (base >= fit) return;
+  const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
+  if (dr > last_row(g, w, q)) return;
+  unsigned long long e = base + __ldcg(rows_base + t * row_words(w) + dr);
+  row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
+            [&](unsigned j, const EdgeTest& te) { put_edge(edges, keys, prm, e++, t, j, te); });
+}
+
 // One warp per node: lane l takes the window rows dr = l, l + 32, ...; the
 // node's count is the warp's sum. (One thread per node would walk up to
 // 2R + 1 rows of dependent loads alone.)
@@ -638,6 +708,18 @@ __global__ void count_edges(Geometry g, EdgeParams prm, Window w, const unsigned
   const unsigned n = pos[g.P];
   const bool keep = keep_rows(g, w, n);  // grid-uniform
   unsigned* const rows_base = reinterpret_cast<unsigned*>(eoff + n + 1);
+  const unsigned per = nodes_a_warp(w);
+  if (keep && per > 1) {
+    for (unsigned t0 = ((blockIdx.x * blockDim.x + threadIdx.x) >> 5) * per; t0 < n;
+         t0 += warps * per) {
+      bool leader = false;
+      unsigned t = 0;
+      const unsigned k = count_packed_rows(g, prm, w, pos, node_pix, node_d, node_rgb, t0, n, lane,
+                                           rows_base, &leader, &t);
+      if (leader) cnt[t] = k;
+    }
+    return;
+  }
   for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
     const unsigned k = keep ? count_node_rows(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane,
                                               rows_base + t * row_words(w))
@@ -920,6 +1002,16 @@ __global__ void write_edges(Geometry g, EdgeParams prm, Window w, const unsigned
   const unsigned n = pos[g.P];
   const bool keep = keep_rows(g, w, n);  // as count_edges decided
   const unsigned* const rows_base = reinterpret_cast<const unsigned*>(eoff + n + 1);
+  const unsigned per = nodes_a_warp(w);
+  if (keep && per > 1) {
+    for (unsigned t0 = ((blockIdx.x * blockDim.x + threadIdx.x) >> 5) * per; t0 < n;
+         t0 += warps * per) {
+      if (eoff[t0] >= fit) break;  // as below, for the warp's first node
+      write_packed_rows(g, prm, w, pos, node_pix, node_d, node_rgb, t0, n, lane, eoff, fit,
+                        rows_base, edges, keys);
+    }
+    return;
+  }
   for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
     const unsigned long long base = eoff[t];
     // Nodes are in frame order: from the first node whose edges start at or
@@ -997,7 +1089,8 @@ __device__ __forceinline__ LinePixel line_pixel(const Geometry& g, const EdgeGeo
 
 // One edge's share of the rasterisation for lane `lane` of its G: every
 // G-th step of its digital line takes the atomic minimum of `rank` there.
-template <unsigned G>
+// With G = 1, kAhead steps' owners are read at a time.
+template <unsigned G, int kAhead = 4>
 __device__ __forceinline__ void raster_steps(const Geometry& g, const EdgeGeom& eg,
                                              unsigned long long rank, unsigned lane,
                                              const unsigned* pos, unsigned long long* owner) {
@@ -1014,9 +1107,11 @@ __device__ __forceinline__ void raster_steps(const Geometry& g, const EdgeGeom& 
     const unsigned minor = steep ? 1u : g.cols;
     unsigned p = eg.fbase + static_cast<unsigned>(eg.ra) * g.cols + static_cast<unsigned>(eg.ca);
     int rem = eg.n;  // m = 0: n = 0 * 2n + n
-    // Four steps at a time: their owners read together (a read before an
-    // earlier step's atomic is only staler, which the test allows).
-    constexpr int kAhead = 4;
+    // kAhead steps at a time: their owners read together (a read before an
+    // earlier step's atomic is only staler, which the test allows). The
+    // staged raster_min reads 4 ahead, the fused kernel 8 (H100, session
+    // 30: KITTI 5% LiDAR at R = 20 303 / 313 us staged with 4 / 8, 358 / 340
+    // fused; 2 was no better anywhere).
     for (int m0 = 1; m0 < eg.n; m0 += kAhead) {
       unsigned at[kAhead];
       unsigned long long seen[kAhead];
@@ -1065,7 +1160,7 @@ __device__ __forceinline__ void raster_steps(const Geometry& g, const EdgeGeom& 
 // position) of the edges covering it. G lanes an edge, a compile-time
 // constant (a runtime stride measured 18-37% slower on the H200's LiDAR
 // frames at R = 20, which are bound by this loop).
-template <unsigned G>
+template <unsigned G, int kAhead = 4>
 __device__ __forceinline__ void raster_edges(const Geometry& g, bool length2d,
                                              unsigned long long total, const uint2* edges,
                                              const unsigned* node_pix, const float* node_d,
@@ -1085,7 +1180,7 @@ __device__ __forceinline__ void raster_edges(const Geometry& g, bool length2d,
     }
     const EdgeGeom eg = edge_geometry(g, edges[e], node_pix, node_d);
     if (sorted == nullptr) rank = edge_rank(eg, e, length2d);
-    raster_steps<G>(g, eg, rank, lane, pos, owner);
+    raster_steps<G, kAhead>(g, eg, rank, lane, pos, owner);
   }
 }
 
@@ -1755,7 +1850,18 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
     const bool keep_rows = rows_fit(a.g, a.w, nodes);
     unsigned* const rows_base = reinterpret_cast<unsigned*>(a.eoff + nodes + 1);
     unsigned long long mine = 0;
-    for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
+    const unsigned per = keep_rows ? nodes_a_warp(a.w) : 1u;
+    for (unsigned t0 = n0 + warp * per; per > 1 && t0 < n1; t0 += kFusedWarps * per) {
+      bool leader = false;
+      unsigned t = 0;
+      const unsigned kc = count_packed_rows(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
+                                            a.node_rgb, t0, n1, lane, rows_base, &leader, &t);
+      if (leader) {
+        a.cnt[t] = kc;
+        mine += kc;
+      }
+    }
+    for (unsigned t = n0 + warp; per == 1 && t < n1; t += kFusedWarps) {
       const unsigned kc = keep_rows ? count_node_rows(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
                                                       a.node_rgb, t, lane, rows_base + t * rw)
                                     : node_edge_count(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d,
@@ -1784,7 +1890,11 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
         carry += chunk;
       }
       __syncthreads();  // the block's offsets, for its warps
-      for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
+      for (unsigned t0 = n0 + warp * per; per > 1 && t0 < n1; t0 += kFusedWarps * per) {
+        write_packed_rows(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t0, n1, lane,
+                          a.eoff, ~0ull, rows_base, a.edges, nullptr);
+      }
+      for (unsigned t = n0 + warp; per == 1 && t < n1; t += kFusedWarps) {
         if (keep_rows) {
           write_node_rows(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane,
                           a.eoff[t], rows_base + t * rw, a.edges, nullptr);
@@ -1798,8 +1908,8 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
       // E. every pixel's minimum key
       const unsigned lanes = raster_group(a.w.kmax, edges);
       if (raster_lanes(a.w.kmax, edges) == 1) {
-        raster_edges<1>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
-                        a.owner);
+        raster_edges<1, 8>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos,
+                           nullptr, a.owner);
       } else if (lanes == 32) {
         raster_edges<32>(a.g, a.prm.length2d, edges, a.edges, a.node_pix, a.node_d, a.pos, nullptr,
                          a.owner);
