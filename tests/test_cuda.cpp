@@ -303,6 +303,30 @@ TEST_F(CudaTest, DenseMapsAndLargeRadii) {
   });
 }
 
+// Dense frames at every window height a warp can hold several of (kmax + 1
+// <= 16 rows: kernels/graph_expand.cu, count_packed_rows, 16 nodes a warp
+// at R = 1 down to 2 at R = 15), and the first radius past it (R = 16, a
+// node a warp): node counts that leave a warp's last nodes partial, nodes
+// on the bottom rows (windows cut short), and enough nodes (over 4,224)
+// that the fused kernel takes its general stages C and D instead of its
+// on-chip ones; a batch of two frames for the staged kernels.
+TEST_F(CudaTest, DenseFramesAtEverySmallWindowHeight) {
+  for_each_pipeline([&](vhx::cuda::GraphPipeline pipe) {
+    std::mt19937 rng(16);
+    vhx::cuda::Workspace ws;
+    ws.set_graph_pipeline(pipe);
+    for (float radius : {1.f, 1.5f, 2.f, 3.f, 4.f, 5.5f, 7.f, 8.f, 9.f, 11.f, 13.f, 15.f, 15.9f,
+                         16.f}) {
+      for (const Case& c : {Case{203, 301, 1, 0.2, radius, 3, vhx::EdgeOrder::kLength3d, 0, 0},
+                            Case{47, 133, 2, 0.35, radius, 0, vhx::EdgeOrder::kLength2d, 1, 1}}) {
+        SCOPED_TRACE("R=" + std::to_string(radius));
+        check_graph_case(c, rng, stream_, ws, vhx::cuda::RankMode::kKey);
+        if (testing::Test::HasFatalFailure()) return;
+      }
+    }
+  });
+}
+
 // The node numbering and the edge-offset scan each have two paths: few row
 // segments of 256 pixels (the scatter kernel sums the segment counts itself)
 // or many (vhx's multi-block scan), few pixels (one block scans the node edge
@@ -843,9 +867,19 @@ TEST_F(CudaTest, LinearWarpTilesEqualTheCpu) {
       {375, 1242, 1, 0, false},  {100, 200, 4, 1, false}, {23, 40, 2, 4, true},
       {1100, 1000, 1, 0, false}, {400, 640, 6, 1, true},  {400, 640, 6, 0, false},
       {375, 1242, 3, 0, false}};
+  // And a KITTI batch sized from this GPU's multiprocessors, so that it
+  // passes fused_warp's threshold (32 outer tiles a multiprocessor; a KITTI
+  // frame is 1,872) on any GPU, not only on one of 132.
+  int sms = 0;
+  CUDA_OK(cudaDeviceGetAttribute(&sms, cudaDevAttrMultiProcessorCount, 0));
+  const int kitti_frames = 32 * sms / 1872 + 2;
+  std::vector<Shape> all(std::begin(shapes), std::end(shapes));
+  all.push_back(Shape{375, 1242, kitti_frames, 0, false});
+  std::uint64_t want_frames = 0;
+  for (const Shape& sh : all) want_frames += static_cast<std::uint64_t>(sh.frames);
   std::uint64_t filled = 0, frames_seen = 0;
   int k = 0;
-  for (const Shape& sh : shapes) {
+  for (const Shape& sh : all) {
     for (const std::vector<int>& tiles : tilings) {
       LinearOptions o;
       o.tiles = tiles;
@@ -879,7 +913,7 @@ TEST_F(CudaTest, LinearWarpTilesEqualTheCpu) {
       }
     }
   }
-  EXPECT_EQ(frames_seen, 2u * 4u * 32u);
+  EXPECT_EQ(frames_seen, 2u * 4u * want_frames);
   EXPECT_GT(filled, 10000u);  // the dense cases interpolate
 }
 
