@@ -641,13 +641,10 @@ __device__ __forceinline__ unsigned nodes_a_warp(const Window& w) {
 // Returns the node's count to the first lane of its segment (`leader`),
 // 0 elsewhere; `t` gets the lane's node.
 template <class Look>
-__device__ __forceinline__ unsigned count_packed_rows(const Geometry& g, const EdgeParams& prm,
-                                                      const Window& w, const Look& pos,
-                                                      const unsigned* node_pix, const float* node_d,
-                                                      const unsigned* node_rgb, unsigned t0,
-                                                      unsigned t_end, unsigned lane,
-                                                      unsigned* rows_base, bool* leader,
-                                                      unsigned* t) {
+__device__ __forceinline__ unsigned count_packed_rows(
+    const Geometry& g, const EdgeParams& prm, const Window& w, const Look& pos,
+    const unsigned* node_pix, const float* node_d, const unsigned* node_rgb, unsigned t0,
+    unsigned t_end, unsigned lane, unsigned* rows_base, bool* leader, unsigned* t) {
   const unsigned S = static_cast<unsigned>(w.kmax) + 1u, P = 32u / S;
   const unsigned seg = lane / S;
   const int dr = static_cast<int>(lane - seg * S);
@@ -674,14 +671,11 @@ __device__ __forceinline__ unsigned count_packed_rows(const Geometry& g, const E
 // count_packed_rows), each node's edges from eoff[t] on; nodes whose edges
 // start at or past `fit` write none.
 template <class Look>
-__device__ __forceinline__ void write_packed_rows(const Geometry& g, const EdgeParams& prm,
-                                                  const Window& w, const Look& pos,
-                                                  const unsigned* node_pix, const float* node_d,
-                                                  const unsigned* node_rgb, unsigned t0,
-                                                  unsigned t_end, unsigned lane,
-                                                  const unsigned long long* eoff,
-                                                  unsigned long long fit, const unsigned* rows_base,
-                                                  uint2* edges, unsigned long long* keys) {
+__device__ __forceinline__ void write_packed_rows(
+    const Geometry& g, const EdgeParams& prm, const Window& w, const Look& pos,
+    const unsigned* node_pix, const float* node_d, const unsigned* node_rgb, unsigned t0,
+    unsigned t_end, unsigned lane, const unsigned long long* eoff, unsigned long long fit,
+    const unsigned* rows_base, uint2* edges, unsigned long long* keys) {
   const unsigned S = static_cast<unsigned>(w.kmax) + 1u, P = 32u / S;
   const unsigned seg = lane / S;
   const int dr = static_cast<int>(lane - seg * S);

@@ -315,8 +315,8 @@ TEST_F(CudaTest, DenseFramesAtEverySmallWindowHeight) {
     std::mt19937 rng(16);
     vhx::cuda::Workspace ws;
     ws.set_graph_pipeline(pipe);
-    const float radii[] = {1.f, 1.5f, 2.f, 3.f, 4.f, 5.5f, 7.f, 8.f, 9.f, 11.f, 13.f, 15.f, 15.9f,
-                           16.f};
+    const float radii[] = {1.f, 1.5f, 2.f,  3.f,  4.f,  5.5f,  7.f,
+                           8.f, 9.f,  11.f, 13.f, 15.f, 15.9f, 16.f};
     // Under a sanitizer (VHX_TEST_QUICK), every fourth and the last two.
     const int step = vhx_test::cases(10) == 10 ? 1 : 4;
     for (int i = 0; i < 14; ++i) {
