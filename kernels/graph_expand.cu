@@ -608,24 +608,6 @@ __device__ __forceinline__ unsigned count_node_rows(const Geometry& g, const Edg
   return run;
 }
 
-// Node t's edges from position e0 on, one walk of its window (the rows'
-// starts from count_node_rows); keys as write_node_edges.
-template <class Look>
-__device__ __forceinline__ void write_node_rows(const Geometry& g, const EdgeParams& prm,
-                                                const Window& w, const Look& pos,
-                                                const unsigned* node_pix, const float* node_d,
-                                                const unsigned* node_rgb, unsigned t, unsigned lane,
-                                                unsigned long long e0, const unsigned* row_off,
-                                                uint2* edges, unsigned long long* keys) {
-  const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
-  const int last = last_row(g, w, q);
-  for (int dr = static_cast<int>(lane); dr <= last; dr += 32) {
-    unsigned long long e = e0 + __ldcg(row_off + dr);
-    row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
-              [&](unsigned j, const EdgeTest& te) { put_edge(edges, keys, prm, e++, t, j, te); });
-  }
-}
-
 // Small windows (kmax + 1 <= 16 rows: R < 16) leave most of a node's warp
 // idle in the kept-rows walks (9 rows at R = 8: 9 lanes of 32), so a warp
 // takes several nodes at once there: node t0 + l / S and window row l % S
@@ -667,27 +649,37 @@ __device__ __forceinline__ unsigned count_packed_rows(
   return *leader ? at_end - base : 0u;
 }
 
-// write_node_rows for the nodes t0 .. min(t0 + P, t_end) - 1 at once (as
-// count_packed_rows), each node's edges from eoff[t] on; nodes whose edges
-// start at or past `fit` write none.
+// The edges of nodes t_begin .. t_end - 1, in one walk of each window row
+// (the rows' starts from count_node_rows or count_packed_rows), a lane a
+// (node, row) pair: pair k = (t_begin + k / S, k % S) with S = kmax + 1,
+// this thread's pairs first, first + stride, ...; each node's edges from
+// eoff[t] on, none where that is at or past `fit`; keys as
+// write_node_edges. No lane waits on another (the starts are kept), so the
+// pairs fill every lane: a node a warp left 11 of 32 lanes idle at R = 20,
+// 5 at R = 8 with 3 nodes a warp.
 template <class Look>
-__device__ __forceinline__ void write_packed_rows(
+__device__ __forceinline__ void write_kept_rows(
     const Geometry& g, const EdgeParams& prm, const Window& w, const Look& pos,
-    const unsigned* node_pix, const float* node_d, const unsigned* node_rgb, unsigned t0,
-    unsigned t_end, unsigned lane, const unsigned long long* eoff, unsigned long long fit,
-    const unsigned* rows_base, uint2* edges, unsigned long long* keys) {
-  const unsigned S = static_cast<unsigned>(w.kmax) + 1u, P = 32u / S;
-  const unsigned seg = lane / S;
-  const int dr = static_cast<int>(lane - seg * S);
-  const unsigned t = t0 + seg;
-  if (seg >= P || t >= t_end) return;
-  const unsigned long long base = eoff[t];
-  if (base >= fit) return;
-  const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
-  if (dr > last_row(g, w, q)) return;
-  unsigned long long e = base + __ldcg(rows_base + t * row_words(w) + dr);
-  row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
-            [&](unsigned j, const EdgeTest& te) { put_edge(edges, keys, prm, e++, t, j, te); });
+    const unsigned* node_pix, const float* node_d, const unsigned* node_rgb, unsigned t_begin,
+    unsigned t_end, unsigned long long first, unsigned long long stride,
+    const unsigned long long* eoff, unsigned long long fit, const unsigned* rows_base, uint2* edges,
+    unsigned long long* keys) {
+  const unsigned S = static_cast<unsigned>(w.kmax) + 1u;
+  const unsigned long long pairs = static_cast<unsigned long long>(t_end - t_begin) * S;
+  const bool narrow = pairs <= 0xffffffffull;  // 32-bit divisions (call-uniform)
+  for (unsigned long long k = first; k < pairs; k += stride) {
+    const unsigned long long node =
+        narrow ? static_cast<unsigned>(k) / S : k / static_cast<unsigned long long>(S);
+    const unsigned t = t_begin + static_cast<unsigned>(node);
+    const int dr = static_cast<int>(k - node * S);
+    const unsigned long long base = eoff[t];
+    if (base >= fit) continue;
+    const Query q = load_query(g, prm, t, node_pix, node_d, node_rgb);
+    if (dr > last_row(g, w, q)) continue;
+    unsigned long long e = base + __ldcg(rows_base + t * row_words(w) + dr);
+    row_edges(g, prm, w, pos, node_pix, node_d, node_rgb, q, dr,
+              [&](unsigned j, const EdgeTest& te) { put_edge(edges, keys, prm, e++, t, j, te); });
+  }
 }
 
 // One warp per node: lane l takes the window rows dr = l, l + 32, ...; the
@@ -996,14 +988,11 @@ __global__ void write_edges(Geometry g, EdgeParams prm, Window w, const unsigned
   const unsigned n = pos[g.P];
   const bool keep = keep_rows(g, w, n);  // as count_edges decided
   const unsigned* const rows_base = reinterpret_cast<const unsigned*>(eoff + n + 1);
-  const unsigned per = nodes_a_warp(w);
-  if (keep && per > 1) {
-    for (unsigned t0 = ((blockIdx.x * blockDim.x + threadIdx.x) >> 5) * per; t0 < n;
-         t0 += warps * per) {
-      if (eoff[t0] >= fit) break;  // as below, for the warp's first node
-      write_packed_rows(g, prm, w, pos, node_pix, node_d, node_rgb, t0, n, lane, eoff, fit,
-                        rows_base, edges, keys);
-    }
+  if (keep) {
+    write_kept_rows(g, prm, w, pos, node_pix, node_d, node_rgb, 0u, n,
+                    static_cast<unsigned long long>(blockIdx.x) * blockDim.x + threadIdx.x,
+                    static_cast<unsigned long long>(gridDim.x) * blockDim.x, eoff, fit, rows_base,
+                    edges, keys);
     return;
   }
   for (unsigned t = (blockIdx.x * blockDim.x + threadIdx.x) >> 5; t < n; t += warps) {
@@ -1011,12 +1000,7 @@ __global__ void write_edges(Geometry g, EdgeParams prm, Window w, const unsigned
     // Nodes are in frame order: from the first node whose edges start at or
     // past the limit on, no frame fits.
     if (base >= fit) break;
-    if (keep) {
-      write_node_rows(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane, base,
-                      rows_base + t * row_words(w), edges, keys);
-    } else {
-      write_node_edges(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane, base, edges, keys);
-    }
+    write_node_edges(g, prm, w, pos, node_pix, node_d, node_rgb, t, lane, base, edges, keys);
   }
 }
 
@@ -1081,6 +1065,34 @@ __device__ __forceinline__ LinePixel line_pixel(const Geometry& g, const EdgeGeo
   return q;
 }
 
+// raster_steps for G > 1 (below): lane `lane` takes steps 1 + lane, 1 + lane + G, ...
+template <unsigned G>
+__device__ __forceinline__ void raster_every(const Geometry& g, const EdgeGeom& eg,
+                                             unsigned long long rank, unsigned lane,
+                                             const unsigned* pos, unsigned long long* owner) {
+  for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
+    const unsigned p = line_pixel(g, eg, m).p;
+    // Owner values only decrease, so a read (even a stale one) at or below
+    // our rank means the atomic cannot win: skip it. Exact, and it spares
+    // most of the contended atomics when many edges cross a pixel. Stale
+    // reads are fine, so it goes through L1 (ldca): the edges of nearby
+    // nodes run on the same multiprocessor and read the same pixels. (L1 is
+    // not coherent within a launch, but what it can hold is a value the
+    // owner had since it was set idle: every kernel that reads owners here
+    // set them idle in an earlier launch, or before a grid or block barrier
+    // that no read of them precedes, and after that they only decrease.)
+    if (__ldca(owner + p) <= rank) continue;
+    // An input hint is never written (without pos, the block-a-frame
+    // pipeline: its owner is 0, below every rank). Tested after the owner:
+    // on a LiDAR-like frame at R = 20 a pixel is on about 85 lines, and all
+    // but a few of its steps stop at the owner's read, so the two loads of
+    // pos (scattered, as every step's are) run only where the atomic might
+    // win (the step's memory requests bound this loop).
+    if (pos != nullptr && pos[p + 1] != pos[p]) continue;
+    atomicMin(owner + p, rank);
+  }
+}
+
 // One edge's share of the rasterisation for lane `lane` of its G: every
 // G-th step of its digital line takes the atomic minimum of `rank` there.
 // With G = 1, kAhead steps' owners are read at a time.
@@ -1125,28 +1137,8 @@ __device__ __forceinline__ void raster_steps(const Geometry& g, const EdgeGeom& 
         atomicMin(owner + at[k], rank);
       }
     }
-    return;
-  }
-  for (int m = 1 + static_cast<int>(lane); m < eg.n; m += static_cast<int>(G)) {
-    const unsigned p = line_pixel(g, eg, m).p;
-    // Owner values only decrease, so a read (even a stale one) at or below
-    // our rank means the atomic cannot win: skip it. Exact, and it spares
-    // most of the contended atomics when many edges cross a pixel. Stale
-    // reads are fine, so it goes through L1 (ldca): the edges of nearby
-    // nodes run on the same multiprocessor and read the same pixels. (L1 is
-    // not coherent within a launch, but what it can hold is a value the
-    // owner had since it was set idle: every kernel that reads owners here
-    // set them idle in an earlier launch, or before a grid or block barrier
-    // that no read of them precedes, and after that they only decrease.)
-    if (__ldca(owner + p) <= rank) continue;
-    // An input hint is never written (without pos, the block-a-frame
-    // pipeline: its owner is 0, below every rank). Tested after the owner:
-    // on a LiDAR-like frame at R = 20 a pixel is on about 85 lines, and all
-    // but a few of its steps stop at the owner's read, so the two loads of
-    // pos (scattered, as every step's are) run only where the atomic might
-    // win (the step's memory requests bound this loop).
-    if (pos != nullptr && pos[p + 1] != pos[p]) continue;
-    atomicMin(owner + p, rank);
+  } else {
+    raster_every<G>(g, eg, rank, lane, pos, owner);
   }
 }
 
@@ -1884,15 +1876,11 @@ __global__ void __launch_bounds__(kFusedThreads, 2) graph_fused(FusedArgs a) {
         carry += chunk;
       }
       __syncthreads();  // the block's offsets, for its warps
-      for (unsigned t0 = n0 + warp * per; per > 1 && t0 < n1; t0 += kFusedWarps * per) {
-        write_packed_rows(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t0, n1, lane,
-                          a.eoff, ~0ull, rows_base, a.edges, nullptr);
-      }
-      for (unsigned t = n0 + warp; per == 1 && t < n1; t += kFusedWarps) {
-        if (keep_rows) {
-          write_node_rows(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane,
-                          a.eoff[t], rows_base + t * rw, a.edges, nullptr);
-        } else {
+      if (keep_rows) {
+        write_kept_rows(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, n0, n1,
+                        threadIdx.x, kFusedThreads, a.eoff, ~0ull, rows_base, a.edges, nullptr);
+      } else {
+        for (unsigned t = n0 + warp; t < n1; t += kFusedWarps) {
           write_node_edges(a.g, a.prm, a.w, a.pos, a.node_pix, a.node_d, a.node_rgb, t, lane,
                            a.eoff[t], a.edges, nullptr);
         }
