@@ -32,7 +32,7 @@ pack_logs
 [ "$(left)" -gt 60 ] && timeout 45 bash scripts/device-dataset-ab.sh .devcarry/bench-inputs 1500 \
   old:.devcarry/cli/old/vhx new:.devcarry/cli/new/vhx 2>&1 | tee "$OUT/dataset-ab.txt"
 pack_logs
-GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/fused/manual|graph/cuda/kitti1242x375/kp600/R20/batch(64|256)(/staged)?/manual|linear/cuda/kitti1242x375/(kp600|lidar5)/tiles8,16(/batch64)?/manual'
+GF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar5/R20|lidar1/R8))(/cuda-graph)?/(fused|staged)/manual|graph/cuda/kitti1242x375/lidar5/R8/batch64/manual|graph/cuda/kitti1242x375/kp600/R20/batch(64|256)(/staged)?/manual|linear/cuda/kitti1242x375/(kp600|lidar5)/tiles8,16(/batch64)?/manual'
 SF='graph/cuda/(teddy450x375/kp560/R8|kitti1242x375/(kp600/R20|lidar5/R8|lidar1/R8))/fused/manual'
 # Run 1, the stamps, then run 2 where time is left (a short call gets one
 # interleaved round and the stage times).
@@ -61,7 +61,7 @@ if [ "$(left)" -gt 170 ]; then
   # (The two block-a-frame tests took 5 and 30 s under racecheck on an
   # H200, twenty-eighth session.)
   VHX_TEST_QUICK=1 timeout 120 compute-sanitizer --tool racecheck --error-exitcode 9 $M/tests/vhx_cuda_tests \
-    --gtest_brief=1 --gtest_filter='*BothGraphPipelines*:*ManyEdges*:*ABlockAFrame*:*LinearFused*:*LinearWarp*' > "$LOG/racecheck.log" 2>&1
+    --gtest_brief=1 --gtest_filter='*BothGraphPipelines*:*DenseFramesAtEvery*:*ManyEdges*:*ABlockAFrame*:*LinearFused*:*LinearWarp*' > "$LOG/racecheck.log" 2>&1
   echo "racecheck rc=$?"; grep -E "RACECHECK SUMMARY" "$LOG/racecheck.log"
 fi
 pack_logs
