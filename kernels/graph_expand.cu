@@ -609,9 +609,10 @@ __device__ __forceinline__ unsigned count_node_rows(const Geometry& g, const Edg
 }
 
 // Small windows (kmax + 1 <= 16 rows: R < 16) leave most of a node's warp
-// idle in the kept-rows walks (9 rows at R = 8: 9 lanes of 32), so a warp
+// idle in the kept-rows count (9 rows at R = 8: 9 lanes of 32), so a warp
 // takes several nodes at once there: node t0 + l / S and window row l % S
 // for lane l, S = kmax + 1 lanes a node, 32 / S nodes a warp (3 at R = 8).
+// (The write, write_kept_rows, needs no scan and fills every lane.)
 __device__ __forceinline__ unsigned nodes_a_warp(const Window& w) {
   const unsigned s = static_cast<unsigned>(w.kmax) + 1u;
   return s <= 16u ? 32u / s : 1u;
